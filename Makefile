@@ -1,0 +1,51 @@
+# magnav: the two commands a new user needs are `make figures` and `make test`.
+# Every target builds the virtual environment first (from environment.txt + pyproject.toml).
+SHELL := /bin/bash
+PYTHON ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+PY := $(BIN)/python
+STAMP := $(VENV)/.installed
+export MPLBACKEND ?= Agg
+export OMP_NUM_THREADS ?= 1
+export OPENBLAS_NUM_THREADS ?= 1
+export MKL_NUM_THREADS ?= 1
+export PYDEVD_DISABLE_FILE_VALIDATION := 1
+
+.DEFAULT_GOAL := help
+.PHONY: help test lint check-notebooks figures lab bench clean venv
+
+help: ## list the targets
+	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | sed 's/:.*## /\t/' | expand -t 18
+
+$(STAMP): environment.txt pyproject.toml
+	rm -rf $(VENV)
+	$(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --disable-pip-version-check -r environment.txt
+	$(PY) -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation -e .
+	$(PY) -m ipykernel install --sys-prefix --name python3 --display-name "Python 3 (magnav)" > /dev/null
+	touch $(STAMP)
+
+venv: $(STAMP) ## build the virtual environment (.venv) from the pins
+
+lint: $(STAMP) ## ruff over the package, tests, scripts and notebooks
+	$(BIN)/ruff check .
+
+check-notebooks: $(STAMP) ## fail if a notebook is committed with outputs or a non-python3 kernel
+	$(PY) scripts/check_notebooks.py notebooks
+
+test: lint check-notebooks ## ruff, notebook check, then pytest (unit tests + every notebook with small parameters)
+	$(BIN)/pytest -q
+
+figures: $(STAMP) ## run every notebook with the paper's parameters into results/
+	$(PY) scripts/run_notebooks.py --all
+
+bench: $(STAMP) ## benchmarks into results/bench/ (see README, Performance)
+	$(PY) scripts/bench.py
+
+lab: $(STAMP) ## JupyterLab on 127.0.0.1 with the venv's python3 kernel
+	$(BIN)/jupyter lab --ip=127.0.0.1 --no-browser --allow-root --notebook-dir=.
+
+clean: ## remove the venv, caches and generated (uncommitted) results
+	rm -rf $(VENV) .pytest_cache .ruff_cache .hypothesis results/notebooks results/bench results/sweeps results/test-run
+	find . -name __pycache__ -type d -prune -exec rm -rf {} +

@@ -1,0 +1,181 @@
+"""External data: a pinned, checksummed registry fetched with pooch.
+
+Every external file is listed in ``magnav/registry.txt`` with its relative path, sha256 and
+upstream address at a pinned commit. :func:`fetch` returns a local path:
+
+1. if the environment variable ``MAGNAV_DATA_DIR`` is set, the file is taken from that folder
+   (same relative paths as the registry, e.g. ``$MAGNAV_DATA_DIR/uf_lab/0_map.csv``) and its
+   sha256 is checked; nothing is downloaded;
+2. otherwise pooch downloads it once into the user cache (``MAGNAV_CACHE_DIR`` or
+   ``pooch.os_cache("magnav")``), checks the sha256, and reuses it from then on.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+from functools import lru_cache
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pooch
+
+from magnav.maps import GridMap
+
+DATA_DIR_ENV = "MAGNAV_DATA_DIR"
+CACHE_DIR_ENV = "MAGNAV_CACHE_DIR"
+
+__all__ = ["DATA_DIR_ENV", "CACHE_DIR_ENV", "registry", "fetch", "lab_map", "lab_survey",
+           "lab_path", "LAB_HEADINGS_DEG"]
+
+LAB_HEADINGS_DEG = (0, 90, 180, 270)
+
+
+@lru_cache(maxsize=1)
+def registry() -> dict[str, tuple[str, str]]:
+    """Return ``{relative path: (sha256, url)}`` from the package's registry file."""
+    text = resources.files("magnav").joinpath("registry.txt").read_text()
+    out: dict[str, tuple[str, str]] = {}
+    for line in text.splitlines():
+        line = line.strip()
+        if not line or line.startswith("#"):
+            continue
+        name, sha, url = line.split()
+        out[name] = (sha, url)
+    return out
+
+
+def _sha256(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for chunk in iter(lambda: fh.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def _howto(name: str, url: str) -> str:
+    return (f"Provide it by either (a) setting {DATA_DIR_ENV} to a folder that holds "
+            f"'{name}' (for example the project's ../shared/data), or (b) letting magnav "
+            f"download it from {url} (needs network access).")
+
+
+def fetch(name: str) -> Path:
+    """Local path of the registered external file ``name`` (e.g. ``"uf_lab/0_map.csv"``).
+
+    Raises
+    ------
+    KeyError
+        ``name`` is not in the registry.
+    FileNotFoundError
+        ``MAGNAV_DATA_DIR`` is set but does not hold the file, or the download failed.
+    ValueError
+        The local copy's sha256 differs from the pinned one.
+    """
+    reg = registry()
+    if name not in reg:
+        raise KeyError(f"'{name}' is not a registered data file; known: {sorted(reg)}")
+    sha, url = reg[name]
+    local = os.environ.get(DATA_DIR_ENV)
+    if local:
+        path = Path(local).expanduser() / name
+        if not path.is_file():
+            raise FileNotFoundError(
+                f"{DATA_DIR_ENV}={local} but '{name}' is not there ({path}). " + _howto(name, url))
+        got = _sha256(path)
+        if got != sha:
+            raise ValueError(f"'{path}' has sha256 {got}, expected {sha} (pinned upstream "
+                             f"{url}); the local copy is not the registered file.")
+        return path
+    cache = os.environ.get(CACHE_DIR_ENV) or pooch.os_cache("magnav")
+    try:
+        out = pooch.retrieve(url=url, known_hash=f"sha256:{sha}", fname=name.replace("/", "__"),
+                             path=cache, progressbar=False)
+    except Exception as exc:  # network errors come in many types (requests, OSError, ...)
+        raise FileNotFoundError(f"could not download '{name}': {exc}. " + _howto(name, url)) \
+            from exc
+    return Path(out)
+
+
+# ---------------------------------------------------------------------------- UF lab survey
+LAB_COLUMNS = ("x", "y", "theta", "scalar_mag")
+LAB_PATHS = ("figure8_path", "lawnmower_path25", "continous_cycle")
+__all__ += ["LAB_COLUMNS", "LAB_PATHS"]
+
+
+def _check_heading(heading_deg: int) -> int:
+    if isinstance(heading_deg, bool) or heading_deg not in LAB_HEADINGS_DEG:
+        raise ValueError(f"heading_deg must be one of {LAB_HEADINGS_DEG}, got {heading_deg!r}")
+    return int(heading_deg)
+
+
+def lab_survey(heading_deg: int = 0) -> pd.DataFrame:
+    """The UF lab total-field survey taken at one robot heading.
+
+    Reads ``uf_lab/<heading_deg>_map.csv`` through :func:`fetch`: 375 rows on a 0.25 m grid
+    (25 x 15 nodes, x in [-3, 3] m, y in [-1.75, 1.75] m).
+
+    Parameters
+    ----------
+    heading_deg : {0, 90, 180, 270}
+        Heading [deg] the robot was held at during the survey.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Columns ``x`` [m], ``y`` [m], ``theta`` (measured heading [rad]), ``scalar_mag`` [nT].
+
+    Raises
+    ------
+    ValueError
+        Unknown heading, or the file lacks one of the expected columns.
+    """
+    h = _check_heading(heading_deg)
+    name = f"uf_lab/{h}_map.csv"
+    path = fetch(name)
+    with open(path) as fh:
+        first = fh.readline()
+    if first.lstrip().startswith("#"):
+        cols = [c.strip() for c in first.strip().lstrip("#").split(",")]
+        df = pd.read_csv(path, skiprows=1, header=None, names=cols, skipinitialspace=True)
+    else:
+        df = pd.read_csv(path, skipinitialspace=True)
+        df.columns = [str(c).strip() for c in df.columns]
+    missing = [c for c in LAB_COLUMNS if c not in df.columns]
+    if missing:
+        raise ValueError(f"'{name}' ({path}) lacks column(s) {missing}; found {list(df.columns)}")
+    df = df[list(LAB_COLUMNS)].astype(float).reset_index(drop=True)
+    return df
+
+
+def lab_map(heading_deg: int = 0, *, method: str = "linear", outside: str = "raise") -> GridMap:
+    """The UF lab survey at ``heading_deg`` as a :class:`~magnav.maps.GridMap` (nT on m).
+
+    25 x 15 nodes (``shape == (15, 25)``), x in [-3, 3] m, y in [-1.75, 1.75] m, 0.25 m spacing;
+    evaluating at a survey node returns the surveyed ``scalar_mag``. ``method`` and ``outside``
+    are passed to :meth:`GridMap.from_points`.
+    """
+    df = lab_survey(heading_deg)
+    return GridMap.from_points(df["x"].to_numpy(), df["y"].to_numpy(),
+                               df["scalar_mag"].to_numpy(), method=method, outside=outside)
+
+
+def lab_path(name: str) -> np.ndarray:
+    """Waypoints ``(n, 2)`` [m] of a UF lab path: one of :data:`LAB_PATHS` (".csv" optional).
+
+    Raises
+    ------
+    ValueError
+        Unknown path name, or the file is not a finite two-column table.
+    """
+    stem = name[:-4] if name.endswith(".csv") else name
+    if stem not in LAB_PATHS:
+        raise ValueError(f"unknown lab path {name!r}; known: {LAB_PATHS}")
+    fname = f"uf_lab/{stem}.csv"
+    pts = np.loadtxt(fetch(fname), delimiter=",", dtype=float, ndmin=2)
+    if pts.ndim != 2 or pts.shape[1] != 2:
+        raise ValueError(f"'{fname}' should have 2 columns (x, y), got shape {pts.shape}")
+    if not np.all(np.isfinite(pts)):
+        raise ValueError(f"'{fname}' contains {int(np.sum(~np.isfinite(pts)))} non-finite values")
+    return pts

@@ -1,0 +1,181 @@
+r"""Entropy of a particle belief.
+
+Boers et al. (2010) estimate the differential entropy of the filtering density from the
+particle set :math:`\{x_k^i, w_k^i\}` and the set :math:`\{x_{k-1}^j, w_{k-1}^j\}` it was
+propagated from. In the corrected form (the weight multiplies the log; see NOTES.md, item 1):
+
+with a measurement :math:`z_k`,
+
+.. math::
+    H \approx \log\Big(\sum_i p(z_k \mid x_k^i)\, w_{k-1}^i\Big)
+      - \sum_i w_k^i \log\Big(p(z_k \mid x_k^i) \sum_j p(x_k^i \mid x_{k-1}^j)\, w_{k-1}^j\Big),
+    \qquad w_k^i \propto p(z_k \mid x_k^i)\, w_{k-1}^i,
+
+and without one,
+
+.. math::
+    H \approx -\sum_i w_{k-1}^i \log\Big(\sum_j p(x_k^i \mid x_{k-1}^j)\, w_{k-1}^j\Big).
+
+Everything is evaluated in the log domain with log-sum-exp. Results are in nats; use
+:func:`nats_to_bits` for bits (the paper's log base 2).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.special import logsumexp
+
+__all__ = ["boers_entropy", "boers_entropy_log", "gaussian_entropy", "nats_to_bits",
+           "bits_to_nats", "unicycle_log_transition", "weighted_covariance_entropy"]
+
+LN2 = float(np.log(2.0))
+
+
+def nats_to_bits(h: ArrayLike) -> NDArray | float:
+    """Convert an entropy from nats to bits (divide by ln 2)."""
+    return np.asarray(h) / LN2 if np.ndim(h) else float(h) / LN2
+
+
+def bits_to_nats(h: ArrayLike) -> NDArray | float:
+    """Convert an entropy from bits to nats (multiply by ln 2)."""
+    return np.asarray(h) * LN2 if np.ndim(h) else float(h) * LN2
+
+
+def gaussian_entropy(cov: ArrayLike) -> float:
+    r"""Differential entropy of a Gaussian [nats].
+
+    .. math:: H(\mathcal N(\mu, \Sigma)) = \tfrac12 \log\left((2\pi e)^n \det\Sigma\right)
+
+    Raises
+    ------
+    ValueError
+        ``cov`` is not square or not positive definite.
+    """
+    c = np.asarray(cov, dtype=float)
+    if c.ndim != 2 or c.shape[0] != c.shape[1]:
+        raise ValueError(f"cov must be a square matrix; got shape {c.shape}")
+    sign, logdet = np.linalg.slogdet(c)
+    if sign <= 0:
+        raise ValueError("cov is not positive definite")
+    n = c.shape[0]
+    return float(0.5 * (n * np.log(2.0 * np.pi * np.e) + logdet))
+
+
+def weighted_covariance_entropy(particles: ArrayLike, weights: ArrayLike) -> float:
+    """Gaussian moment entropy [nats] of a weighted particle set (no angle wrapping)."""
+    x = np.asarray(particles, dtype=float)
+    w = np.asarray(weights, dtype=float)
+    mu = w @ x
+    d = x - mu
+    return gaussian_entropy((w[:, None] * d).T @ d)
+
+
+def _xlogy_sum(w: NDArray, term: NDArray) -> NDArray:
+    """Sum over the last axis of ``w * term`` with ``0 * (-inf) = 0`` (zero-weight particles)."""
+    return np.sum(np.where(w > 0, w * np.where(w > 0, term, 0.0), 0.0), axis=-1)
+
+
+def boers_entropy_log(log_w_prev: ArrayLike, log_transition: ArrayLike,
+                      log_likelihood: ArrayLike | None = None) -> NDArray:
+    r"""Batched Boers entropy from log-weights [nats].
+
+    Parameters
+    ----------
+    log_w_prev : array_like, shape (..., N)
+        Normalised log-weights :math:`\log w_{k-1}^j` of the propagated set.
+    log_transition : array_like, shape (..., N, N)
+        ``[..., i, j] = log p(x_k^i | x_{k-1}^j)``.
+    log_likelihood : array_like, shape (..., N), optional
+        ``log p(z_k | x_k^i)``; ``None`` for the no-measurement form.
+
+    Returns
+    -------
+    ndarray, shape (...)
+        Entropy in nats. Leading axes broadcast (e.g. actions x hypotheses in the planner).
+    """
+    lw = np.asarray(log_w_prev, dtype=float)
+    lt = np.asarray(log_transition, dtype=float)
+    # log sum_j p(x^i | x^j) w^j  -> (..., N)
+    log_pred = logsumexp(lt + lw[..., None, :], axis=-1)
+    if log_likelihood is None:
+        return -_xlogy_sum(np.exp(lw), log_pred)
+    ll = np.asarray(log_likelihood, dtype=float)
+    a = ll + lw
+    log_evidence = logsumexp(a, axis=-1)
+    w_post = np.exp(a - log_evidence[..., None])
+    return log_evidence - _xlogy_sum(w_post, ll + log_pred)
+
+
+def boers_entropy(w_prev: ArrayLike, log_transition: ArrayLike,
+                  log_likelihood: ArrayLike | None = None) -> float:
+    r"""Boers et al. (2010) particle estimate of the differential entropy [nats].
+
+    See the module docstring for the equations (corrected form: weights multiply the log).
+
+    Parameters
+    ----------
+    w_prev : array_like, shape (N,)
+        Normalised weights :math:`w_{k-1}^j` of the set that was propagated from step k-1.
+    log_transition : array_like, shape (N, N)
+        Entry ``[i, j] = log p(x_k^i | x_{k-1}^j)``, e.g. from :func:`unicycle_log_transition`.
+    log_likelihood : array_like, shape (N,), optional
+        ``log p(z_k | x_k^i)``, or ``None`` for the no-measurement form.
+
+    Returns
+    -------
+    float
+        Entropy in nats.
+
+    Raises
+    ------
+    ValueError
+        Wrong shapes, weights that are negative, not finite or not normalised, NaN in the
+        transition or likelihood, or a likelihood that is zero for every particle.
+    """
+    w = np.asarray(w_prev, dtype=float)
+    lt = np.asarray(log_transition, dtype=float)
+    if w.ndim != 1 or w.size == 0:
+        raise ValueError(f"w_prev must be a non-empty 1-D array; got shape {w.shape}")
+    n = w.size
+    if lt.shape != (n, n):
+        raise ValueError(f"log_transition must have shape ({n}, {n}) to match w_prev; "
+                         f"got {lt.shape}")
+    if not np.all(np.isfinite(w)) or np.any(w < 0):
+        raise ValueError("w_prev must be finite and non-negative")
+    if abs(w.sum() - 1.0) > 1e-8:
+        raise ValueError(f"w_prev must be normalised (sum to 1); it sums to {w.sum():.12g}")
+    if np.isnan(lt).any():
+        raise ValueError("log_transition contains NaN")
+    with np.errstate(divide="ignore"):
+        lw = np.log(w)
+    ll = None
+    if log_likelihood is not None:
+        ll = np.asarray(log_likelihood, dtype=float)
+        if ll.shape != (n,):
+            raise ValueError(f"log_likelihood must have shape ({n},); got {ll.shape}")
+        if np.isnan(ll).any():
+            raise ValueError("log_likelihood contains NaN")
+        if not np.isfinite(ll[w > 0]).any():
+            raise ValueError("log_likelihood is -inf for every particle with weight: the "
+                             "measurement is impossible under the belief")
+    return float(boers_entropy_log(lw, lt, ll))
+
+
+def unicycle_log_transition(x_new: ArrayLike, x_old: ArrayLike, v: float, omega: float,
+                            motion=None) -> NDArray:
+    r"""``log_transition`` for the unicycle model: ``[i, j] = log N(x_new^i; f(x_old^j, u), Q)``.
+
+    Parameters
+    ----------
+    x_new, x_old : array_like, shape (N, 3)
+        Propagated particles and the particles they came from (x [m], y [m], theta [rad]).
+    v, omega : float
+        Control [m/s], [rad/s].
+    motion : MotionModel, optional
+        Model with ``dt`` and noise; the paper's defaults when omitted.
+    """
+    from magnav.models import MotionModel
+
+    motion = MotionModel() if motion is None else motion
+    return motion.log_transition(x_new, x_old, v, omega)

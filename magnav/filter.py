@@ -1,0 +1,270 @@
+r"""Bootstrap particle filter for localisation on a scalar magnetic map.
+
+One cycle of :class:`ParticleFilter`:
+
+1. :meth:`~ParticleFilter.predict` propagates every particle through the unicycle model with
+   noise, :math:`x_k^i \sim p(x_k \mid x_{k-1}^i, u_k)`, and keeps the propagated-from set
+   :math:`\{x_{k-1}^j, w_{k-1}^j\}` for the entropy;
+2. :meth:`~ParticleFilter.update` adds the log-likelihood to the log-weights,
+   :math:`\log w_k^i = \log w_{k-1}^i + \log p(z_k \mid x_k^i) - \log\sum_j(\cdot)` (log-sum-exp),
+   and computes the Boers entropy of the belief *before* any resampling;
+3. :meth:`~ParticleFilter.resample_if_needed` resamples (filterpy's systematic scheme by
+   default, driven by the filter's own :class:`numpy.random.Generator`) when
+   :math:`\mathrm{ESS} = 1/\sum_i w_i^2 < \text{threshold}\cdot N`.
+
+Estimates (:meth:`~ParticleFilter.estimate`): weighted mean of x and y, circular mean of theta,
+weighted covariance :math:`\Sigma = \sum_i w_i d_i d_i^T` with :math:`d_i = x_i - \bar x` and the
+heading deviation wrapped to (-pi, pi].
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.special import logsumexp
+
+from magnav.angles import circular_mean, wrap_angle
+from magnav.entropy import boers_entropy_log
+from magnav.models import MeasurementModel, MotionModel
+from magnav.resampling import METHODS, effective_sample_size, resample
+
+__all__ = ["ParticleFilter", "Estimate", "FilterDegeneracyError"]
+
+
+class FilterDegeneracyError(RuntimeError):
+    """Every particle has zero likelihood for a measurement (the filter has lost the robot)."""
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """Point estimate and spread of the belief.
+
+    Attributes
+    ----------
+    mean : ndarray (3,)
+        (x [m], y [m], theta [rad]); theta is the weighted circular mean.
+    cov : ndarray (3, 3)
+        Weighted covariance [m^2, m rad, rad^2] with wrapped heading deviations.
+    """
+
+    mean: NDArray
+    cov: NDArray
+
+    @property
+    def det_pos_cov(self) -> float:
+        """Determinant of the 2x2 position covariance [m^4]."""
+        return float(np.linalg.det(self.cov[:2, :2]))
+
+    @property
+    def det_cov(self) -> float:
+        """Determinant of the full 3x3 covariance [m^4 rad^2]."""
+        return float(np.linalg.det(self.cov))
+
+
+def weighted_estimate(particles: NDArray, weights: NDArray) -> Estimate:
+    """:class:`Estimate` of a weighted particle set (weights normalised)."""
+    mean = np.empty(3)
+    mean[:2] = weights @ particles[:, :2]
+    mean[2] = circular_mean(particles[:, 2], weights)
+    d = particles - mean
+    d[:, 2] = wrap_angle(d[:, 2])
+    cov = (weights[:, None] * d).T @ d
+    return Estimate(mean=mean, cov=0.5 * (cov + cov.T))
+
+
+class ParticleFilter:
+    """Bootstrap particle filter with log-domain weights and Boers entropy.
+
+    Parameters
+    ----------
+    field : GridMap
+        Magnetic map :math:`m(x, y)` [nT].
+    n_particles : int
+        N, the paper's 250.
+    motion : MotionModel, optional
+        Unicycle model (dt, noise); the paper's defaults.
+    measurement : MeasurementModel, optional
+        Gaussian magnetometer model (sigma = 150 nT by default).
+    resample_threshold : float
+        Resample when ESS < resample_threshold * N (the paper's N/2: 0.5).
+    resampling : {"systematic", "stratified", "multinomial", "residual"}
+        Scheme; see :mod:`magnav.resampling`.
+    rng : numpy.random.Generator
+        Source of every random draw of the filter (propagation noise and resampling).
+    compute_entropy : bool
+        Compute the Boers entropy at every update (O(N^2)).
+    on_degenerate : {"raise", "skip"}
+        What to do when every particle has zero likelihood: raise
+        :class:`FilterDegeneracyError`, or skip the measurement (the weights stay as they were,
+        ``last_update_skipped`` is set and the entropy takes the no-measurement form).
+    """
+
+    def __init__(self, field, *, n_particles: int = 250, motion: MotionModel | None = None,
+                 measurement: MeasurementModel | None = None, resample_threshold: float = 0.5,
+                 resampling: str = "systematic", rng: np.random.Generator,
+                 compute_entropy: bool = True, on_degenerate: str = "raise") -> None:
+        if not isinstance(rng, np.random.Generator):
+            raise TypeError("rng must be a numpy.random.Generator (np.random.default_rng(seed))")
+        if int(n_particles) != n_particles or n_particles < 2:
+            raise ValueError(f"n_particles must be an integer >= 2; got {n_particles}")
+        if resampling not in METHODS:
+            raise ValueError(f"unknown resampling {resampling!r}; choose from {sorted(METHODS)}")
+        if not 0.0 <= resample_threshold <= 1.0:
+            raise ValueError(f"resample_threshold must be in [0, 1]; got {resample_threshold}")
+        if on_degenerate not in ("raise", "skip"):
+            raise ValueError(f"on_degenerate must be 'raise' or 'skip'; got {on_degenerate!r}")
+        self.field = field
+        self.n = int(n_particles)
+        self.motion = MotionModel() if motion is None else motion
+        self.measurement = MeasurementModel() if measurement is None else measurement
+        self.resample_threshold = float(resample_threshold)
+        self.resampling = resampling
+        self.rng = rng
+        self.compute_entropy = compute_entropy
+        self.on_degenerate = on_degenerate
+        self.particles: NDArray | None = None
+        self.log_weights: NDArray | None = None
+        self._prev: tuple[NDArray, NDArray, float, float] | None = None
+        self.entropy: float = float("nan")
+        self.last_update_skipped = False
+        self.last_resampled = False
+
+    # ------------------------------------------------------------------ set-up
+    def initialize(self, particles: ArrayLike, weights: ArrayLike | None = None) -> None:
+        """Set the particle set directly (shape (N, 3)); uniform weights when omitted."""
+        p = np.array(particles, dtype=float)
+        if p.shape != (self.n, 3):
+            raise ValueError(f"particles must have shape ({self.n}, 3); got {p.shape}")
+        if not np.all(np.isfinite(p)):
+            raise ValueError("particles contain NaN or inf")
+        p[:, 2] = wrap_angle(p[:, 2])
+        if weights is None:
+            lw = np.full(self.n, -np.log(self.n))
+        else:
+            w = np.asarray(weights, dtype=float)
+            if w.shape != (self.n,) or not np.all(np.isfinite(w)) or np.any(w < 0) or w.sum() <= 0:
+                raise ValueError(f"weights must be {self.n} finite non-negative numbers with a "
+                                 "positive sum")
+            with np.errstate(divide="ignore"):
+                lw = np.log(w / w.sum())
+        self.particles, self.log_weights = p, lw
+        self._prev = None
+        self.entropy = float("nan")
+
+    def initialize_gaussian(self, mean: ArrayLike, std: ArrayLike) -> None:
+        """Draw N particles from the Gaussian N(mean, diag(std^2)).
+
+        ``mean`` = (x [m], y [m], theta [rad]), ``std`` in the same units.
+        """
+        mean = np.asarray(mean, dtype=float)
+        std = np.asarray(std, dtype=float)
+        if mean.shape != (3,) or std.shape != (3,):
+            raise ValueError(f"mean and std must have shape (3,); got {mean.shape}, {std.shape}")
+        if np.any(std < 0) or not np.all(np.isfinite(np.r_[mean, std])):
+            raise ValueError("mean and std must be finite, std non-negative")
+        self.initialize(mean + std * self.rng.standard_normal((self.n, 3)))
+
+    def _require(self) -> None:
+        if self.particles is None:
+            raise RuntimeError("the filter has no particles: call initialize() or "
+                               "initialize_gaussian() first")
+
+    # ------------------------------------------------------------------ properties
+    @property
+    def weights(self) -> NDArray:
+        """Normalised weights (N,)."""
+        self._require()
+        return np.exp(self.log_weights)
+
+    def ess(self) -> float:
+        """Effective sample size :math:`1/\\sum_i w_i^2`."""
+        return effective_sample_size(self.weights)
+
+    # ------------------------------------------------------------------ the cycle
+    def predict(self, v: float, omega: float) -> None:
+        """Propagate the particles with control (v [m/s], omega [rad/s]) and motion noise."""
+        self._require()
+        self._prev = (self.particles, self.log_weights, float(v), float(omega))
+        self.particles = self.motion.sample(self.particles, v, omega, self.rng)
+        self.last_resampled = False
+        if self.compute_entropy:
+            self.entropy = float(self._entropy(None))
+
+    def _entropy(self, log_likelihood: NDArray | None) -> float:
+        if self._prev is None:
+            return float("nan")
+        x_old, lw_old, v, omega = self._prev
+        lt = self.motion.log_transition(self.particles, x_old, v, omega)
+        return float(boers_entropy_log(lw_old, lt, log_likelihood))
+
+    def update(self, z: float) -> float:
+        """Weight the particles by the reading ``z`` [nT]; return the Boers entropy [nats].
+
+        The entropy is that of the posterior before any resampling (NaN before the first
+        :meth:`predict`, or when ``compute_entropy`` is off).
+
+        Raises
+        ------
+        ValueError
+            ``z`` is NaN or infinite.
+        FilterDegeneracyError
+            Every particle has zero likelihood and ``on_degenerate="raise"``.
+        """
+        self._require()
+        ll = self.measurement.log_likelihood(z, self.field, self.particles[:, 0],
+                                             self.particles[:, 1])
+        a = self.log_weights + ll
+        total = logsumexp(a)
+        self.last_update_skipped = False
+        if not np.isfinite(total):
+            if self.on_degenerate == "raise":
+                best = np.nanmax(ll) if np.isfinite(ll).any() else -np.inf
+                raise FilterDegeneracyError(
+                    f"every particle has zero likelihood for z = {z:.1f} nT (best log-likelihood "
+                    f"{best}); the particles have left the map or the reading is far from every "
+                    "predicted value. Re-initialise the filter or use on_degenerate='skip'.")
+            self.last_update_skipped = True
+            if self.compute_entropy:
+                self.entropy = self._entropy(None)
+            return self.entropy
+        self.log_weights = a - total
+        if self.compute_entropy:
+            self.entropy = self._entropy(ll)
+        return self.entropy
+
+    def resample(self) -> None:
+        """Resample now (indexes from :func:`magnav.resampling.resample`), weights to 1/N."""
+        self._require()
+        idx = resample(self.weights, self.rng, self.resampling)
+        self.particles = self.particles[idx]
+        self.log_weights = np.full(self.n, -np.log(self.n))
+        self.last_resampled = True
+
+    def resample_if_needed(self) -> bool:
+        """Resample when ESS < threshold * N; return whether it did."""
+        if self.ess() < self.resample_threshold * self.n:
+            self.resample()
+            return True
+        self.last_resampled = False
+        return False
+
+    def estimate(self) -> Estimate:
+        """Weighted mean (circular for theta) and covariance of the current belief."""
+        self._require()
+        return weighted_estimate(self.particles, self.weights)
+
+    def step(self, v: float, omega: float, z: float | None) -> dict:
+        """predict, update (when ``z`` is not None), estimate, resample if needed.
+
+        Returns a dict with ``estimate`` (before resampling), ``entropy`` [nats], ``ess``
+        (before resampling) and ``resampled``.
+        """
+        self.predict(v, omega)
+        if z is not None:
+            self.update(z)
+        est = self.estimate()
+        ess = self.ess()
+        resampled = self.resample_if_needed()
+        return {"estimate": est, "entropy": self.entropy, "ess": ess, "resampled": resampled}

@@ -1,0 +1,131 @@
+r"""Reproducible resampling on top of :mod:`filterpy.monte_carlo`.
+
+filterpy's resamplers (``systematic_resample``, ``stratified_resample``,
+``multinomial_resample``) are used as they are, with two pitfalls handled here:
+
+* they draw from the global :mod:`numpy.random` state (``from numpy.random import random`` in
+  ``filterpy.monte_carlo.resampling``). :func:`resample` temporarily points that module-level
+  name at the caller's :class:`numpy.random.Generator`, so the same seed gives the same indexes
+  and nothing touches the global state;
+* they index past the end (``IndexError``) when the cumulative sum of the weights ends slightly
+  below 1. :func:`safe_normalize` normalises and nudges the last weight up by at most a few ulps
+  so that the cumulative sum reaches 1.
+
+filterpy's ``residual_resample`` is not offered: the released version computes the residual as
+``weights - num_copies`` where ``N*weights - num_copies`` is meant. :func:`residual_resample`
+here is a correct, vectorised implementation (Liu & Chen 1998): take
+:math:`\lfloor N w_i \rfloor` copies of each particle, then draw the remaining
+:math:`N - \sum_i \lfloor N w_i \rfloor` multinomially from the residuals
+:math:`N w_i - \lfloor N w_i \rfloor`.
+"""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Callable
+
+import numpy as np
+from filterpy.monte_carlo import resampling as _fp
+from numpy.typing import ArrayLike, NDArray
+
+__all__ = ["METHODS", "resample", "safe_normalize", "residual_resample",
+           "effective_sample_size"]
+
+_LOCK = threading.Lock()
+
+
+def safe_normalize(weights: ArrayLike) -> NDArray[np.float64]:
+    """Normalise non-negative weights so that ``np.cumsum(w)[-1] >= 1`` exactly.
+
+    Raises
+    ------
+    ValueError
+        Weights that are not 1-D, contain NaN/inf or negative values, or sum to zero.
+    """
+    w = np.array(weights, dtype=float)
+    if w.ndim != 1 or w.size == 0:
+        raise ValueError(f"weights must be a non-empty 1-D array; got shape {w.shape}")
+    if not np.all(np.isfinite(w)):
+        raise ValueError("weights contain NaN or inf")
+    if np.any(w < 0):
+        raise ValueError("weights must be non-negative")
+    total = w.sum()
+    if not total > 0:
+        raise ValueError("weights sum to zero: every particle has zero weight")
+    w /= total
+    for _ in range(8):
+        deficit = 1.0 - np.cumsum(w)[-1]
+        if deficit <= 0:
+            break
+        w[np.flatnonzero(w)[-1]] += 2.0 * deficit
+    return w
+
+
+def effective_sample_size(weights: ArrayLike) -> float:
+    r"""Effective sample size :math:`1 / \sum_i w_i^2` of normalised weights."""
+    w = np.asarray(weights, dtype=float)
+    return float(1.0 / np.sum(w * w))
+
+
+def residual_resample(weights: ArrayLike, rng: np.random.Generator) -> NDArray[np.intp]:
+    """Residual resampling (correct form); see the module docstring."""
+    w = safe_normalize(weights)
+    n = w.size
+    scaled = n * w
+    copies = np.floor(scaled).astype(np.intp)
+    idx = np.repeat(np.arange(n), copies)
+    rest = n - idx.size
+    if rest > 0:
+        resid = scaled - copies
+        cum = np.cumsum(resid)
+        cum /= cum[-1]
+        extra = np.searchsorted(cum, rng.random(rest), side="right")
+        idx = np.concatenate([idx, np.minimum(extra, n - 1)])
+    return np.sort(idx)
+
+
+def _with_rng(fn: Callable[[NDArray], NDArray]
+              ) -> Callable[[NDArray, np.random.Generator], NDArray]:
+    def run(weights: NDArray, rng: np.random.Generator) -> NDArray:
+        with _LOCK:
+            saved = _fp.random
+            _fp.random = rng.random
+            try:
+                return np.asarray(fn(weights), dtype=np.intp)
+            finally:
+                _fp.random = saved
+    run.__name__ = fn.__name__
+    run.__doc__ = fn.__doc__
+    return run
+
+
+METHODS: dict[str, Callable[[NDArray, np.random.Generator], NDArray]] = {
+    "systematic": _with_rng(_fp.systematic_resample),
+    "stratified": _with_rng(_fp.stratified_resample),
+    "multinomial": _with_rng(_fp.multinomial_resample),
+    "residual": lambda w, rng: residual_resample(w, rng),
+}
+
+
+def resample(weights: ArrayLike, rng: np.random.Generator,
+             method: str = "systematic") -> NDArray[np.intp]:
+    """Indexes of the resampled particles.
+
+    Parameters
+    ----------
+    weights : array_like, shape (N,)
+        Non-negative weights (normalised here with :func:`safe_normalize`).
+    rng : numpy.random.Generator
+        Source of every random draw.
+    method : {"systematic", "stratified", "multinomial", "residual"}
+        The first three are filterpy's; "residual" is :func:`residual_resample`.
+
+    Returns
+    -------
+    ndarray of int, shape (N,)
+    """
+    if not isinstance(rng, np.random.Generator):
+        raise TypeError("rng must be a numpy.random.Generator (np.random.default_rng(seed))")
+    if method not in METHODS:
+        raise ValueError(f"unknown resampling method {method!r}; choose from {sorted(METHODS)}")
+    return METHODS[method](safe_normalize(weights), rng)

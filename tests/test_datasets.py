@@ -1,0 +1,129 @@
+"""Tests for magnav.datasets: the pinned registry, fetch, and the UF lab survey loaders."""
+
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from magnav import datasets
+from magnav.datasets import (
+    LAB_HEADINGS_DEG,
+    LAB_PATHS,
+    fetch,
+    lab_map,
+    lab_path,
+    lab_survey,
+)
+
+
+def test_fetch_unknown_name():
+    with pytest.raises(KeyError, match="not a registered"):
+        fetch("uf_lab/nope.csv")
+
+
+def test_fetch_missing_file_in_data_dir(tmp_path, monkeypatch):
+    monkeypatch.setenv("MAGNAV_DATA_DIR", str(tmp_path))
+    with pytest.raises(FileNotFoundError, match="MAGNAV_DATA_DIR") as exc:
+        fetch("uf_lab/0_map.csv")
+    assert "uf_lab/0_map.csv" in str(exc.value)
+
+
+def test_fetch_corrupted_copy(tmp_path, monkeypatch):
+    good = fetch("uf_lab/90_map.csv")
+    (tmp_path / "uf_lab").mkdir()
+    bad = tmp_path / "uf_lab" / "90_map.csv"
+    bad.write_bytes(Path(good).read_bytes() + b"0,0,0,0\n")
+    monkeypatch.setenv("MAGNAV_DATA_DIR", str(tmp_path))
+    with pytest.raises(ValueError, match="sha256"):
+        fetch("uf_lab/90_map.csv")
+
+
+def test_fetch_good_copy_elsewhere(tmp_path, monkeypatch):
+    good = fetch("uf_lab/figure8_path.csv")
+    (tmp_path / "uf_lab").mkdir()
+    shutil.copy(good, tmp_path / "uf_lab" / "figure8_path.csv")
+    monkeypatch.setenv("MAGNAV_DATA_DIR", str(tmp_path))
+    assert fetch("uf_lab/figure8_path.csv") == tmp_path / "uf_lab" / "figure8_path.csv"
+
+
+def test_registry_lists_lab_files():
+    reg = datasets.registry()
+    for h in LAB_HEADINGS_DEG:
+        assert f"uf_lab/{h}_map.csv" in reg
+    for name in LAB_PATHS:
+        assert f"uf_lab/{name}.csv" in reg
+
+
+@pytest.mark.parametrize("heading", LAB_HEADINGS_DEG)
+def test_lab_survey_columns(heading):
+    df = lab_survey(heading)
+    assert list(df.columns) == ["x", "y", "theta", "scalar_mag"]
+    assert len(df) == 375
+    assert np.isfinite(df.to_numpy()).all()
+    assert df.x.min() == -3.0 and df.x.max() == 3.0
+    assert df.y.min() == -1.75 and df.y.max() == 1.75
+    assert 30000 < df.scalar_mag.min() < df.scalar_mag.max() < 60000
+
+
+@pytest.mark.parametrize("heading", LAB_HEADINGS_DEG)
+def test_lab_map_reproduces_survey_nodes(heading):
+    m = lab_map(heading)
+    assert m.shape == (15, 25)
+    assert m.extent == (-3.0, 3.0, -1.75, 1.75)
+    assert m.dx == 0.25 and m.dy == 0.25
+    df = lab_survey(heading)
+    np.testing.assert_array_equal(m(df.x.to_numpy(), df.y.to_numpy()), df.scalar_mag.to_numpy())
+
+
+def test_lab_map_cubic_and_outside():
+    df = lab_survey(0)
+    m = lab_map(0, method="cubic", outside="nan")
+    np.testing.assert_allclose(m(df.x.to_numpy(), df.y.to_numpy()), df.scalar_mag.to_numpy(),
+                               rtol=1e-10)
+    assert np.isnan(m(3.5, 0.0))
+    with pytest.raises(ValueError, match="outside the map"):
+        lab_map(0)(3.5, 0.0)
+
+
+def test_lab_headings_differ():
+    # the platform's heading-dependent field: surveys differ by hundreds of nT
+    d = lab_map(0).values - lab_map(180).values
+    assert 100 < abs(np.median(d)) < 5000
+
+
+def test_bad_heading():
+    with pytest.raises(ValueError, match="heading_deg must be one of"):
+        lab_survey(45)
+    with pytest.raises(ValueError, match="heading_deg must be one of"):
+        lab_map(360)
+
+
+def test_lab_survey_missing_column(tmp_path, monkeypatch):
+    # a file with a wrong header, registered under a temporary sha
+    src = Path(fetch("uf_lab/0_map.csv")).read_text().splitlines()
+    text = "\n".join(["# x,y,theta,field"] + src[1:]) + "\n"
+    (tmp_path / "uf_lab").mkdir()
+    p = tmp_path / "uf_lab" / "0_map.csv"
+    p.write_text(text)
+    reg = dict(datasets.registry())
+    reg["uf_lab/0_map.csv"] = (datasets._sha256(p), reg["uf_lab/0_map.csv"][1])
+    monkeypatch.setattr(datasets, "registry", lambda: reg)
+    monkeypatch.setenv("MAGNAV_DATA_DIR", str(tmp_path))
+    with pytest.raises(ValueError, match=r"lacks column\(s\) \['scalar_mag'\]"):
+        lab_survey(0)
+
+
+@pytest.mark.parametrize("name", LAB_PATHS)
+def test_lab_path(name):
+    pts = lab_path(name)
+    assert pts.ndim == 2 and pts.shape[1] == 2 and pts.shape[0] > 10
+    assert np.isfinite(pts).all()
+    np.testing.assert_array_equal(lab_path(name + ".csv"), pts)
+    # waypoints of a room-sized floor (the lawn-mower path is in its own frame, 0..4.75 m)
+    assert np.ptp(pts, axis=0).max() < 10.0 and np.ptp(pts, axis=0).min() > 0.5
+
+
+def test_lab_path_unknown():
+    with pytest.raises(ValueError, match="unknown lab path"):
+        lab_path("spiral")
