@@ -24,12 +24,25 @@ from __future__ import annotations
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.special import logsumexp
 
-__all__ = ["boers_entropy", "boers_entropy_log", "gaussian_entropy", "nats_to_bits",
+__all__ = ["logsumexp", "boers_entropy", "boers_entropy_log", "gaussian_entropy", "nats_to_bits",
            "bits_to_nats", "unicycle_log_transition", "weighted_covariance_entropy"]
 
 LN2 = float(np.log(2.0))
+
+
+def logsumexp(a: ArrayLike, axis: int = -1, keepdims: bool = False) -> NDArray:
+    r"""Stable :math:`\log\sum_i e^{a_i}` along ``axis``; ``-inf`` where every term is ``-inf``.
+
+    Same result as :func:`scipy.special.logsumexp` (checked in the tests) without its
+    array-API dispatch overhead, which dominates at the filter's sizes.
+    """
+    a = np.asarray(a, dtype=float)
+    m = np.max(a, axis=axis, keepdims=True)
+    m = np.where(np.isfinite(m), m, 0.0)
+    with np.errstate(divide="ignore"):
+        out = np.log(np.sum(np.exp(a - m), axis=axis, keepdims=True)) + m
+    return out if keepdims else np.squeeze(out, axis=axis)
 
 
 def nats_to_bits(h: ArrayLike) -> NDArray | float:

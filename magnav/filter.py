@@ -23,10 +23,9 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.special import logsumexp
 
 from magnav.angles import circular_mean, wrap_angle
-from magnav.entropy import boers_entropy_log
+from magnav.entropy import boers_entropy_log, logsumexp
 from magnav.models import MeasurementModel, MotionModel
 from magnav.resampling import METHODS, effective_sample_size, resample
 
@@ -189,8 +188,13 @@ class ParticleFilter:
         self._prev = (self.particles, self.log_weights, float(v), float(omega))
         self.particles = self.motion.sample(self.particles, v, omega, self.rng)
         self.last_resampled = False
-        if self.compute_entropy:
-            self.entropy = float(self._entropy(None))
+        self.entropy = float("nan")  # set by update(), or by no_measurement_entropy()
+
+    def no_measurement_entropy(self) -> float:
+        """Boers entropy [nats] of the predicted belief (no-measurement form); also stored."""
+        self._require()
+        self.entropy = self._entropy(None)
+        return self.entropy
 
     def _entropy(self, log_likelihood: NDArray | None) -> float:
         if self._prev is None:
@@ -264,6 +268,8 @@ class ParticleFilter:
         self.predict(v, omega)
         if z is not None:
             self.update(z)
+        elif self.compute_entropy:
+            self.no_measurement_entropy()
         est = self.estimate()
         ess = self.ess()
         resampled = self.resample_if_needed()

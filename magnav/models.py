@@ -27,6 +27,7 @@ from magnav.angles import wrap_angle
 __all__ = ["MotionModel", "MeasurementModel", "unicycle_mean", "evaluate_clamped"]
 
 LOG_2PI = float(np.log(2.0 * np.pi))
+TWO_PI = 2.0 * np.pi
 
 
 def unicycle_mean(states: ArrayLike, v: ArrayLike, omega: ArrayLike, dt: float) -> NDArray:
@@ -138,11 +139,16 @@ class MotionModel:
         x_new = np.asarray(x_new, dtype=float)
         v = np.asarray(v, dtype=float)[..., None]
         omega = np.asarray(omega, dtype=float)[..., None]
-        mu = self.mean(x_old, v, omega)  # (..., M, 3)
-        d = x_new[..., :, None, :] - mu[..., None, :, :]
-        d[..., 2] = wrap_angle(d[..., 2])
-        d /= self.std
-        return -0.5 * np.einsum("...d,...d->...", d, d) + self.log_norm
+        mu = self.mean(x_old, v, omega) / self.std  # (..., M, 3), noise-scaled
+        xs = x_new / self.std
+        out = np.square(xs[..., :, None, 0] - mu[..., None, :, 0])
+        out += np.square(xs[..., :, None, 1] - mu[..., None, :, 1])
+        dth = x_new[..., :, None, 2] - mu[..., None, :, 2] * self.std[2]
+        dth -= TWO_PI * np.rint(dth / TWO_PI)  # wrapped to [-pi, pi]
+        out += np.square(dth / self.std[2])
+        out *= -0.5
+        out += self.log_norm
+        return out
 
 
 def evaluate_clamped(field, px: ArrayLike, py: ArrayLike) -> tuple[NDArray, NDArray]:

@@ -153,3 +153,17 @@ def test_zero_weight_particles_do_not_give_nan():
     lt = rng.normal(size=(4, 4))
     h = boers_entropy([0.5, 0.5, 0.0, 0.0], lt, [0.0, -1.0, -np.inf, 2.0])
     assert np.isfinite(h)
+
+
+def test_logsumexp_matches_scipy():
+    from scipy.special import logsumexp as ref
+
+    from magnav.entropy import logsumexp
+
+    rng = np.random.default_rng(0)
+    a = rng.normal(size=(4, 5, 6)) * 50
+    a[0, 0, :] = -np.inf
+    a[1, 2, 3] = -np.inf
+    for axis in (0, 1, -1):
+        np.testing.assert_allclose(logsumexp(a, axis=axis), ref(a, axis=axis), rtol=1e-12)
+    assert logsumexp(np.array([-np.inf, -np.inf])) == -np.inf

@@ -33,7 +33,7 @@ def _track(seed, steps=40):
 
 def test_same_seed_same_numbers():
     a, b = _track(5), _track(5)
-    for (ta, ea, ha, ra), (tb, eb, hb, rb) in zip(a, b, strict=True):
+    for (_ta, ea, ha, ra), (_tb, eb, hb, rb) in zip(a, b, strict=True):
         np.testing.assert_array_equal(ea, eb)
         assert ha == hb and ra == rb
     c = _track(6)

@@ -35,14 +35,14 @@ def test_counts_sum_to_n_and_respect_bounds(w, seed, method):
 @pytest.mark.parametrize("method", sorted(METHODS))
 def test_reproducible_from_seed_and_leaves_global_state(method):
     w = np.random.default_rng(0).random(100)
-    np.random.seed(123)
-    before = np.random.get_state()[1].copy()
+    np.random.seed(123)  # noqa: NPY002 (filterpy uses the global state)
+    before = np.random.get_state()[1].copy()  # noqa: NPY002 (filterpy uses the global state)
     a = resample(w, np.random.default_rng(7), method)
     b = resample(w, np.random.default_rng(7), method)
     c = resample(w, np.random.default_rng(8), method)
     np.testing.assert_array_equal(a, b)
     assert not np.array_equal(a, c)
-    np.testing.assert_array_equal(np.random.get_state()[1], before)
+    np.testing.assert_array_equal(np.random.get_state()[1], before)  # noqa: NPY002 (filterpy uses the global state)
 
 
 @pytest.mark.parametrize("method", sorted(METHODS))
@@ -58,7 +58,7 @@ def test_weights_summing_slightly_below_one(method):
 def test_filterpy_crashes_where_we_do_not():
     """The pitfall is real: filterpy's systematic scheme indexes past the end."""
     w = np.full(10, 0.1 * (1 - 1e-2))  # cumulative sum ends at 0.99
-    np.random.seed(0)
+    np.random.seed(0)  # noqa: NPY002 (filterpy uses the global state)
     positions_hit_end = False
     for _ in range(200):
         try:
@@ -82,7 +82,7 @@ def test_residual_expected_counts():
 def test_filterpy_residual_is_biased():
     """Why filterpy's residual_resample is not offered: its residual ignores the factor N."""
     w = np.array([0.05, 0.3, 0.15, 0.5])
-    np.random.seed(1)
+    np.random.seed(1)  # noqa: NPY002 (filterpy uses the global state)
     counts = np.mean([np.bincount(fp.residual_resample(w), minlength=4) for _ in range(4000)],
                      axis=0)
     assert np.abs(counts - 4 * w).max() > 0.1

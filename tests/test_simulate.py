@@ -1,0 +1,59 @@
+"""Closed-loop simulation: reproducibility, schema, behaviour at w_h = 0, sweeps."""
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from magnav.maps import gaussian_peak_map
+from magnav.simulate import COLUMNS, PAPER_DEFAULTS, run_episode, run_sweep, summarize_episode
+
+FIELD = gaussian_peak_map()
+SMALL = {"n_particles": 100, "n_hypotheses": 10}
+
+
+def test_same_seed_identical_frame():
+    a = run_episode(FIELD, w_h=1.0, seed=3, max_steps=40, **SMALL)
+    b = run_episode(FIELD, w_h=1.0, seed=3, max_steps=40, **SMALL)
+    pd.testing.assert_frame_equal(a, b)
+    c = run_episode(FIELD, w_h=1.0, seed=4, max_steps=40, **SMALL)
+    assert not np.allclose(a.x.to_numpy(), c.x.to_numpy())
+
+
+def test_schema_and_attrs():
+    df = run_episode(FIELD, w_h=0.5, seed=0, max_steps=15, **SMALL)
+    assert tuple(df.columns) == COLUMNS and len(df) == 15
+    assert np.all(np.diff(df.t) > 0)
+    for key in PAPER_DEFAULTS:
+        assert key in df.attrs
+    assert df.attrs["seed"] == 0 and df.attrs["w_h"] == 0.5
+    assert df.attrs["termination"] == "max_steps" and df.attrs["reached_goal"] is False
+    assert df.attrs["n_particles"] == 100
+    assert np.all(np.isfinite(df[["x_est", "det_cov", "entropy", "z"]].to_numpy()))
+    assert set(np.round(np.rad2deg(df.omega), 6)) <= {-25, -15, -5, 5, 15, 25}
+
+
+def test_zero_weight_drives_nearly_straight_to_goal():
+    df = run_episode(FIELD, w_h=0.0, seed=1, **SMALL)
+    s = summarize_episode(df)
+    assert df.attrs["termination"] == "goal"
+    assert s["max_abs_dev"] < 0.4
+    assert s["path_length"] < 6.0  # 5 m straight; the truth jitters by 1 cm a step
+
+
+def test_bad_parameters():
+    with pytest.raises(TypeError, match="unknown parameter"):
+        run_episode(FIELD, w_h=0, seed=0, n_particle=10)
+    with pytest.raises(ValueError, match="on the map"):
+        run_episode(FIELD, w_h=0, seed=0, start=(-1.0, 0.0, 0.0))
+
+
+def test_sweep_table(tmp_path):
+    runs, steps = run_sweep(FIELD, {"w_h": [0.0, 5.0], "seed": [0, 1]}, n_jobs=1,
+                            out_dir=tmp_path, name="t", keep_steps=True, progress=False,
+                            max_steps=10, **SMALL)
+    assert len(runs) == 4 and set(runs.w_h) == {0.0, 5.0}
+    assert (tmp_path / "t_runs.csv").is_file() and (tmp_path / "t_steps.csv.gz").is_file()
+    assert len(steps) == 40 and {"w_h", "seed"} <= set(steps.columns)
+    again = run_episode(FIELD, w_h=5.0, seed=1, max_steps=10, **SMALL)
+    mine = steps[(steps.w_h == 5.0) & (steps.seed == 1)].reset_index(drop=True)
+    np.testing.assert_array_equal(mine.x.to_numpy(), again.x.to_numpy())
