@@ -72,11 +72,12 @@ def residual_resample(weights: ArrayLike, rng: np.random.Generator) -> NDArray[n
     w = safe_normalize(weights)
     n = w.size
     scaled = n * w
-    copies = np.floor(scaled).astype(np.intp)
+    # a weight of exactly k/N may come out as k/N - 1 ulp after normalising: round it up
+    copies = np.floor(scaled + 1e-9).astype(np.intp)
     idx = np.repeat(np.arange(n), copies)
     rest = n - idx.size
     if rest > 0:
-        resid = scaled - copies
+        resid = np.maximum(scaled - copies, 0.0)
         cum = np.cumsum(resid)
         cum /= cum[-1]
         extra = np.searchsorted(cum, rng.random(rest), side="right")

@@ -1,0 +1,323 @@
+r"""Fast kernels for the filter's Boers entropy (and helpers shared by the fast paths).
+
+Every Boers estimate (:mod:`magnav.entropy`) needs, for each propagated particle
+:math:`x_k^i`, the predictive log-density
+
+.. math::
+    \ell_i = \log \sum_j p(x_k^i \mid x_{k-1}^j, u)\, w_{k-1}^j
+           = \log C + \log \sum_j w_{k-1}^j \exp\!\big(-\tfrac12 d_{ij}^2\big),\qquad
+    d_{ij}^2 = \sum_d \Big(\frac{x_{k,d}^i - f_d(x_{k-1}^j, u)}{\sigma_d}\Big)^2
+
+(heading difference wrapped to (-pi, pi], :math:`C = ((2\pi)^3\det Q)^{-1/2}`). The reference
+(:meth:`magnav.models.MotionModel.log_transition` + :func:`magnav.entropy.boers_entropy_log`)
+builds the full N x N log-matrix with about fifteen numpy passes. Two faster routes:
+
+* :func:`log_predictive_dense` -- **exact** (no truncation): :math:`-\tfrac12 d^2` for a block of
+  rows comes from one matrix product of augmented, centred, noise-scaled coordinates
+  :math:`[y, -\tfrac12|y|^2, 1]\cdot[\mu, 1, -\tfrac12|\mu|^2]^T`, then one ``exp`` and one
+  matrix-vector product with the weights (rescaled by their maximum). Rows whose sum
+  underflows (a particle far from every predecessor, or tiny weights) are recomputed with
+  log-sum-exp. Rounding: centring keeps :math:`|y|^2` small, the error in :math:`d^2` is about
+  :math:`10^{-16}\max|y|^2`, i.e. below 1e-11 nats for clouds within 300 sigma.
+  O(N^2) work but only three passes over memory; the fastest exact method at the paper's N.
+* :func:`log_predictive_kdtree` -- sums over neighbours only: a :class:`scipy.spatial.cKDTree`
+  over the noise-scaled predicted means :math:`\mu_j = f(x_{k-1}^j, u)/\sigma` and one over the
+  scaled particles; every pair with :math:`d_{ij} \le r` (``cutoff_sigma``) is found with
+  ``sparse_distance_matrix``. The heading is periodic with period :math:`2\pi/\sigma_\theta`
+  (about 2400 in scaled units, so wrap matters only near +-pi): query points within r of the
+  seam are duplicated shifted by one period (a pair cannot be found twice since the period
+  exceeds 2r).
+
+Truncation bound (kd-tree). Let :math:`S_i` be the truncated sum, :math:`W_i` the weight of
+the neighbours found and :math:`W` the total weight. Every omitted term has
+:math:`d_{ij} > r`, so the omitted mass is at most :math:`e^{-r^2/2}(W - W_i)` and
+
+.. math::
+    0 \le \ell_i^{exact} - \ell_i^{trunc} \le \delta_i
+      = \log\!\Big(1 + \frac{e^{-r^2/2}\,(W - W_i)}{S_i}\Big).
+
+The entropy therefore satisfies
+:math:`0 \le H^{trunc} - H^{exact} \le \sum_i \omega_i \delta_i` with :math:`\omega = w_{k-1}`
+(no measurement) or :math:`\omega = w_k` (posterior weights, with a measurement). This
+bound is computed on every call (``return_bound=True`` returns it); it is rigorous and
+pessimistic (it puts all the omitted weight at distance exactly r): with the own predecessor
+at :math:`d_{ii}^2 \sim \chi^2_3` and uniform weights it is about
+:math:`N e^{-(r^2 - 3)/2}`, e.g. 7e-5 nats at N = 1000 and r = 6, 1e-7 at r = 7. The
+measured error is far smaller (below 1e-12 nats in the tests). A row with no neighbour, or
+whose bound exceeds ``row_tol``, is recomputed exactly (its bound is then 0), so the result is
+never -inf because of the truncation.
+
+Cost (kd-tree): O(N log N) plus the number of pairs within r, which is about
+N * (density of the cloud in noise-scaled units) * (4/3) pi r^3: small when the cloud is wide
+compared with the motion noise (the first steps, a lost filter), but a converged cloud only a
+few sigma across has every pair within r and the tree gives nothing over the dense kernel --
+:func:`log_predictive` with ``method="auto"`` picks the dense kernel up to ``DENSE_MAX_N``
+particles and the kd-tree above.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.spatial import cKDTree
+
+from magnav.entropy import logsumexp
+from magnav.models import MotionModel
+
+__all__ = ["log_predictive", "log_predictive_dense", "log_predictive_kdtree",
+           "log_predictive_exact", "boers_from_log_predictive", "boers_entropy_fast",
+           "boers_entropy_dense", "boers_entropy_kdtree", "boers_entropy_exact", "DENSE_MAX_N",
+           "ENTROPY_METHODS"]
+
+#: ``method="auto"`` uses the exact dense kernel up to this N, the kd-tree above.
+DENSE_MAX_N = 3000
+ENTROPY_METHODS = ("exact", "dense", "kdtree", "auto")
+_TINY = 1e-280  # a truncated/dense row sum below this is recomputed with log-sum-exp
+_BLOCK_ELEMS = 1 << 21  # rows per block in the dense kernel: ~16 MB of float64 per block
+
+
+def _scaled(x_new: NDArray, x_old: NDArray, v: float, omega: float, motion: MotionModel):
+    """Noise-scaled particles y and predicted means mu (heading still wrapped, scaled)."""
+    std = motion.std
+    mu = motion.mean(x_old, v, omega)
+    return x_new / std, mu / std
+
+
+def _row_exact(x_new: NDArray, x_old: NDArray, lw: NDArray, rows: NDArray, motion: MotionModel,
+               v: float, omega: float) -> NDArray:
+    """Exact log predictive (without log C) for a few rows (log-sum-exp over every j)."""
+    lt = motion.log_transition(x_new[rows], x_old, v, omega) - motion.log_norm
+    return logsumexp(lt + lw[None, :], axis=-1)
+
+
+def log_predictive_exact(x_new: ArrayLike, x_old: ArrayLike, log_w_prev: ArrayLike, *,
+                         motion: MotionModel, v: float, omega: float) -> NDArray:
+    r"""Reference :math:`\ell_i` from the full log-transition matrix (O(N^2) memory)."""
+    lt = motion.log_transition(np.asarray(x_new, float), np.asarray(x_old, float), v, omega)
+    return logsumexp(lt + np.asarray(log_w_prev, float)[None, :], axis=-1)
+
+
+def log_predictive_dense(x_new: ArrayLike, x_old: ArrayLike, log_w_prev: ArrayLike, *,
+                         motion: MotionModel, v: float, omega: float) -> NDArray:
+    r"""Exact :math:`\ell_i` (shape (N,), nats) with one matrix product per block of rows.
+
+    See the module docstring. Heading: if every heading (particles and predicted means) lies
+    in an arc shorter than pi after rotating by their circular mean, no difference needs
+    wrapping and the product form is exact; otherwise the wrapped differences are formed
+    explicitly (slower, same result).
+    """
+    x_new = np.asarray(x_new, dtype=float)
+    x_old = np.asarray(x_old, dtype=float)
+    lw = np.asarray(log_w_prev, dtype=float)
+    std = motion.std
+    mu = motion.mean(x_old, v, omega)
+    th_all = np.concatenate([x_new[:, 2], mu[:, 2]])
+    c = math.atan2(np.sin(th_all).sum(), np.cos(th_all).sum())
+    th_new = np.remainder(x_new[:, 2] - c + np.pi, 2 * np.pi) - np.pi
+    th_mu = np.remainder(mu[:, 2] - c + np.pi, 2 * np.pi) - np.pi
+    if max(th_new.max(), th_mu.max()) - min(th_new.min(), th_mu.min()) >= np.pi:
+        return log_predictive_exact(x_new, x_old, lw, motion=motion, v=v, omega=omega)
+    n, m = x_new.shape[0], x_old.shape[0]
+    # centred noise-scaled coordinates
+    ctr = mu[:, :2].mean(axis=0)
+    y = np.empty((n, 5))
+    y[:, 0] = (x_new[:, 0] - ctr[0]) / std[0]
+    y[:, 1] = (x_new[:, 1] - ctr[1]) / std[1]
+    y[:, 2] = th_new / std[2]
+    yy = np.einsum("ij,ij->i", y[:, :3], y[:, :3])
+    y[:, 3] = -0.5 * yy
+    y[:, 4] = 1.0
+    b = np.empty((m, 5))
+    b[:, 0] = (mu[:, 0] - ctr[0]) / std[0]
+    b[:, 1] = (mu[:, 1] - ctr[1]) / std[1]
+    b[:, 2] = th_mu / std[2]
+    b[:, 3] = 1.0
+    b[:, 4] = -0.5 * np.einsum("ij,ij->i", b[:, :3], b[:, :3])
+    lmax = lw.max()
+    wt = np.exp(lw - lmax)
+    bt = np.ascontiguousarray(b.T)
+    s = np.empty(n)
+    step = max(1, _BLOCK_ELEMS // max(m, 1))
+    for r0 in range(0, n, step):
+        e = y[r0:r0 + step] @ bt  # -0.5 d^2
+        np.minimum(e, 0.0, out=e)
+        np.exp(e, out=e)
+        s[r0:r0 + step] = e @ wt
+    with np.errstate(divide="ignore"):
+        out = np.log(s) + lmax
+    bad = np.flatnonzero(~(s > _TINY))
+    if bad.size:
+        out[bad] = _row_exact(x_new, x_old, lw, bad, motion, v, omega)
+    return out + motion.log_norm
+
+
+def log_predictive_kdtree(x_new: ArrayLike, x_old: ArrayLike, log_w_prev: ArrayLike, *,
+                          motion: MotionModel, v: float, omega: float,
+                          cutoff_sigma: float = 6.0, row_tol: float = 1e-3
+                          ) -> tuple[NDArray, NDArray, dict]:
+    r""":math:`\ell_i` summed over neighbours within ``cutoff_sigma`` (noise-scaled distance).
+
+    Returns
+    -------
+    log_pred : ndarray (N,)
+        Truncated :math:`\ell_i` [nats] (never above the exact value).
+    delta : ndarray (N,)
+        Per-row bound :math:`\delta_i \ge \ell_i^{exact} - \ell_i^{trunc} \ge 0` (module
+        docstring); 0 for rows recomputed exactly.
+    info : dict
+        ``pairs`` (number of pairs summed), ``exact_rows`` (rows recomputed), ``cutoff``.
+    """
+    x_new = np.asarray(x_new, dtype=float)
+    x_old = np.asarray(x_old, dtype=float)
+    lw = np.asarray(log_w_prev, dtype=float)
+    r = float(cutoff_sigma)
+    if not r > 0:
+        raise ValueError(f"cutoff_sigma must be positive; got {cutoff_sigma}")
+    n = x_new.shape[0]
+    y, mu = _scaled(x_new, x_old, v, omega, motion)
+    period = 2.0 * np.pi / motion.std[2]
+    half = 0.5 * period
+    if 2.0 * r >= half:
+        raise ValueError("cutoff_sigma must be below a quarter of the heading period "
+                         f"2 pi / sigma_theta = {period:.4g}")
+    # duplicate query points near the heading seam, shifted by one period
+    hi = np.flatnonzero(y[:, 2] > half - r)
+    lo = np.flatnonzero(y[:, 2] < -half + r)
+    q_rows = np.concatenate([np.arange(n), hi, lo])
+    q = y
+    if hi.size or lo.size:
+        q = np.concatenate([y, y[hi] - [0.0, 0.0, period], y[lo] + [0.0, 0.0, period]])
+    tq = cKDTree(q)
+    tm = cKDTree(mu)
+    pairs = tq.sparse_distance_matrix(tm, r, output_type="ndarray")
+    i = q_rows[pairs["i"]]
+    j = pairs["j"]
+    d = pairs["v"]
+    lmax = lw.max()
+    wt = np.exp(lw - lmax)
+    wj = wt[j]
+    s = np.bincount(i, weights=wj * np.exp(-0.5 * d * d), minlength=n)
+    w_in = np.bincount(i, weights=wj, minlength=n)
+    w_out = np.maximum(wt.sum() - w_in, 0.0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        delta = np.log1p(math.exp(-0.5 * r * r) * w_out / s)
+        out = np.log(s) + lmax
+    bad = np.flatnonzero(~(s > _TINY) | ~(delta <= row_tol))
+    if bad.size:
+        out[bad] = _row_exact(x_new, x_old, lw, bad, motion, v, omega)
+        delta[bad] = 0.0
+    info = {"pairs": int(d.size), "exact_rows": int(bad.size), "cutoff": r}
+    return out + motion.log_norm, delta, info
+
+
+def log_predictive(x_new: ArrayLike, x_old: ArrayLike, log_w_prev: ArrayLike, *,
+                   motion: MotionModel, v: float, omega: float, method: str = "auto",
+                   cutoff_sigma: float = 6.0) -> NDArray:
+    """:math:`\\ell_i` by ``method`` in :data:`ENTROPY_METHODS` ("auto": dense up to
+    :data:`DENSE_MAX_N`, kd-tree above)."""
+    if method not in ENTROPY_METHODS:
+        raise ValueError(f"method must be one of {ENTROPY_METHODS}; got {method!r}")
+    n = np.shape(x_new)[0]
+    if method == "auto":
+        method = "dense" if n <= DENSE_MAX_N else "kdtree"
+    kw = {"motion": motion, "v": v, "omega": omega}
+    if method == "exact":
+        return log_predictive_exact(x_new, x_old, log_w_prev, **kw)
+    if method == "dense":
+        return log_predictive_dense(x_new, x_old, log_w_prev, **kw)
+    return log_predictive_kdtree(x_new, x_old, log_w_prev, cutoff_sigma=cutoff_sigma, **kw)[0]
+
+
+def _xlogy_sum(w: NDArray, term: NDArray) -> float:
+    pos = w > 0
+    return float(np.dot(w[pos], term[pos]))
+
+
+def boers_from_log_predictive(log_pred: ArrayLike, log_w_prev: ArrayLike,
+                              log_likelihood: ArrayLike | None = None) -> float:
+    """Boers entropy [nats] from :math:`\\ell_i` (same formula as
+    :func:`magnav.entropy.boers_entropy_log`, 1-D)."""
+    lp = np.asarray(log_pred, dtype=float)
+    lw = np.asarray(log_w_prev, dtype=float)
+    if log_likelihood is None:
+        return -_xlogy_sum(np.exp(lw), lp)
+    ll = np.asarray(log_likelihood, dtype=float)
+    a = ll + lw
+    log_ev = float(logsumexp(a))
+    w_post = np.exp(a - log_ev)
+    return log_ev - _xlogy_sum(w_post, ll + lp)
+
+
+def _omega_weights(log_w_prev: NDArray, log_likelihood: NDArray | None) -> NDArray:
+    if log_likelihood is None:
+        return np.exp(log_w_prev)
+    a = log_likelihood + log_w_prev
+    return np.exp(a - logsumexp(a))
+
+
+def boers_entropy_exact(x_new, x_old, log_w_prev, log_likelihood=None, *, motion: MotionModel,
+                        v: float, omega: float) -> float:
+    """Reference: :func:`magnav.entropy.boers_entropy_log` on the full log-transition matrix."""
+    from magnav.entropy import boers_entropy_log
+
+    lt = motion.log_transition(np.asarray(x_new, float), np.asarray(x_old, float), v, omega)
+    return float(boers_entropy_log(log_w_prev, lt, log_likelihood))
+
+
+def boers_entropy_dense(x_new, x_old, log_w_prev, log_likelihood=None, *, motion: MotionModel,
+                        v: float, omega: float) -> float:
+    """Boers entropy [nats] with the exact dense kernel :func:`log_predictive_dense`."""
+    lp = log_predictive_dense(x_new, x_old, log_w_prev, motion=motion, v=v, omega=omega)
+    return boers_from_log_predictive(lp, log_w_prev, log_likelihood)
+
+
+def boers_entropy_kdtree(x_new, x_old, log_w_prev, log_likelihood=None, *, motion: MotionModel,
+                         v: float, omega: float, cutoff_sigma: float = 6.0,
+                         row_tol: float = 1e-3, return_bound: bool = False):
+    r"""Boers entropy [nats] summing the transition kernel over neighbours within r sigma.
+
+    Parameters
+    ----------
+    x_new, x_old : array_like (N, 3)
+        Propagated particles and the set they came from.
+    log_w_prev : array_like (N,)
+        Normalised log-weights of ``x_old``.
+    log_likelihood : array_like (N,), optional
+        :math:`\log p(z \mid x_{new}^i)`; ``None`` for the no-measurement form.
+    motion, v, omega
+        Motion model and the control that propagated the set.
+    cutoff_sigma : float
+        r, the neighbour radius in noise-scaled (Mahalanobis) units.
+    row_tol : float
+        Rows whose truncation bound exceeds this are recomputed exactly.
+    return_bound : bool
+        Also return ``(bound, info)``.
+
+    Returns
+    -------
+    float, or (float, float, dict)
+        H [nats]; with ``return_bound`` also the rigorous bound
+        :math:`0 \le H^{trunc} - H^{exact} \le \sum_i \omega_i\delta_i` (module docstring) and
+        the info dict of :func:`log_predictive_kdtree`.
+    """
+    lw = np.asarray(log_w_prev, dtype=float)
+    ll = None if log_likelihood is None else np.asarray(log_likelihood, dtype=float)
+    lp, delta, info = log_predictive_kdtree(x_new, x_old, lw, motion=motion, v=v, omega=omega,
+                                            cutoff_sigma=cutoff_sigma, row_tol=row_tol)
+    h = boers_from_log_predictive(lp, lw, ll)
+    if not return_bound:
+        return h
+    om = _omega_weights(lw, ll)
+    bound = _xlogy_sum(om, delta)
+    return h, bound, info
+
+
+def boers_entropy_fast(x_new, x_old, log_w_prev, log_likelihood=None, *, motion: MotionModel,
+                       v: float, omega: float, method: str = "auto",
+                       cutoff_sigma: float = 6.0) -> float:
+    """Boers entropy [nats] by ``method`` ("exact", "dense", "kdtree" or "auto")."""
+    lp = log_predictive(x_new, x_old, log_w_prev, motion=motion, v=v, omega=omega,
+                        method=method, cutoff_sigma=cutoff_sigma)
+    return boers_from_log_predictive(lp, log_w_prev, log_likelihood)

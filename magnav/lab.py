@@ -1,0 +1,616 @@
+r"""The paper's lab experiment, emulated on the real UF lab map, and the heading-compensated map.
+
+**Everything the emulator produces is emulated, not measured**: the paper's hardware logs are
+not public. What is real is the map (the UF lab surveys, :func:`magnav.datasets.lab_map`) and
+the calibration path (``uf_lab/figure8_path.csv``); the robot, its magnetometers and its own
+field are models with inferred, documented parameters.
+
+Emulated robot (:class:`OwnshipModel`, :func:`sensor_readings`)
+-------------------------------------------------------------
+A TurtleBot-like differential-drive robot, body frame x forward, y left, z up, heading
+:math:`\theta`, with small random roll and pitch (floor unevenness, ``tilt_std_deg``). The
+earth field at the robot is :math:`\mathbf B_E = B_e(x, y)\,\mathbf u` with :math:`B_e` the lab
+map (nT) and :math:`\mathbf u` a fixed direction (inclination ``inclination_deg``, default 57 deg
+as in Gainesville FL; horizontal azimuth ``azimuth_deg`` in the lab frame, default 0; both
+inferred). In the body frame :math:`\mathbf b = R^T \mathbf B_E`, :math:`R = R_z(\theta)
+R_y(\text{pitch}) R_x(\text{roll})`.
+
+* Vector magnetometer: :math:`(b_x, b_y, b_z) = \mathbf b + \sigma_v \boldsymbol\eta` (the
+  earth-field direction rotated by the heading, with the lab total field as magnitude).
+* Scalar magnetometer: :math:`b_t = |\mathbf b + \mathbf p + D\mathbf b| + \epsilon_{19}
+  + \epsilon_{20} V + \sigma_s\eta`: permanent field :math:`\mathbf p` and induced field
+  :math:`D\mathbf b` of the platform (body frame), a bias and a motor term proportional to the
+  speed (the paper's :math:`\epsilon_{19}, \epsilon_{20}`). The default :math:`\mathbf p` and
+  :math:`D` are chosen so that the heading effect has the size the four UF heading surveys show
+  (first harmonic about 480 nT, second about 80 nT; see :func:`fit_heading_model`).
+
+Calibration (:func:`emulate_calibration_run`, :func:`calibrate_tl`): the robot drives the lab's
+figure-8 path (checked against the map extent and rescaled only if it does not fit) at a
+varying speed; :class:`~magnav.tolles_lawson.TollesLawson` is fitted in reference mode, target
+:math:`b_t - B_e(x_{mocap}, y_{mocap})` (the paper's eq. 7), with the ground-robot term set
+``("permanent", "induced5", "bias", "velocity")``.
+
+Closed loop (:func:`run_lab_episode`): the EER planner and the particle filter of
+:mod:`magnav.simulate`, but the filter's measurement is the TL-compensated scalar reading
+:math:`b_t - A c` instead of the map value plus Gaussian noise. The robot starts facing +y as
+in the paper. Start (-1.5, -1.0), goal (2.5, 1.0) are inferred: the strong peak near
+(0, 0.7) and the trough near (-1.3, 0.5) lie beside the straight start-goal line, so the
+entropy weight has something to bend the path towards.
+
+Heading-compensated lab map (:func:`fit_heading_model`)
+-------------------------------------------------------
+Per node :math:`n` and survey heading :math:`h`,
+:math:`b(n, h) = B_e(n) + c_0 + c_1\cos h + c_2\sin h + c_3\cos 2h + c_4\sin 2h` with shared
+heading coefficients. :math:`c_0` is not separable from the mean of :math:`B_e`: it is fixed by
+requiring the heading terms to average to zero over the surveyed headings, i.e. the features
+are centred over all survey rows and :math:`B_e(n)` is the heading-averaged field.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from dataclasses import field as dc_field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+import scipy.linalg
+from numpy.typing import ArrayLike, NDArray
+
+from magnav.datasets import LAB_HEADINGS_DEG, lab_map, lab_path, lab_survey
+from magnav.entropy import LN2, gaussian_entropy
+from magnav.filter import ParticleFilter
+from magnav.logs import REQUIRED_COLUMNS, write_log
+from magnav.maps import GridMap
+from magnav.models import MeasurementModel, MotionModel
+from magnav.planner import EERPlanner
+from magnav.simulate import PAPER_DEFAULTS
+from magnav.tolles_lawson import TollesLawson
+
+__all__ = ["LAB_EXTENT", "LAB_START", "LAB_GOAL", "LAB_WH", "CALIBRATION_TERMS",
+           "EPISODE_COLUMNS", "OwnshipModel", "HeadingFit", "fit_heading_model",
+           "heading_features", "lab_field", "sensor_readings", "fit_path_to_extent",
+           "drive_path", "emulate_calibration_run", "calibrate_tl", "run_lab_episode",
+           "LabExperiment", "run_lab_experiment", "wh_label"]
+
+#: (xmin, xmax, ymin, ymax) of the UF lab map [m].
+LAB_EXTENT = (-3.0, 3.0, -1.75, 1.75)
+#: Start pose (x [m], y [m], theta [rad]) of the emulated lab runs: facing +y as in the paper;
+#: the position is inferred (see the module docstring).
+LAB_START = (-1.5, -1.0, math.pi / 2)
+#: Goal (x, y) [m] of the emulated lab runs (inferred).
+LAB_GOAL = (2.5, 1.0)
+#: The paper's lab entropy weights (Fig. 8 a-d).
+LAB_WH = (0.0, 0.5, 1.0, 5.0)
+#: TL term set for a ground robot (well conditioned with a varying speed; NOTES.md item 5).
+CALIBRATION_TERMS = ("permanent", "induced5", "bias", "velocity")
+
+#: Columns of :func:`run_lab_episode` (the log schema's required columns, then online outputs).
+EPISODE_COLUMNS = (*REQUIRED_COLUMNS, "step", "bt_comp", "be_ref", "x_est", "y_est",
+                   "theta_est", "cov_xx", "cov_xy", "cov_yy", "cov_tt", "det_cov", "entropy",
+                   "entropy_gauss", "eer", "ess", "resampled", "update_skipped", "err")
+
+
+def wh_label(w_h: float) -> str:
+    """File-name label of an entropy weight: 0 -> "0", 0.5 -> "0p5", 5 -> "5"."""
+    return f"{float(w_h):g}".replace(".", "p").replace("-", "m")
+
+
+# ============================================================================ heading model
+def heading_features(h: ArrayLike) -> NDArray[np.float64]:
+    """``[cos h, sin h, cos 2h, sin 2h]`` per heading ``h`` [rad], shape (n, 4)."""
+    h = np.asarray(h, dtype=float).reshape(-1)
+    return np.column_stack([np.cos(h), np.sin(h), np.cos(2 * h), np.sin(2 * h)])
+
+
+@dataclass
+class HeadingFit:
+    """Result of :func:`fit_heading_model`.
+
+    Attributes
+    ----------
+    map : GridMap
+        Heading-compensated field :math:`B_e(n)` [nT] (the heading-averaged field).
+    coef : dict
+        ``c0`` .. ``c4`` [nT] of :math:`c_0 + c_1\\cos h + c_2\\sin h + c_3\\cos 2h +
+        c_4\\sin 2h`; ``c0`` is the value implied by the zero-mean constraint.
+    residual_std : float
+        Standard deviation [nT] of the survey readings minus the model.
+    raw_spread_std : float
+        The same for the model without heading terms (per-node mean only): the pooled
+        heading-to-heading spread of the raw surveys [nT].
+    residual_dof_std : float
+        ``sqrt(SSR / (n_rows - n_unknowns))`` [nT].
+    feature_means : ndarray (4,)
+        Means of the four heading features over the survey rows (what is subtracted).
+    residuals : pandas.DataFrame
+        One row per survey reading: ``x, y, heading_deg, h`` (heading used, rad), ``b``,
+        ``fitted``, ``residual``, ``raw_residual`` (minus the per-node mean).
+    heading : str
+        ``"measured"`` or ``"nominal"``.
+    """
+
+    map: GridMap
+    coef: dict[str, float]
+    residual_std: float
+    raw_spread_std: float
+    residual_dof_std: float
+    feature_means: NDArray[np.float64]
+    residuals: pd.DataFrame
+    heading: str
+
+    def heading_effect(self, h: ArrayLike) -> NDArray[np.float64]:
+        """:math:`c_0 + c_1\\cos h + \\dots` [nT] at headings ``h`` [rad]."""
+        c = np.array([self.coef[f"c{i}"] for i in range(1, 5)])
+        return self.coef["c0"] + heading_features(h) @ c
+
+
+def fit_heading_model(surveys: Mapping[int, pd.DataFrame] | None = None, *,
+                      heading: str = "measured", method: str = "linear",
+                      outside: str = "raise", decimals: int = 6) -> HeadingFit:
+    r"""Fit the planar TL heading model to surveys of one grid taken at several headings.
+
+    Solves, by least squares (:func:`scipy.linalg.lstsq`, SVD driver), for the per-node field
+    :math:`B_e(n)` and shared :math:`c_1..c_4` in
+
+    .. math:: b(n, h) = B_e(n) + \sum_k c_k\,(f_k(h) - \bar f_k),
+              \quad f = (\cos h, \sin h, \cos 2h, \sin 2h),
+
+    where :math:`\bar f_k` is the mean of feature k over all survey rows (so the heading terms
+    average to zero and :math:`c_0 = -\sum_k c_k \bar f_k` in the uncentred form).
+
+    Parameters
+    ----------
+    surveys : mapping {heading_deg: DataFrame}, optional
+        Frames with columns ``x, y, theta, scalar_mag`` (as :func:`magnav.datasets.lab_survey`);
+        default: the four UF lab surveys. Every survey must cover the same grid.
+    heading : {"measured", "nominal"}
+        Use each row's measured heading ``theta`` [rad], or the survey's nominal heading.
+    method, outside
+        Passed to :meth:`GridMap.from_points` for the returned map.
+    decimals : int
+        Rounding of the coordinates when matching nodes across surveys.
+
+    Returns
+    -------
+    HeadingFit
+    """
+    if heading not in ("measured", "nominal"):
+        raise ValueError(f"heading must be 'measured' or 'nominal', got {heading!r}")
+    if surveys is None:
+        surveys = {h: lab_survey(h) for h in LAB_HEADINGS_DEG}
+    if len(surveys) < 2:
+        raise ValueError("need surveys at two or more headings")
+    frames = []
+    for hdeg, df in surveys.items():
+        missing = [c for c in ("x", "y", "theta", "scalar_mag") if c not in df]
+        if missing:
+            raise ValueError(f"survey at heading {hdeg} lacks column(s) {missing}")
+        f = df[["x", "y", "theta", "scalar_mag"]].astype(float).copy()
+        f["heading_deg"] = float(hdeg)
+        frames.append(f)
+    rows = pd.concat(frames, ignore_index=True)
+    if not np.all(np.isfinite(rows[["x", "y", "theta", "scalar_mag"]].to_numpy())):
+        raise ValueError("surveys contain NaN/inf values")
+    key = list(zip(np.round(rows.x, decimals), np.round(rows.y, decimals), strict=True))
+    nodes = sorted(set(key))
+    index = {k: i for i, k in enumerate(nodes)}
+    node = np.array([index[k] for k in key])
+    counts = np.bincount(node, minlength=len(nodes))
+    if np.any(counts != len(surveys)):
+        bad = nodes[int(np.flatnonzero(counts != len(surveys))[0])]
+        raise ValueError(f"node {bad} is not surveyed exactly once at every heading")
+    h = (rows.theta.to_numpy() if heading == "measured"
+         else np.deg2rad(rows.heading_deg.to_numpy()))
+    F = heading_features(h)
+    fbar = F.mean(axis=0)
+    n, p_nodes = len(rows), len(nodes)
+    A = np.zeros((n, p_nodes + 4))
+    A[np.arange(n), node] = 1.0
+    A[:, p_nodes:] = F - fbar
+    b = rows.scalar_mag.to_numpy()
+    sol = scipy.linalg.lstsq(A, b, lapack_driver="gelsd")[0]
+    be, c = sol[:p_nodes], sol[p_nodes:]
+    fitted = A @ sol
+    resid = b - fitted
+    node_mean = np.bincount(node, weights=b) / counts
+    raw_resid = b - node_mean[node]
+    xy = np.array(nodes)
+    grid = GridMap.from_points(xy[:, 0], xy[:, 1], be, method=method, outside=outside,
+                               decimals=decimals)
+    coef = {"c0": float(-c @ fbar), **{f"c{i + 1}": float(c[i]) for i in range(4)}}
+    table = pd.DataFrame({"x": rows.x, "y": rows.y, "heading_deg": rows.heading_deg, "h": h,
+                          "b": b, "fitted": fitted, "residual": resid,
+                          "raw_residual": raw_resid})
+    dof = n - p_nodes - 4
+    return HeadingFit(map=grid, coef=coef, residual_std=float(np.std(resid)),
+                      raw_spread_std=float(np.std(raw_resid)),
+                      residual_dof_std=float(np.sqrt(np.sum(resid**2) / dof)),
+                      feature_means=fbar, residuals=table, heading=heading)
+
+
+def lab_field(variant: str = "raw") -> GridMap:
+    """The emulator's true field: ``"raw"`` = ``lab_map(0)``, or ``"heading_compensated"``."""
+    if variant == "raw":
+        return lab_map(0)
+    if variant == "heading_compensated":
+        return fit_heading_model().map
+    raise ValueError(f"variant must be 'raw' or 'heading_compensated', got {variant!r}")
+
+
+# ============================================================================ sensors
+@dataclass(frozen=True)
+class OwnshipModel:
+    """Emulated platform field and magnetometers (all inferred; see the module docstring).
+
+    Parameters
+    ----------
+    permanent : (3,) nT
+        Permanent field of the robot at the scalar sensor, body frame.
+    induced : (3, 3)
+        Induced-field matrix D (dimensionless, body frame): field ``D b`` for body field ``b``.
+    bias : float
+        Constant offset of the scalar magnetometer [nT] (paper's eps19).
+    velocity : float
+        Motor term [nT per m/s] (paper's eps20 V).
+    scalar_noise : float
+        Scalar magnetometer white noise std [nT].
+    vector_noise : float
+        Vector magnetometer white noise std per axis [nT].
+    tilt_std_deg : float
+        Std of the random roll and pitch [deg].
+    inclination_deg : float
+        Inclination of the earth field (positive down).
+    azimuth_deg : float
+        Azimuth of the horizontal field in the lab frame, from +x towards +y.
+    """
+
+    permanent: tuple[float, float, float] = (730.0, -500.0, 250.0)
+    induced: tuple[tuple[float, float, float], ...] = ((-0.004, 0.0015, 0.001),
+                                                        (0.0015, 0.0085, -0.0005),
+                                                        (0.001, -0.0005, 0.003))
+    bias: float = 120.0
+    velocity: float = 300.0
+    scalar_noise: float = 10.0
+    vector_noise: float = 5.0
+    tilt_std_deg: float = 0.3
+    inclination_deg: float = 57.0
+    azimuth_deg: float = 0.0
+
+    def direction(self) -> NDArray[np.float64]:
+        """Unit earth-field direction in the lab frame (z up; points down for inclination > 0)."""
+        i, a = math.radians(self.inclination_deg), math.radians(self.azimuth_deg)
+        return np.array([math.cos(i) * math.cos(a), math.cos(i) * math.sin(a), -math.sin(i)])
+
+    def as_dict(self) -> dict[str, Any]:
+        """Parameters as plain lists/floats (for log metadata)."""
+        return {"permanent": list(self.permanent), "induced": [list(r) for r in self.induced],
+                "bias": self.bias, "velocity": self.velocity,
+                "scalar_noise": self.scalar_noise, "vector_noise": self.vector_noise,
+                "tilt_std_deg": self.tilt_std_deg, "inclination_deg": self.inclination_deg,
+                "azimuth_deg": self.azimuth_deg}
+
+
+def _body_rotation(theta: NDArray, roll: NDArray, pitch: NDArray) -> NDArray:
+    """R = Rz(theta) Ry(pitch) Rx(roll), body to lab, shape (n, 3, 3)."""
+    cz, sz = np.cos(theta), np.sin(theta)
+    cr, sr, cp, sp = np.cos(roll), np.sin(roll), np.cos(pitch), np.sin(pitch)
+    R = np.empty((theta.size, 3, 3))
+    R[:, 0] = np.stack([cz * cp, cz * sp * sr - sz * cr, cz * sp * cr + sz * sr], axis=1)
+    R[:, 1] = np.stack([sz * cp, sz * sp * sr + cz * cr, sz * sp * cr - cz * sr], axis=1)
+    R[:, 2] = np.stack([-sp, cp * sr, cp * cr], axis=1)
+    return R
+
+
+def sensor_readings(field: GridMap, x: ArrayLike, y: ArrayLike, theta: ArrayLike,
+                    v: ArrayLike, rng: np.random.Generator,
+                    model: OwnshipModel | None = None) -> pd.DataFrame:
+    """Emulated magnetometer readings at poses ``(x, y, theta)`` moving at speed ``v``.
+
+    Returns a frame with ``bt, bx, by, bz`` [nT] (see the module docstring), ``be_ref`` (the
+    map value at the pose, nT) and ``interference`` (``bt - be_ref`` without the noise, nT).
+    """
+    model = OwnshipModel() if model is None else model
+    x, y, theta, v = (np.atleast_1d(np.asarray(a, dtype=float)) for a in (x, y, theta, v))
+    x, y, theta, v = np.broadcast_arrays(x, y, theta, v)
+    n = x.size
+    be = np.asarray(field(x, y), dtype=float).reshape(n)
+    tilt = math.radians(model.tilt_std_deg) * rng.standard_normal((2, n))
+    R = _body_rotation(theta.reshape(n), tilt[0], tilt[1])
+    bw = be[:, None] * model.direction()[None, :]
+    b_body = np.einsum("nji,nj->ni", R, bw)
+    D = np.asarray(model.induced, dtype=float)
+    total = b_body + np.asarray(model.permanent, dtype=float) + b_body @ D.T
+    clean = np.linalg.norm(total, axis=1) + model.bias + model.velocity * v.reshape(n)
+    bt = clean + model.scalar_noise * rng.standard_normal(n)
+    vec = b_body + model.vector_noise * rng.standard_normal((n, 3))
+    return pd.DataFrame({"bt": bt, "bx": vec[:, 0], "by": vec[:, 1], "bz": vec[:, 2],
+                         "be_ref": be, "interference": clean - be})
+
+
+# ============================================================================ calibration
+def fit_path_to_extent(waypoints: ArrayLike, extent: Sequence[float] = LAB_EXTENT, *,
+                       margin: float = 0.1) -> tuple[NDArray[np.float64], str]:
+    """Check that waypoints fit in ``extent`` shrunk by ``margin``; rescale/translate if not.
+
+    Returns ``(waypoints, note)``: unchanged with a note saying so when they fit; otherwise
+    scaled about their centre (uniformly, only down) and moved to the extent's centre, and the
+    note says by how much.
+    """
+    wp = np.asarray(waypoints, dtype=float)
+    x0, x1, y0, y1 = (float(e) for e in extent)
+    lo = np.array([x0 + margin, y0 + margin])
+    hi = np.array([x1 - margin, y1 - margin])
+    pmin, pmax = wp.min(axis=0), wp.max(axis=0)
+    if np.all(pmin >= lo) and np.all(pmax <= hi):
+        return wp.copy(), (f"path x in [{pmin[0]:.2f}, {pmax[0]:.2f}], y in [{pmin[1]:.2f}, "
+                           f"{pmax[1]:.2f}] m fits in the map extent (margin {margin} m); "
+                           "unchanged")
+    span = np.maximum(pmax - pmin, 1e-12)
+    scale = float(min(1.0, *((hi - lo) / span)))
+    centre = 0.5 * (pmin + pmax)
+    target = 0.5 * (lo + hi)
+    out = (wp - centre) * scale + target
+    return out, (f"path x in [{pmin[0]:.2f}, {pmax[0]:.2f}], y in [{pmin[1]:.2f}, "
+                 f"{pmax[1]:.2f}] m does not fit in the map extent (margin {margin} m): "
+                 f"scaled by {scale:.3f} and moved by ({target[0] - centre[0]:+.2f}, "
+                 f"{target[1] - centre[1]:+.2f}) m")
+
+
+def drive_path(waypoints: ArrayLike, *, laps: int = 3, v_mean: float = 0.2, fs: float = 10.0,
+               speed: str = "varying") -> pd.DataFrame:
+    """Sample a drive along a closed waypoint path at ``fs`` [Hz], heading along the tangent.
+
+    ``speed="varying"``: ``v_mean`` with slow +-20 % / +-10 % variations and a stop about
+    every 55 s (so that the TL velocity term is identifiable); ``"constant"``: ``v_mean``.
+    Returns ``t, x, y, theta, v_cmd, omega_cmd`` (log-schema units).
+    """
+    wp = np.asarray(waypoints, dtype=float)
+    if wp.ndim != 2 or wp.shape[1] != 2 or len(wp) < 3:
+        raise ValueError(f"waypoints must be (n >= 3, 2), got shape {wp.shape}")
+    if speed not in ("varying", "constant"):
+        raise ValueError(f"speed must be 'varying' or 'constant', got {speed!r}")
+    if np.allclose(wp[0], wp[-1]):
+        wp = wp[:-1]
+    closed = np.vstack([wp, wp[:1]])
+    s_wp = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(closed, axis=0).T))])
+    length = s_wp[-1]
+    tangent = np.gradient(np.vstack([wp[-1:], wp, wp[:1]]), axis=0)[1:-1]
+    head = np.unwrap(np.arctan2(tangent[:, 1], tangent[:, 0]))
+    turn = 2 * np.pi * np.round((head[-1] - head[0]) / (2 * np.pi))
+    head = np.concatenate([head, [head[0] + turn]])
+    t = np.arange(0.0, 1.5 * laps * length / v_mean, 1.0 / fs)
+    if speed == "varying":
+        v = v_mean * (1 + 0.2 * np.sin(2 * np.pi * t / 17.0) + 0.1 * np.sin(2 * np.pi * t / 5.3))
+        for t0 in np.arange(20.0, t[-1], 55.0):
+            v = v * (1 - np.clip(1 - np.clip(np.abs(t - t0) - 1.5, 0, None) / 2.0, 0, 1))
+    else:
+        v = np.full_like(t, v_mean)
+    s = np.cumsum(v) / fs
+    keep = s < laps * length
+    t, v, s = t[keep], v[keep], s[keep]
+    s_lap = np.mod(s, length)
+    x = np.interp(s_lap, s_wp, closed[:, 0])
+    y = np.interp(s_lap, s_wp, closed[:, 1])
+    theta_u = np.interp(s_lap, s_wp, head) + np.floor(s / length) * turn
+    omega = np.gradient(theta_u) * fs
+    theta = np.angle(np.exp(1j * theta_u))
+    return pd.DataFrame({"t": t, "x": x, "y": y, "theta": theta, "v_cmd": v,
+                         "omega_cmd": omega})
+
+
+def emulate_calibration_run(field: GridMap, *, seed: int, model: OwnshipModel | None = None,
+                            laps: int = 3, v_mean: float = 0.2, fs: float = 10.0,
+                            speed: str = "varying", waypoints: ArrayLike | None = None
+                            ) -> pd.DataFrame:
+    """Emulated TL calibration drive: the lab's figure-8 (default) with the emulated sensors.
+
+    Returns a log-schema frame (``t, x, y, theta, v_cmd, omega_cmd, bt, bx, by, bz``) plus
+    ``be_ref`` [nT] (map at the mocap pose) and ``interference`` [nT, noise-free truth];
+    ``attrs`` records ``emulated=True``, the seed, the model and the path note of
+    :func:`fit_path_to_extent`.
+    """
+    model = OwnshipModel() if model is None else model
+    wp = lab_path("figure8_path") if waypoints is None else np.asarray(waypoints, dtype=float)
+    wp, note = fit_path_to_extent(wp, field.extent)
+    drive = drive_path(wp, laps=laps, v_mean=v_mean, fs=fs, speed=speed)
+    rng = np.random.default_rng(np.random.SeedSequence([int(seed), 0xCA1]))
+    sens = sensor_readings(field, drive.x, drive.y, drive.theta, drive.v_cmd, rng, model)
+    df = pd.concat([drive, sens], axis=1)
+    df.attrs.update({"emulated": True, "kind": "calibration", "seed": int(seed),
+                     "path": "uf_lab/figure8_path.csv" if waypoints is None else "custom",
+                     "path_note": note, "laps": int(laps), "speed": speed, "fs": fs,
+                     "ownship": model.as_dict()})
+    return df
+
+
+def calibrate_tl(log: pd.DataFrame, field: GridMap, *,
+                 terms: Sequence[str] = CALIBRATION_TERMS, ridge: float = 1e-3,
+                 trim: int = 0, speed_column: str = "v_cmd") -> TollesLawson:
+    """Fit TL in reference mode on a calibration log: target ``bt - field(x, y)``.
+
+    The speed for the velocity term is the commanded ``v_cmd`` (the motor current follows
+    it). Returns the fitted :class:`~magnav.tolles_lawson.TollesLawson` (``summary_`` holds the
+    residual std and the condition number).
+    """
+    be = np.asarray(field(log["x"].to_numpy(), log["y"].to_numpy()), dtype=float)
+    tl = TollesLawson(tuple(terms), ridge=ridge, trim=trim)
+    vel = log[speed_column].to_numpy() if "velocity" in terms else None
+    tl.fit(log["bx"].to_numpy(), log["by"].to_numpy(), log["bz"].to_numpy(),
+           log["bt"].to_numpy(), reference=be, velocity=vel)
+    return tl
+
+
+# ============================================================================ closed loop
+def _default_max_steps(start, goal, v: float, dt: float) -> int:
+    dist = math.hypot(goal[0] - start[0], goal[1] - start[1])
+    return int(math.ceil(3.0 * dist / (v * dt))) + 50
+
+
+def run_lab_episode(field: GridMap, tl: TollesLawson, *, w_h: float, seed: int,
+                    start: Sequence[float] = LAB_START, goal: Sequence[float] = LAB_GOAL,
+                    model: OwnshipModel | None = None, max_steps: int | None = None,
+                    init_mean: Sequence[float] | None = None, **params) -> pd.DataFrame:
+    """One emulated closed-loop lab run: planner, robot, magnetometers, TL, particle filter.
+
+    As :func:`magnav.simulate.run_episode` (same parameters, defaults
+    :data:`magnav.simulate.PAPER_DEFAULTS`, same stopping rules), except that the reading given
+    to the filter is the TL-compensated scalar magnetometer ``bt_comp = bt - A c`` of the
+    emulated sensors (:func:`sensor_readings`), with ``tl`` fitted by :func:`calibrate_tl`.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Columns :data:`EPISODE_COLUMNS` (log schema; ``entropy`` and ``entropy_gauss`` in bits,
+        entropy before resampling; ``det_cov`` of the position block [m^4]). ``attrs``: every
+        parameter, ``emulated=True``, ``start``, ``goal``, ``termination``,
+        ``reached_goal``.
+    """
+    unknown = set(params) - set(PAPER_DEFAULTS)
+    if unknown:
+        raise TypeError(f"unknown parameter(s) {sorted(unknown)}; known: {sorted(PAPER_DEFAULTS)}")
+    cfg = {**PAPER_DEFAULTS, **params}
+    model = OwnshipModel() if model is None else model
+    start_a = np.asarray(start, dtype=float)
+    goal_a = np.asarray(goal, dtype=float)
+    if start_a.shape != (3,) or goal_a.shape != (2,):
+        raise ValueError("start must be (x, y, theta) and goal (x, y)")
+    if not (field.contains(start_a[0], start_a[1]) and field.contains(goal_a[0], goal_a[1])):
+        raise ValueError(f"start {start_a[:2]} and goal {goal_a} must lie on the map "
+                         f"{field.extent}")
+    if max_steps is None:
+        max_steps = _default_max_steps(start_a, goal_a, cfg["v"], cfg["dt"])
+    use_v = "velocity" in tl.terms
+
+    motion = MotionModel(dt=cfg["dt"], noise_std=tuple(cfg["motion_std"]))
+    meas = MeasurementModel(sigma=cfg["sigma"])
+    ss = np.random.SeedSequence(seed)
+    rng_truth, rng_sensor, rng_filter, rng_plan = (np.random.default_rng(s) for s in ss.spawn(4))
+    pf = ParticleFilter(field, n_particles=cfg["n_particles"], motion=motion, measurement=meas,
+                        resample_threshold=cfg["resample_threshold"],
+                        resampling=cfg["resampling"], rng=rng_filter, on_degenerate="skip")
+    pf.initialize_gaussian(start_a if init_mean is None else init_mean, cfg["init_std"])
+    planner = EERPlanner(field, v=cfg["v"], omegas_deg=cfg["omegas_deg"],
+                         n_hypotheses=cfg["n_hypotheses"], horizon=cfg["horizon"],
+                         alpha=cfg["alpha"], w_d=cfg["w_d"], distance_unit=cfg["distance_unit"],
+                         update=cfg["eer_update"], weighting=cfg["eer_weighting"],
+                         reference=cfg["eer_reference"],
+                         hypothesis_noise=cfg["hypothesis_noise"], motion=motion,
+                         measurement=meas)
+    truth = start_a.copy()
+    rows: list[tuple] = []
+    termination = "max_steps"
+    t0 = time.perf_counter()
+    for k in range(1, max_steps + 1):
+        plan = planner.plan(pf.particles, pf.weights, goal_a, w_h=w_h, rng=rng_plan,
+                            filter_entropy=pf.entropy)
+        truth = motion.sample(truth, plan.v, plan.omega, rng_truth)
+        if not field.contains(truth[0], truth[1]):
+            termination = "left_map"
+            break
+        s = sensor_readings(field, truth[0], truth[1], truth[2], plan.v, rng_sensor, model)
+        bt, bx, by, bz = (s[c].to_numpy() for c in ("bt", "bx", "by", "bz"))
+        z = float(bt[0] - tl.interference(bx, by, bz, bt,
+                                          velocity=np.array([plan.v]) if use_v else None)[0])
+        pf.predict(plan.v, plan.omega)
+        pf.update(z)
+        est = pf.estimate()
+        ess = pf.ess()
+        resampled = pf.resample_if_needed()
+        c = est.cov
+        rows.append((k * cfg["dt"], truth[0], truth[1], truth[2], plan.v, plan.omega,
+                     bt[0], bx[0], by[0], bz[0], k, z, float(s.be_ref.iloc[0]),
+                     est.mean[0], est.mean[1], est.mean[2], c[0, 0], c[0, 1], c[1, 1],
+                     c[2, 2], est.det_pos_cov, pf.entropy / LN2, _gauss_bits(c), plan.eer,
+                     ess, int(resampled), int(pf.last_update_skipped),
+                     math.hypot(truth[0] - est.mean[0], truth[1] - est.mean[1])))
+        ref = truth[:2] if cfg["stop_on"] == "truth" else est.mean[:2]
+        if math.hypot(ref[0] - goal_a[0], ref[1] - goal_a[1]) < cfg["goal_tolerance"]:
+            termination = "goal"
+            break
+    df = pd.DataFrame(rows, columns=list(EPISODE_COLUMNS))
+    final = df[["x", "y"]].to_numpy()[-1] if len(df) else start_a[:2]
+    df.attrs.update({k: (list(v) if isinstance(v, tuple) else v) for k, v in cfg.items()})
+    df.attrs.update({
+        "emulated": True, "kind": "closed_loop", "w_h": float(w_h), "seed": int(seed),
+        "start": start_a.tolist(), "goal": goal_a.tolist(), "max_steps": int(max_steps),
+        "termination": termination,
+        "reached_goal": bool(math.hypot(final[0] - goal_a[0], final[1] - goal_a[1])
+                             < cfg["goal_tolerance"]),
+        "tl_terms": list(tl.terms), "tl_coef": tl.coef_.tolist(), "ownship": model.as_dict(),
+        "wall_s": time.perf_counter() - t0,
+    })
+    return df
+
+
+def _gauss_bits(cov: NDArray) -> float:
+    try:
+        return gaussian_entropy(cov) / LN2
+    except ValueError:
+        return float("-inf")
+
+
+@dataclass
+class LabExperiment:
+    """Result of :func:`run_lab_experiment` (all emulated).
+
+    Attributes: ``field`` (true map = filter map), ``calibration`` (calibration log),
+    ``tl`` (fitted compensator), ``tl_summary`` (residual std, injected noise, condition
+    number, ...), ``runs`` ({w_h: episode frame}), ``files`` ({name: written path}).
+    """
+
+    field: GridMap
+    calibration: pd.DataFrame
+    tl: TollesLawson
+    tl_summary: dict[str, Any]
+    runs: dict[float, pd.DataFrame] = dc_field(default_factory=dict)
+    files: dict[str, Path] = dc_field(default_factory=dict)
+
+
+def run_lab_experiment(out_dir: str | Path | None = None, *,
+                       w_h_values: Sequence[float] = LAB_WH, seed: int = 0,
+                       field_variant: str = "raw", model: OwnshipModel | None = None,
+                       laps: int = 3, terms: Sequence[str] = CALIBRATION_TERMS,
+                       ridge: float = 1e-3, start: Sequence[float] = LAB_START,
+                       goal: Sequence[float] = LAB_GOAL, max_steps: int | None = None,
+                       **params) -> LabExperiment:
+    """Emulated lab experiment: calibration drive, TL fit, one closed-loop run per ``w_h``.
+
+    Every run uses the same ``seed`` (common random numbers across ``w_h``). When
+    ``out_dir`` is given the logs are written there in the log schema
+    (:func:`magnav.logs.write_log`): ``lab_emulated_calibration.csv`` and
+    ``lab_emulated_wh<label>.csv`` (label from :func:`wh_label`).
+    """
+    model = OwnshipModel() if model is None else model
+    fld = lab_field(field_variant)
+    cal = emulate_calibration_run(fld, seed=seed, model=model, laps=laps)
+    tl = calibrate_tl(cal, fld, terms=terms, ridge=ridge)
+    vel = cal["v_cmd"].to_numpy() if "velocity" in tl.terms else None
+    comp = tl.transform(cal.bx, cal.by, cal.bz, cal.bt, velocity=vel, detrend=None)
+    resid = comp - cal.be_ref.to_numpy()
+    summary = {"dataset": "emulated lab calibration (figure-8)", "mode": "reference",
+               "terms": "+".join(tl.terms), "n": len(cal),
+               "raw_std_nT": float(np.std(cal.bt - cal.be_ref)),
+               "residual_std_nT": float(np.std(resid)), "residual_mean_nT": float(resid.mean()),
+               "injected_noise_nT": model.scalar_noise, "cond": float(tl.cond_),
+               "ridge": ridge, "path_note": cal.attrs["path_note"]}
+    cal["bt_comp"] = comp
+    exp = LabExperiment(field=fld, calibration=cal, tl=tl, tl_summary=summary)
+    meta = {"emulated": True, "field_variant": field_variant, "seed": int(seed)}
+    if out_dir is not None:
+        out = Path(out_dir)
+        exp.files["calibration"] = write_log(cal, out / "lab_emulated_calibration.csv",
+                                             metadata={**meta, "tl_summary": summary})
+    for w in w_h_values:
+        df = run_lab_episode(fld, tl, w_h=float(w), seed=seed, start=start, goal=goal,
+                             model=model, max_steps=max_steps, **params)
+        df.attrs["field_variant"] = field_variant
+        exp.runs[float(w)] = df
+        if out_dir is not None:
+            exp.files[f"wh{wh_label(w)}"] = write_log(
+                df, Path(out_dir) / f"lab_emulated_wh{wh_label(w)}.csv", metadata=meta)
+    return exp

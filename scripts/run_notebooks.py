@@ -1,0 +1,264 @@
+#!/usr/bin/env python
+"""Execute the project's notebooks with papermill and check that they wrote their outputs.
+
+Usage::
+
+    python scripts/run_notebooks.py --all                         # paper parameters -> results/
+    python scripts/run_notebooks.py --small --results-dir /tmp/x  # test parameters -> /tmp/x
+    python scripts/run_notebooks.py --only fig04_maps [NAME ...]  # a subset (full parameters)
+
+For every notebook ``notebooks/<name>.ipynb`` in :data:`REGISTRY` the runner
+
+1. executes it with papermill (kernel ``python3``, working directory = repository root), passing
+   the entry's ``full`` parameters (or ``full`` updated with ``small`` for ``--small``) plus
+   ``results_dir`` (absolute) so that the notebook writes its figures to
+   ``<results_dir>/figures`` and its tables to ``<results_dir>/tables``;
+2. saves the executed copy as ``<results_dir>/notebooks/<name>.ipynb``;
+3. checks that every expected file exists and is non-empty (a figure stem stands for its
+   ``.pdf`` and ``.png``), and fails naming the missing files otherwise;
+4. records the wall time; ``<results_dir>/notebook_timings.json`` gets ``{name: seconds, ...,
+   "total": seconds}`` for the notebooks of this run.
+
+The exit status is 0 when every selected notebook ran and wrote its files, 1 otherwise (all
+selected notebooks are attempted; the failures are listed at the end).
+
+Adding a notebook: create ``notebooks/<name>.ipynb`` (no outputs, kernelspec ``python3``, first
+code cell tagged ``parameters`` holding ``results_dir = "../results"`` and the other
+parameters; strip outputs before committing with ``.venv/bin/nbstripout notebooks/*.ipynb``,
+``make check-notebooks`` verifies), then append an entry to :data:`REGISTRY` below::
+
+    {"name": "fig05_trajectories",              # notebooks/fig05_trajectories.ipynb
+     "full": {"seeds": 20, "N": 250},           # paper settings (make figures)
+     "small": {"seeds": 1, "max_steps": 50},    # overrides for tests (fast)
+     "figures": ["fig05_trajectories"],         # -> figures/fig05_trajectories.pdf/.png
+     "tables": ["fig05_summary.csv"]},          # -> tables/fig05_summary.csv
+
+``tests/test_notebooks.py`` runs every registry entry with its small parameters.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+ROOT = Path(__file__).resolve().parents[1]
+NOTEBOOKS_DIR = ROOT / "notebooks"
+DEFAULT_RESULTS_DIR = ROOT / "results"
+FIGURE_FORMATS = ("pdf", "png")
+KERNEL_NAME = "python3"
+KERNEL_MPLBACKEND = "module://matplotlib_inline.backend_inline"
+
+#: One entry per notebook, run in this order. ``full``: paper parameters; ``small``: overrides
+#: of ``full`` for tests; ``figures``: figure stems written to ``figures/`` (as .pdf and .png);
+#: ``tables``: file names written to ``tables/``. ``results_dir`` is always passed in addition.
+REGISTRY: list[dict[str, Any]] = [
+    {"name": "fig01_scenario",
+     "full": {"seed": 0, "w_h": 5.0},
+     "small": {"n_particles": 100, "n_hypotheses": 10, "max_steps": 40, "ellipse_every": 10},
+     "figures": ["fig01_scenario"],
+     "tables": []},
+    {"name": "fig02_frames_schematic",
+     "full": {},
+     "small": {},
+     "figures": ["fig02_workspace_frames"],
+     "tables": []},
+    {"name": "fig04_maps",
+     "full": {"amplitude": 1000.0, "sigma": 1.0, "resolution": 0.05},
+     "small": {"resolution": 0.1},
+     "figures": ["fig04a_synthetic_map", "fig04b_lab_map"],
+     "tables": []},
+    {"name": "fig05_07_weight_sweep",
+     "full": {"seed": 0, "weights": [0.0, 0.5, 1.0, 5.0, 10.0], "n_jobs": 2},
+     "small": {"weights": [0.0, 5.0], "n_particles": 100, "n_hypotheses": 10, "max_steps": 40,
+               "n_jobs": 1},
+     "figures": ["fig05_weight_sweep_trajectories", "fig06_weight_sweep_det_cov",
+                 "fig07_wh0_vs_wh5_covariance"],
+     "tables": ["fig05_07_runs.csv"]},
+    {"name": "sim_monte_carlo_claims",
+     "full": {"seeds": 50, "weights": [0.0, 0.5, 1.0, 5.0, 10.0], "ablation_seeds": 20,
+              "ablation_w_h": 5.0, "n_jobs": 2},
+     "small": {"seeds": 3, "weights": [0.0, 5.0], "ablation_seeds": 2, "n_particles": 60,
+               "n_hypotheses": 8, "max_steps": 30, "n_jobs": 1},
+     "figures": ["fig06b_monte_carlo_claims"],
+     "tables": ["sim_claims.csv", "sim_metrics.csv", "sim_ablations.csv"]},
+]
+
+
+class NotebookError(RuntimeError):
+    """A notebook is missing, failed to execute, or did not write an expected file."""
+
+
+def registry_names() -> list[str]:
+    """Names of the registered notebooks, in run order."""
+    return [e["name"] for e in REGISTRY]
+
+
+def get_entry(name: str) -> dict[str, Any]:
+    """The registry entry called ``name`` (``KeyError`` listing the known names if absent)."""
+    for e in REGISTRY:
+        if e["name"] == name:
+            return e
+    raise KeyError(f"no notebook {name!r} in the registry of {Path(__file__).name}; "
+                   f"known: {registry_names()}")
+
+
+def parameters(entry: Mapping[str, Any], results_dir: str | Path, *, small: bool = False
+               ) -> dict[str, Any]:
+    """The papermill parameters of ``entry``: ``full`` (updated with ``small``) + results_dir."""
+    params = dict(entry.get("full", {}))
+    if small:
+        params.update(entry.get("small", {}))
+    params["results_dir"] = str(Path(results_dir).resolve())
+    return params
+
+
+def expected_files(entry: Mapping[str, Any], results_dir: str | Path) -> list[Path]:
+    """Files the notebook of ``entry`` must write under ``results_dir``."""
+    rd = Path(results_dir)
+    files = [rd / "figures" / f"{stem}.{fmt}" for stem in entry.get("figures", [])
+             for fmt in FIGURE_FORMATS]
+    files += [rd / "tables" / t for t in entry.get("tables", [])]
+    return files
+
+
+def run_notebook(entry: Mapping[str, Any], results_dir: str | Path, *, small: bool = False,
+                 notebooks_dir: str | Path = NOTEBOOKS_DIR,
+                 log: Callable[[str], None] = print) -> float:
+    """Execute one registered notebook into ``results_dir`` and check its outputs.
+
+    Parameters
+    ----------
+    entry : mapping
+        A :data:`REGISTRY` entry.
+    results_dir : str or pathlib.Path
+        Where the executed notebook (``notebooks/``), figures and tables go.
+    small : bool
+        Use the entry's small (test) parameters.
+    notebooks_dir : str or pathlib.Path
+        Folder of the source notebooks.
+    log : callable
+        Progress messages.
+
+    Returns
+    -------
+    float
+        Wall time of the execution [s].
+
+    Raises
+    ------
+    NotebookError
+        The notebook does not exist, raised during execution, or left an expected file missing
+        or empty.
+    """
+    import papermill as pm  # imported here so that --help works without it
+
+    name = entry["name"]
+    src = Path(notebooks_dir) / f"{name}.ipynb"
+    if not src.is_file():
+        raise NotebookError(f"notebook '{name}' is in the registry but {src} does not exist; "
+                            f"create it or remove its entry from {Path(__file__).name}")
+    rd = Path(results_dir).resolve()
+    out = rd / "notebooks" / f"{name}.ipynb"
+    out.parent.mkdir(parents=True, exist_ok=True)
+    params = parameters(entry, rd, small=small)
+    log(f"[run_notebooks] {name}: executing ({'small' if small else 'full'} parameters) "
+        f"-> {out}")
+    # The kernel inherits our environment. The Makefile exports MPLBACKEND=Agg (right for the
+    # scripts), but in the kernel the inline backend keeps the figures in the executed copies;
+    # the files written by save_figure are the same under both.
+    saved_backend = os.environ.get("MPLBACKEND")
+    os.environ["MPLBACKEND"] = KERNEL_MPLBACKEND
+    t0 = time.perf_counter()
+    try:
+        pm.execute_notebook(str(src), str(out), parameters=params, kernel_name=KERNEL_NAME,
+                            cwd=str(ROOT), progress_bar=False)
+    except Exception as exc:  # papermill raises PapermillExecutionError, or kernel errors
+        raise NotebookError(f"notebook '{name}' failed ({type(exc).__name__}); the executed "
+                            f"copy with the traceback is {out}:\n{exc}") from exc
+    finally:
+        if saved_backend is None:
+            os.environ.pop("MPLBACKEND", None)
+        else:
+            os.environ["MPLBACKEND"] = saved_backend
+    dt = time.perf_counter() - t0
+    missing = [p for p in expected_files(entry, rd) if not p.is_file() or p.stat().st_size == 0]
+    if missing:
+        listing = "\n  ".join(str(p) for p in missing)
+        raise NotebookError(f"notebook '{name}' ran but did not write (or wrote empty) "
+                            f"{len(missing)} expected file(s):\n  {listing}")
+    log(f"[run_notebooks] {name}: ok in {dt:.1f} s")
+    return dt
+
+
+def run_all(names: Sequence[str], results_dir: str | Path, *, small: bool = False,
+            notebooks_dir: str | Path = NOTEBOOKS_DIR,
+            log: Callable[[str], None] = print) -> tuple[dict[str, float], dict[str, str]]:
+    """Run the named notebooks in order; write ``notebook_timings.json``.
+
+    Returns
+    -------
+    (dict, dict)
+        ``{name: seconds, "total": seconds}`` of the notebooks that succeeded, and
+        ``{name: error message}`` of those that failed.
+    """
+    rd = Path(results_dir).resolve()
+    rd.mkdir(parents=True, exist_ok=True)
+    timings: dict[str, float] = {}
+    failures: dict[str, str] = {}
+    t0 = time.perf_counter()
+    for name in names:
+        try:
+            timings[name] = round(run_notebook(get_entry(name), rd, small=small,
+                                               notebooks_dir=notebooks_dir, log=log), 3)
+        except (NotebookError, KeyError) as exc:
+            failures[name] = str(exc)
+            log(f"[run_notebooks] {name}: FAILED: {exc}")
+    timings["total"] = round(time.perf_counter() - t0, 3)
+    (rd / "notebook_timings.json").write_text(json.dumps(timings, indent=2) + "\n")
+    return timings, failures
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Command-line entry point; returns the exit status."""
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    sel = ap.add_mutually_exclusive_group(required=True)
+    sel.add_argument("--all", action="store_true", help="run every registered notebook")
+    sel.add_argument("--only", nargs="+", metavar="NAME", help="run only these notebooks")
+    sel.add_argument("--list", action="store_true", help="list the registered notebooks")
+    ap.add_argument("--small", action="store_true",
+                    help="small (test) parameters instead of the paper's")
+    ap.add_argument("--results-dir", type=Path, default=None,
+                    help=f"output folder (default {DEFAULT_RESULTS_DIR}; required with --small)")
+    args = ap.parse_args(argv)
+
+    if args.list:
+        for e in REGISTRY:
+            print(f"{e['name']}: figures={e.get('figures', [])} tables={e.get('tables', [])}")
+        return 0
+    if args.small and args.results_dir is None:
+        ap.error("--small needs --results-dir (small runs must not overwrite results/)")
+    names = registry_names() if args.all else list(args.only)
+    unknown = [n for n in names if n not in registry_names()]
+    if unknown:
+        ap.error(f"unknown notebook(s) {unknown}; registered: {registry_names()}")
+    rd = args.results_dir if args.results_dir is not None else DEFAULT_RESULTS_DIR
+    timings, failures = run_all(names, rd, small=args.small)
+    print(f"[run_notebooks] {len(names) - len(failures)}/{len(names)} notebook(s) ok in "
+          f"{timings['total']:.1f} s; timings in {Path(rd).resolve() / 'notebook_timings.json'}")
+    if failures:
+        print(f"[run_notebooks] FAILED: {', '.join(failures)}", file=sys.stderr)
+        for name, msg in failures.items():
+            print(f"--- {name}\n{msg}", file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
