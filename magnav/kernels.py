@@ -75,7 +75,7 @@ __all__ = ["log_predictive", "log_predictive_dense", "log_predictive_kdtree",
 DENSE_MAX_N = 3000
 ENTROPY_METHODS = ("exact", "dense", "kdtree", "auto")
 _TINY = 1e-280  # a truncated/dense row sum below this is recomputed with log-sum-exp
-_BLOCK_ELEMS = 1 << 21  # rows per block in the dense kernel: ~16 MB of float64 per block
+_BLOCK_ELEMS = 1 << 15  # elements per block of the dense kernel (256 kB: stays in cache)
 
 
 def _scaled(x_new: NDArray, x_old: NDArray, v: float, omega: float, motion: MotionModel):
@@ -139,12 +139,15 @@ def log_predictive_dense(x_new: ArrayLike, x_old: ArrayLike, log_w_prev: ArrayLi
     wt = np.exp(lw - lmax)
     bt = np.ascontiguousarray(b.T)
     s = np.empty(n)
-    step = max(1, _BLOCK_ELEMS // max(m, 1))
+    step = min(n, max(1, _BLOCK_ELEMS // max(m, 1)))
+    buf = np.empty((step, m))
     for r0 in range(0, n, step):
-        e = y[r0:r0 + step] @ bt  # -0.5 d^2
+        r1 = min(n, r0 + step)
+        e = buf[:r1 - r0]
+        np.matmul(y[r0:r1], bt, out=e)  # -0.5 d^2
         np.minimum(e, 0.0, out=e)
         np.exp(e, out=e)
-        s[r0:r0 + step] = e @ wt
+        np.matmul(e, wt, out=s[r0:r1])
     with np.errstate(divide="ignore"):
         out = np.log(s) + lmax
     bad = np.flatnonzero(~(s > _TINY))
