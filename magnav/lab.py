@@ -72,7 +72,8 @@ from magnav.simulate import PAPER_DEFAULTS
 from magnav.tolles_lawson import TollesLawson
 
 __all__ = ["LAB_EXTENT", "LAB_START", "LAB_GOAL", "LAB_WH", "CALIBRATION_TERMS",
-           "EPISODE_COLUMNS", "OwnshipModel", "HeadingFit", "fit_heading_model",
+           "EPISODE_COLUMNS", "LAB_PLANNER_DEFAULTS", "OwnshipModel", "HeadingFit",
+           "fit_heading_model",
            "heading_features", "lab_field", "sensor_readings", "fit_path_to_extent",
            "drive_path", "emulate_calibration_run", "calibrate_tl", "run_lab_episode",
            "LabExperiment", "run_lab_experiment", "wh_label"]
@@ -86,6 +87,13 @@ LAB_START = (-1.5, -1.0, math.pi / 2)
 LAB_GOAL = (2.5, 1.0)
 #: The paper's lab entropy weights (Fig. 8 a-d).
 LAB_WH = (0.0, 0.5, 1.0, 5.0)
+#: Planner parameters of the emulated lab runs that differ from
+#: :data:`magnav.simulate.PAPER_DEFAULTS` (inferred). With the paper's w_d = 1/500 per mm every
+#: run with w_h >= 0.5 drives off the lab map: the lab field has large gradients everywhere, so
+#: the EER term never vanishes and the one-step distance differences between actions (about
+#: 2 mm) weigh nothing. w_d = 0.1 per mm gives the behaviour the paper describes for its lab
+#: runs (w_h = 0 turns straight to the goal, larger w_h detour via the peak and arrive).
+LAB_PLANNER_DEFAULTS: dict[str, Any] = {"w_d": 0.1}
 #: TL term set for a ground robot (well conditioned with a varying speed; NOTES.md item 5).
 CALIBRATION_TERMS = ("permanent", "induced5", "bias", "velocity")
 
@@ -458,7 +466,8 @@ def run_lab_episode(field: GridMap, tl: TollesLawson, *, w_h: float, seed: int,
     """One emulated closed-loop lab run: planner, robot, magnetometers, TL, particle filter.
 
     As :func:`magnav.simulate.run_episode` (same parameters, defaults
-    :data:`magnav.simulate.PAPER_DEFAULTS`, same stopping rules), except that the reading given
+    :data:`magnav.simulate.PAPER_DEFAULTS` updated with :data:`LAB_PLANNER_DEFAULTS`, same
+    stopping rules), except that the reading given
     to the filter is the TL-compensated scalar magnetometer ``bt_comp = bt - A c`` of the
     emulated sensors (:func:`sensor_readings`), with ``tl`` fitted by :func:`calibrate_tl`.
 
@@ -473,7 +482,7 @@ def run_lab_episode(field: GridMap, tl: TollesLawson, *, w_h: float, seed: int,
     unknown = set(params) - set(PAPER_DEFAULTS)
     if unknown:
         raise TypeError(f"unknown parameter(s) {sorted(unknown)}; known: {sorted(PAPER_DEFAULTS)}")
-    cfg = {**PAPER_DEFAULTS, **params}
+    cfg = {**PAPER_DEFAULTS, **LAB_PLANNER_DEFAULTS, **params}
     model = OwnshipModel() if model is None else model
     start_a = np.asarray(start, dtype=float)
     goal_a = np.asarray(goal, dtype=float)
