@@ -26,6 +26,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from magnav.angles import circular_mean, wrap_angle
 from magnav.entropy import boers_entropy_log, logsumexp
+from magnav.kernels import ENTROPY_METHODS, boers_entropy_fast
 from magnav.models import MeasurementModel, MotionModel
 from magnav.resampling import METHODS, effective_sample_size, resample
 
@@ -94,6 +95,14 @@ class ParticleFilter:
         Source of every random draw of the filter (propagation noise and resampling).
     compute_entropy : bool
         Compute the Boers entropy at every update (O(N^2)).
+    entropy_method : {"exact", "dense", "sweep", "kdtree", "auto"}
+        How the Boers entropy is computed: "exact" (default) builds the N x N log-transition
+        matrix; the others are the fast kernels of :mod:`magnav.kernels` ("dense" is exact to
+        rounding, "sweep"/"kdtree" truncate the kernel at ``entropy_cutoff`` noise standard
+        deviations with a bounded error, "auto" picks dense up to
+        :data:`magnav.kernels.DENSE_MAX_N` particles and sweep above).
+    entropy_cutoff : float
+        Truncation radius [noise standard deviations] of "sweep" and "kdtree".
     on_degenerate : {"raise", "skip"}
         What to do when every particle has zero likelihood: raise
         :class:`FilterDegeneracyError`, or skip the measurement (the weights stay as they were,
@@ -103,7 +112,8 @@ class ParticleFilter:
     def __init__(self, field, *, n_particles: int = 250, motion: MotionModel | None = None,
                  measurement: MeasurementModel | None = None, resample_threshold: float = 0.5,
                  resampling: str = "systematic", rng: np.random.Generator,
-                 compute_entropy: bool = True, on_degenerate: str = "raise") -> None:
+                 compute_entropy: bool = True, on_degenerate: str = "raise",
+                 entropy_method: str = "exact", entropy_cutoff: float = 7.0) -> None:
         if not isinstance(rng, np.random.Generator):
             raise TypeError("rng must be a numpy.random.Generator (np.random.default_rng(seed))")
         if int(n_particles) != n_particles or n_particles < 2:
@@ -112,6 +122,9 @@ class ParticleFilter:
             raise ValueError(f"unknown resampling {resampling!r}; choose from {sorted(METHODS)}")
         if not 0.0 <= resample_threshold <= 1.0:
             raise ValueError(f"resample_threshold must be in [0, 1]; got {resample_threshold}")
+        if entropy_method not in ENTROPY_METHODS:
+            raise ValueError(f"entropy_method must be one of {ENTROPY_METHODS}; "
+                             f"got {entropy_method!r}")
         if on_degenerate not in ("raise", "skip"):
             raise ValueError(f"on_degenerate must be 'raise' or 'skip'; got {on_degenerate!r}")
         self.field = field
@@ -123,6 +136,8 @@ class ParticleFilter:
         self.rng = rng
         self.compute_entropy = compute_entropy
         self.on_degenerate = on_degenerate
+        self.entropy_method = entropy_method
+        self.entropy_cutoff = float(entropy_cutoff)
         self.particles: NDArray | None = None
         self.log_weights: NDArray | None = None
         self._prev: tuple[NDArray, NDArray, float, float] | None = None
@@ -200,6 +215,11 @@ class ParticleFilter:
         if self._prev is None:
             return float("nan")
         x_old, lw_old, v, omega = self._prev
+        if self.entropy_method != "exact":
+            return boers_entropy_fast(self.particles, x_old, lw_old, log_likelihood,
+                                      motion=self.motion, v=v, omega=omega,
+                                      method=self.entropy_method,
+                                      cutoff_sigma=self.entropy_cutoff)
         lt = self.motion.log_transition(self.particles, x_old, v, omega)
         return float(boers_entropy_log(lw_old, lt, log_likelihood))
 

@@ -66,16 +66,51 @@ from scipy.spatial import cKDTree
 from magnav.entropy import logsumexp
 from magnav.models import MotionModel
 
-__all__ = ["log_predictive", "log_predictive_dense", "log_predictive_kdtree",
-           "log_predictive_exact", "boers_from_log_predictive", "boers_entropy_fast",
-           "boers_entropy_dense", "boers_entropy_kdtree", "boers_entropy_exact", "DENSE_MAX_N",
-           "ENTROPY_METHODS"]
+__all__ = ["map_values_clamped", "log_predictive", "log_predictive_dense", "log_predictive_kdtree",
+           "log_predictive_exact", "log_predictive_sweep", "boers_from_log_predictive",
+           "boers_entropy_fast", "boers_entropy_dense", "boers_entropy_kdtree",
+           "boers_entropy_sweep", "boers_entropy_exact", "DENSE_MAX_N", "ENTROPY_METHODS"]
 
 #: ``method="auto"`` uses the exact dense kernel up to this N, the kd-tree above.
-DENSE_MAX_N = 3000
-ENTROPY_METHODS = ("exact", "dense", "kdtree", "auto")
+DENSE_MAX_N = 500
+ENTROPY_METHODS = ("exact", "dense", "sweep", "kdtree", "auto")
 _TINY = 1e-280  # a truncated/dense row sum below this is recomputed with log-sum-exp
 _BLOCK_ELEMS = 1 << 15  # elements per block of the dense kernel (256 kB: stays in cache)
+
+
+def map_values_clamped(field, px: NDArray, py: NDArray) -> tuple[NDArray, NDArray]:
+    """:func:`magnav.models.evaluate_clamped` with fewer numpy calls for a bilinear GridMap.
+
+    Same values up to rounding (GridMap's snapping of points within 1e-12 cells of a node is
+    skipped, a change of at most 1e-12 of a cell's difference); any other field goes through
+    :func:`~magnav.models.evaluate_clamped`.
+    """
+    from magnav.maps import GridMap
+    from magnav.models import evaluate_clamped
+
+    if type(field) is not GridMap or field.method != "linear":
+        return evaluate_clamped(field, px, py)
+    x0, x1, y0, y1 = field.extent
+    cx = np.clip(px, x0, x1)
+    cy = np.clip(py, y0, y1)
+    inside = (cx == px) & (cy == py)
+    nx, ny = field.shape[1], field.shape[0]
+    tx = (cx - x0) * (1.0 / field.dx)
+    ty = (cy - y0) * (1.0 / field.dy)
+    i = np.minimum(tx.astype(np.intp), nx - 2)
+    j = np.minimum(ty.astype(np.intp), ny - 2)
+    fx = tx - i
+    fy = ty - j
+    k = j * nx + i
+    v = field._vflat
+    a = v[k]
+    a += fx * (v[k + 1] - a)
+    b = v[k + nx]
+    b += fx * (v[k + nx + 1] - b)
+    a += fy * (b - a)
+    if np.isnan(a).any():
+        raise ValueError("NaN particle coordinate: the particle set is corrupt")
+    return a, inside
 
 
 def _scaled(x_new: NDArray, x_old: NDArray, v: float, omega: float, motion: MotionModel):
@@ -99,45 +134,51 @@ def log_predictive_exact(x_new: ArrayLike, x_old: ArrayLike, log_w_prev: ArrayLi
     return logsumexp(lt + np.asarray(log_w_prev, float)[None, :], axis=-1)
 
 
-def log_predictive_dense(x_new: ArrayLike, x_old: ArrayLike, log_w_prev: ArrayLike, *,
-                         motion: MotionModel, v: float, omega: float) -> NDArray:
-    r"""Exact :math:`\ell_i` (shape (N,), nats) with one matrix product per block of rows.
+def _prepare(x_new: NDArray, x_old: NDArray, lw: NDArray, motion: MotionModel, v: float,
+             omega: float):
+    """Augmented, centred, noise-scaled coordinates for the product form of -d^2/2.
 
-    See the module docstring. Heading: if every heading (particles and predicted means) lies
-    in an arc shorter than pi after rotating by their circular mean, no difference needs
-    wrapping and the product form is exact; otherwise the wrapped differences are formed
-    explicitly (slower, same result).
+    Returns ``(Y (N, 5), Bt (5, M), wt (M,), lmax)`` with ``Y[i] @ Bt[:, j] = -d_ij^2 / 2`` and
+    ``wt = exp(lw - lmax)``, or ``None`` when the headings do not fit in an arc shorter than pi
+    (then some differences need wrapping and the product form does not apply).
     """
-    x_new = np.asarray(x_new, dtype=float)
-    x_old = np.asarray(x_old, dtype=float)
-    lw = np.asarray(log_w_prev, dtype=float)
     std = motion.std
     mu = motion.mean(x_old, v, omega)
-    th_all = np.concatenate([x_new[:, 2], mu[:, 2]])
-    c = math.atan2(np.sin(th_all).sum(), np.cos(th_all).sum())
-    th_new = np.remainder(x_new[:, 2] - c + np.pi, 2 * np.pi) - np.pi
-    th_mu = np.remainder(mu[:, 2] - c + np.pi, 2 * np.pi) - np.pi
+    th_new, th_mu = x_new[:, 2], mu[:, 2]
     if max(th_new.max(), th_mu.max()) - min(th_new.min(), th_mu.min()) >= np.pi:
-        return log_predictive_exact(x_new, x_old, lw, motion=motion, v=v, omega=omega)
+        # rotate by the circular mean so that a cloud near +-pi becomes contiguous
+        th_all = np.concatenate([th_new, th_mu])
+        c = math.atan2(np.sin(th_all).sum(), np.cos(th_all).sum())
+        th_new = np.remainder(th_new - c + np.pi, 2 * np.pi) - np.pi
+        th_mu = np.remainder(th_mu - c + np.pi, 2 * np.pi) - np.pi
+        if max(th_new.max(), th_mu.max()) - min(th_new.min(), th_mu.min()) >= np.pi:
+            return None
     n, m = x_new.shape[0], x_old.shape[0]
-    # centred noise-scaled coordinates
     ctr = mu[:, :2].mean(axis=0)
     y = np.empty((n, 5))
     y[:, 0] = (x_new[:, 0] - ctr[0]) / std[0]
     y[:, 1] = (x_new[:, 1] - ctr[1]) / std[1]
     y[:, 2] = th_new / std[2]
-    yy = np.einsum("ij,ij->i", y[:, :3], y[:, :3])
-    y[:, 3] = -0.5 * yy
+    y[:, 3] = -0.5 * np.einsum("ij,ij->i", y[:, :3], y[:, :3])
     y[:, 4] = 1.0
-    b = np.empty((m, 5))
-    b[:, 0] = (mu[:, 0] - ctr[0]) / std[0]
-    b[:, 1] = (mu[:, 1] - ctr[1]) / std[1]
-    b[:, 2] = th_mu / std[2]
-    b[:, 3] = 1.0
-    b[:, 4] = -0.5 * np.einsum("ij,ij->i", b[:, :3], b[:, :3])
-    lmax = lw.max()
-    wt = np.exp(lw - lmax)
-    bt = np.ascontiguousarray(b.T)
+    bt = np.empty((5, m))
+    bt[0] = (mu[:, 0] - ctr[0]) / std[0]
+    bt[1] = (mu[:, 1] - ctr[1]) / std[1]
+    bt[2] = th_mu / std[2]
+    bt[3] = 1.0
+    bt[4] = -0.5 * np.einsum("ji,ji->i", bt[:3], bt[:3])
+    lmax = float(lw.max())
+    return y, bt, np.exp(lw - lmax), lmax
+
+
+def _dense_sums(y: NDArray, bt: NDArray, wt: NDArray) -> NDArray:
+    r""":math:`s_i = \sum_j \tilde w_j e^{-d_{ij}^2/2}` in cache-sized blocks of rows.
+
+    The exponent is clipped at -700 before ``exp``: an underflowing ``exp`` takes numpy's
+    slow path (10-100x slower); the clipped terms add at most ``M e^{-700}`` to a sum that is
+    either recomputed (below :data:`_TINY`) or larger than 1e-280 (relative change < 1e-20).
+    """
+    n, m = y.shape[0], bt.shape[1]
     s = np.empty(n)
     step = min(n, max(1, _BLOCK_ELEMS // max(m, 1)))
     buf = np.empty((step, m))
@@ -145,20 +186,118 @@ def log_predictive_dense(x_new: ArrayLike, x_old: ArrayLike, log_w_prev: ArrayLi
         r1 = min(n, r0 + step)
         e = buf[:r1 - r0]
         np.matmul(y[r0:r1], bt, out=e)  # -0.5 d^2
-        np.minimum(e, 0.0, out=e)
+        np.maximum(e, -700.0, out=e)
         np.exp(e, out=e)
         np.matmul(e, wt, out=s[r0:r1])
+    return s
+
+
+def _finish(s: NDArray, lmax: float, x_new, x_old, lw, motion, v, omega, prep=None):
+    """log of the sums; rows whose sum is below :data:`_TINY` recomputed with log-sum-exp."""
     with np.errstate(divide="ignore"):
         out = np.log(s) + lmax
     bad = np.flatnonzero(~(s > _TINY))
     if bad.size:
         out[bad] = _row_exact(x_new, x_old, lw, bad, motion, v, omega)
+    return out, bad
+
+
+def log_predictive_dense(x_new: ArrayLike, x_old: ArrayLike, log_w_prev: ArrayLike, *,
+                         motion: MotionModel, v: float, omega: float) -> NDArray:
+    r"""Exact :math:`\ell_i` (shape (N,), nats) with one matrix product per block of rows.
+
+    See the module docstring. Heading: if every heading (particles and predicted means) lies
+    in an arc shorter than pi after rotating by their circular mean, no difference needs
+    wrapping and the product form is exact; otherwise the reference
+    :func:`log_predictive_exact` is used (slower, same result).
+    """
+    x_new = np.asarray(x_new, dtype=float)
+    x_old = np.asarray(x_old, dtype=float)
+    lw = np.asarray(log_w_prev, dtype=float)
+    prep = _prepare(x_new, x_old, lw, motion, v, omega)
+    if prep is None:
+        return log_predictive_exact(x_new, x_old, lw, motion=motion, v=v, omega=omega)
+    y, bt, wt, lmax = prep
+    out, _ = _finish(_dense_sums(y, bt, wt), lmax, x_new, x_old, lw, motion, v, omega)
     return out + motion.log_norm
+
+
+def log_predictive_sweep(x_new: ArrayLike, x_old: ArrayLike, log_w_prev: ArrayLike, *,
+                         motion: MotionModel, v: float, omega: float,
+                         cutoff_sigma: float = 7.0, row_tol: float = 1e-3, block: int = 64
+                         ) -> tuple[NDArray, NDArray, dict]:
+    r""":math:`\ell_i` over a window of +-r sigma along the widest noise-scaled axis.
+
+    Sorts the predicted means and the particles along the axis (x, y or heading) on which the
+    cloud is widest in noise-scaled units; each block of ``block`` consecutive particles is
+    summed densely (product form of :func:`log_predictive_dense`) over the contiguous range of
+    means within r of the block along that axis. Every omitted term has a separation above r
+    on that axis, hence :math:`d_{ij} > r`, so the kd-tree bound of the module docstring
+    holds with :math:`W_i` the weight of the block's window. Rows whose bound exceeds
+    ``row_tol`` are summed over every mean (exact). Never slower than the dense kernel by
+    more than the sorting; returns ``(log_pred, delta, info)`` like
+    :func:`log_predictive_kdtree`.
+    """
+    x_new = np.asarray(x_new, dtype=float)
+    x_old = np.asarray(x_old, dtype=float)
+    lw = np.asarray(log_w_prev, dtype=float)
+    r = float(cutoff_sigma)
+    if not r > 0:
+        raise ValueError(f"cutoff_sigma must be positive; got {cutoff_sigma}")
+    prep = _prepare(x_new, x_old, lw, motion, v, omega)
+    if prep is None:
+        return log_predictive_kdtree(x_new, x_old, lw, motion=motion, v=v, omega=omega,
+                                     cutoff_sigma=r, row_tol=row_tol)
+    y, bt, wt, lmax = prep
+    n = y.shape[0]
+    ax = int(np.argmax(np.ptp(bt[:3], axis=1)))
+    om = np.argsort(bt[ax], kind="stable")
+    bts = bt[:, om]
+    wts = wt[om]
+    keys = bts[ax]
+    oq = np.argsort(y[:, ax], kind="stable")
+    ys = y[oq]
+    cw = np.concatenate([[0.0], np.cumsum(wts)])
+    starts = np.arange(0, n, block)
+    ends = np.minimum(starts + block, n)
+    lo = np.searchsorted(keys, ys[starts, ax] - r, side="left")
+    hi = np.searchsorted(keys, ys[ends - 1, ax] + r, side="right")
+    buf = np.empty(int(block * max(1, (hi - lo).max())))
+    s_sorted = np.zeros(n)
+    w_out = np.empty(n)
+    total = cw[-1]
+    pairs = 0
+    for b0, b1, j0, j1 in zip(starts.tolist(), ends.tolist(), lo.tolist(), hi.tolist(),
+                              strict=True):
+        w_out[b0:b1] = total - (cw[j1] - cw[j0])
+        if j1 <= j0:
+            continue
+        e = buf[:(b1 - b0) * (j1 - j0)].reshape(b1 - b0, j1 - j0)
+        np.matmul(ys[b0:b1], bts[:, j0:j1], out=e)
+        np.maximum(e, -700.0, out=e)
+        np.exp(e, out=e)
+        np.matmul(e, wts[j0:j1], out=s_sorted[b0:b1])
+        pairs += (b1 - b0) * (j1 - j0)
+    s = np.empty(n)
+    s[oq] = s_sorted
+    wo = np.empty(n)
+    wo[oq] = np.maximum(w_out, 0.0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        delta = np.log1p(math.exp(-0.5 * r * r) * wo / s)
+    redo = np.flatnonzero((s > _TINY) & ~(delta <= row_tol))
+    if redo.size:
+        s[redo] = _dense_sums(y[redo], bt, wt)
+        delta[redo] = 0.0
+    out, bad = _finish(s, lmax, x_new, x_old, lw, motion, v, omega)
+    delta[bad] = 0.0
+    info = {"pairs": int(pairs), "exact_rows": int(redo.size + bad.size), "cutoff": r,
+            "axis": "xyt"[ax]}
+    return out + motion.log_norm, delta, info
 
 
 def log_predictive_kdtree(x_new: ArrayLike, x_old: ArrayLike, log_w_prev: ArrayLike, *,
                           motion: MotionModel, v: float, omega: float,
-                          cutoff_sigma: float = 6.0, row_tol: float = 1e-3
+                          cutoff_sigma: float = 7.0, row_tol: float = 1e-3
                           ) -> tuple[NDArray, NDArray, dict]:
     r""":math:`\ell_i` summed over neighbours within ``cutoff_sigma`` (noise-scaled distance).
 
@@ -209,7 +348,12 @@ def log_predictive_kdtree(x_new: ArrayLike, x_old: ArrayLike, log_w_prev: ArrayL
         out = np.log(s) + lmax
     bad = np.flatnonzero(~(s > _TINY) | ~(delta <= row_tol))
     if bad.size:
-        out[bad] = _row_exact(x_new, x_old, lw, bad, motion, v, omega)
+        prep = _prepare(x_new, x_old, lw, motion, v, omega)
+        if prep is not None and prep[3] == lmax:
+            sb = _dense_sums(prep[0][bad], prep[1], prep[2])
+            out[bad], _ = _finish(sb, lmax, x_new[bad], x_old, lw, motion, v, omega)
+        else:
+            out[bad] = _row_exact(x_new, x_old, lw, bad, motion, v, omega)
         delta[bad] = 0.0
     info = {"pairs": int(d.size), "exact_rows": int(bad.size), "cutoff": r}
     return out + motion.log_norm, delta, info
@@ -217,19 +361,22 @@ def log_predictive_kdtree(x_new: ArrayLike, x_old: ArrayLike, log_w_prev: ArrayL
 
 def log_predictive(x_new: ArrayLike, x_old: ArrayLike, log_w_prev: ArrayLike, *,
                    motion: MotionModel, v: float, omega: float, method: str = "auto",
-                   cutoff_sigma: float = 6.0) -> NDArray:
-    """:math:`\\ell_i` by ``method`` in :data:`ENTROPY_METHODS` ("auto": dense up to
-    :data:`DENSE_MAX_N`, kd-tree above)."""
+                   cutoff_sigma: float = 7.0) -> NDArray:
+    """:math:`\\ell_i` by ``method`` in :data:`ENTROPY_METHODS` ("auto": the exact dense
+    kernel up to :data:`DENSE_MAX_N` particles, the sorted-window kernel above)."""
     if method not in ENTROPY_METHODS:
         raise ValueError(f"method must be one of {ENTROPY_METHODS}; got {method!r}")
     n = np.shape(x_new)[0]
     if method == "auto":
-        method = "dense" if n <= DENSE_MAX_N else "kdtree"
+        method = "dense" if n <= DENSE_MAX_N else "sweep"
     kw = {"motion": motion, "v": v, "omega": omega}
     if method == "exact":
         return log_predictive_exact(x_new, x_old, log_w_prev, **kw)
     if method == "dense":
         return log_predictive_dense(x_new, x_old, log_w_prev, **kw)
+    if method == "sweep":
+        return log_predictive_sweep(x_new, x_old, log_w_prev, cutoff_sigma=cutoff_sigma,
+                                    **kw)[0]
     return log_predictive_kdtree(x_new, x_old, log_w_prev, cutoff_sigma=cutoff_sigma, **kw)[0]
 
 
@@ -277,7 +424,7 @@ def boers_entropy_dense(x_new, x_old, log_w_prev, log_likelihood=None, *, motion
 
 
 def boers_entropy_kdtree(x_new, x_old, log_w_prev, log_likelihood=None, *, motion: MotionModel,
-                         v: float, omega: float, cutoff_sigma: float = 6.0,
+                         v: float, omega: float, cutoff_sigma: float = 7.0,
                          row_tol: float = 1e-3, return_bound: bool = False):
     r"""Boers entropy [nats] summing the transition kernel over neighbours within r sigma.
 
@@ -305,10 +452,27 @@ def boers_entropy_kdtree(x_new, x_old, log_w_prev, log_likelihood=None, *, motio
         :math:`0 \le H^{trunc} - H^{exact} \le \sum_i \omega_i\delta_i` (module docstring) and
         the info dict of :func:`log_predictive_kdtree`.
     """
+    return _truncated_entropy(log_predictive_kdtree, x_new, x_old, log_w_prev, log_likelihood,
+                              motion=motion, v=v, omega=omega, cutoff_sigma=cutoff_sigma,
+                              row_tol=row_tol, return_bound=return_bound)
+
+
+def boers_entropy_sweep(x_new, x_old, log_w_prev, log_likelihood=None, *, motion: MotionModel,
+                        v: float, omega: float, cutoff_sigma: float = 7.0,
+                        row_tol: float = 1e-3, return_bound: bool = False):
+    """As :func:`boers_entropy_kdtree` with the sorted-window kernel
+    :func:`log_predictive_sweep` (same truncation bound)."""
+    return _truncated_entropy(log_predictive_sweep, x_new, x_old, log_w_prev, log_likelihood,
+                              motion=motion, v=v, omega=omega, cutoff_sigma=cutoff_sigma,
+                              row_tol=row_tol, return_bound=return_bound)
+
+
+def _truncated_entropy(kernel, x_new, x_old, log_w_prev, log_likelihood, *, motion, v, omega,
+                       cutoff_sigma, row_tol, return_bound):
     lw = np.asarray(log_w_prev, dtype=float)
     ll = None if log_likelihood is None else np.asarray(log_likelihood, dtype=float)
-    lp, delta, info = log_predictive_kdtree(x_new, x_old, lw, motion=motion, v=v, omega=omega,
-                                            cutoff_sigma=cutoff_sigma, row_tol=row_tol)
+    lp, delta, info = kernel(x_new, x_old, lw, motion=motion, v=v, omega=omega,
+                             cutoff_sigma=cutoff_sigma, row_tol=row_tol)
     h = boers_from_log_predictive(lp, lw, ll)
     if not return_bound:
         return h
@@ -319,7 +483,7 @@ def boers_entropy_kdtree(x_new, x_old, log_w_prev, log_likelihood=None, *, motio
 
 def boers_entropy_fast(x_new, x_old, log_w_prev, log_likelihood=None, *, motion: MotionModel,
                        v: float, omega: float, method: str = "auto",
-                       cutoff_sigma: float = 6.0) -> float:
+                       cutoff_sigma: float = 7.0) -> float:
     """Boers entropy [nats] by ``method`` ("exact", "dense", "kdtree" or "auto")."""
     lp = log_predictive(x_new, x_old, log_w_prev, motion=motion, v=v, omega=omega,
                         method=method, cutoff_sigma=cutoff_sigma)

@@ -63,12 +63,9 @@ from numpy.typing import ArrayLike, NDArray
 
 from magnav.datasets import LAB_HEADINGS_DEG, lab_map, lab_path, lab_survey
 from magnav.entropy import LN2, gaussian_entropy
-from magnav.filter import ParticleFilter
 from magnav.logs import REQUIRED_COLUMNS, write_log
 from magnav.maps import GridMap
-from magnav.models import MeasurementModel, MotionModel
-from magnav.planner import EERPlanner
-from magnav.simulate import PAPER_DEFAULTS
+from magnav.simulate import PAPER_DEFAULTS, build_filter_and_planner
 from magnav.tolles_lawson import TollesLawson
 
 __all__ = ["LAB_EXTENT", "LAB_START", "LAB_GOAL", "LAB_WH", "CALIBRATION_TERMS",
@@ -495,21 +492,11 @@ def run_lab_episode(field: GridMap, tl: TollesLawson, *, w_h: float, seed: int,
         max_steps = _default_max_steps(start_a, goal_a, cfg["v"], cfg["dt"])
     use_v = "velocity" in tl.terms
 
-    motion = MotionModel(dt=cfg["dt"], noise_std=tuple(cfg["motion_std"]))
-    meas = MeasurementModel(sigma=cfg["sigma"])
     ss = np.random.SeedSequence(seed)
     rng_truth, rng_sensor, rng_filter, rng_plan = (np.random.default_rng(s) for s in ss.spawn(4))
-    pf = ParticleFilter(field, n_particles=cfg["n_particles"], motion=motion, measurement=meas,
-                        resample_threshold=cfg["resample_threshold"],
-                        resampling=cfg["resampling"], rng=rng_filter, on_degenerate="skip")
+    pf, planner = build_filter_and_planner(field, cfg, rng_filter)
+    motion = pf.motion
     pf.initialize_gaussian(start_a if init_mean is None else init_mean, cfg["init_std"])
-    planner = EERPlanner(field, v=cfg["v"], omegas_deg=cfg["omegas_deg"],
-                         n_hypotheses=cfg["n_hypotheses"], horizon=cfg["horizon"],
-                         alpha=cfg["alpha"], w_d=cfg["w_d"], distance_unit=cfg["distance_unit"],
-                         update=cfg["eer_update"], weighting=cfg["eer_weighting"],
-                         reference=cfg["eer_reference"],
-                         hypothesis_noise=cfg["hypothesis_noise"], motion=motion,
-                         measurement=meas)
     truth = start_a.copy()
     rows: list[tuple] = []
     termination = "max_steps"

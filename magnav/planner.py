@@ -43,7 +43,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from magnav.angles import circular_mean, wrap_angle
 from magnav.entropy import LN2, logsumexp
-from magnav.models import MeasurementModel, MotionModel, evaluate_clamped
+from magnav.kernels import map_values_clamped
+from magnav.models import LOG_2PI, MeasurementModel, MotionModel, evaluate_clamped
 
 __all__ = ["EERPlanner", "PlanResult", "DISTANCE_UNITS", "systematic_indexes"]
 
@@ -61,7 +62,7 @@ def systematic_indexes(weights: ArrayLike, m: int, rng: np.random.Generator) -> 
 
 @dataclass(frozen=True)
 class PlanResult:
-    """The chosen action and the per-action table that explains it.
+    """The chosen action and the per-action numbers that explain it.
 
     Attributes
     ----------
@@ -69,20 +70,29 @@ class PlanResult:
         Index of the chosen action.
     v, omega : float
         Chosen linear [m/s] and angular [rad/s] velocity.
-    table : pandas.DataFrame
-        One row per action: ``omega`` [rad/s], ``omega_deg``, ``eer`` [bits], ``d`` [distance
-        unit], ``J`` and ``chosen``.
+    eer : float
+        EER of the chosen action [bits].
+    omegas, eers, d, cost : ndarray (n_actions,)
+        Every action's angular velocity [rad/s], EER [bits], distance d [distance unit] and
+        cost J.
     """
 
     index: int
     v: float
     omega: float
-    table: pd.DataFrame = dc_field(repr=False)
+    eer: float
+    omegas: NDArray = dc_field(repr=False)
+    eers: NDArray = dc_field(repr=False)
+    d: NDArray = dc_field(repr=False)
+    cost: NDArray = dc_field(repr=False)
 
     @property
-    def eer(self) -> float:
-        """EER of the chosen action [bits]."""
-        return float(self.table["eer"].iloc[self.index])
+    def table(self) -> pd.DataFrame:
+        """One row per action: ``omega`` [rad/s], ``omega_deg``, ``eer`` [bits], ``d``, ``J``,
+        ``chosen`` (built on access, so the 10 Hz loop pays nothing for it)."""
+        return pd.DataFrame({"omega": self.omegas, "omega_deg": np.rad2deg(self.omegas),
+                             "eer": self.eers, "d": self.d, "J": self.cost,
+                             "chosen": np.arange(self.cost.size) == self.index})
 
 
 class EERPlanner:
@@ -204,6 +214,12 @@ class EERPlanner:
                 z = self._hypothesis_readings(values, eta)
                 log_w = log_w + self._loglik(z, values, inside)
                 log_w = log_w - logsumexp(log_w, axis=-1, keepdims=True)
+        return self._eer_tail(x, x_prev, log_w, eta, filter_entropy)
+
+    def _eer_tail(self, x: NDArray, x_prev: NDArray, log_w: NDArray, eta: NDArray | None,
+                  filter_entropy: float | None) -> NDArray:
+        """EER [bits] (A,) from the horizon-end particles ``x`` and the step before, (A, M, 3)."""
+        n_a, m = self.omegas.size, self.m
         values, inside = evaluate_clamped(self.field, x[..., 0], x[..., 1])
         z = self._hypothesis_readings(values, eta)
         ll = self._loglik(z, values, inside)  # (A, h, i)
@@ -234,6 +250,129 @@ class EERPlanner:
             expected = np.sum(dens * h_post, axis=-1)
         return (h_ref - expected) / LN2
 
+    def expected_entropy_reduction_fast(self, particles: ArrayLike, weights: ArrayLike,
+                                        rng: np.random.Generator,
+                                        filter_entropy: float | None = None) -> NDArray:
+        """Same as :meth:`expected_entropy_reduction` (same random draws, same result to
+        about 1e-12) with about 40 numpy calls instead of 200.
+
+        The horizon is propagated in closed form over all steps at once: with the action held,
+        the unwrapped heading is :math:`\\theta_t = \\theta_0 + \\sum_{s<t}(\\omega\\Delta t +
+        \\epsilon_{\\theta,s})` and the position a cumulative sum of
+        :math:`V\\Delta t(\\cos\\theta_t, \\sin\\theta_t) + \\epsilon_t`. With the
+        default options (horizon-end update, noise-free hypotheses, every hypothesis
+        particle on the map) the likelihood and transition terms are fused: the predicted
+        means of the last step are ``x_H - noise_{H-1}``, and the log-likelihood of
+        hypothesis h peaks at particle h, so no log-sum-exp needs a maximum. Other options
+        take the reference tail (:meth:`_eer_tail`) on the same propagated particles.
+        """
+        p = np.asarray(particles, dtype=float)
+        w = np.asarray(weights, dtype=float)
+        if p.ndim != 2 or p.shape[1] != 3 or w.shape != (p.shape[0],):
+            raise ValueError(f"particles must be (N, 3) and weights (N,); got {p.shape}, {w.shape}")
+        if self.update != "horizon_end":
+            return self.expected_entropy_reduction(p, w, rng, filter_entropy)
+        m, hzn, dt = self.m, self.horizon, self.motion.dt
+        x0 = p[systematic_indexes(w, m, rng)]
+        noise = rng.standard_normal((hzn, m, 3)) * self.motion.std
+        eta = rng.standard_normal(m) if self.hypothesis_noise else None
+        # unwrapped headings theta_0 .. theta_H, shape (A, H + 1, M)
+        inc = (self.omegas * dt)[:, None, None] + noise[None, :, :, 2]
+        th = np.empty((self.omegas.size, hzn + 1, m))
+        th[:, 0] = x0[:, 2]
+        np.cumsum(inc, axis=1, out=th[:, 1:])
+        th[:, 1:] += x0[:, 2]
+        vdt = self.v * dt
+        dx = vdt * np.cos(th[:, :-1]) + noise[None, :, :, 0]
+        dy = vdt * np.sin(th[:, :-1]) + noise[None, :, :, 1]
+        px = x0[:, 0] + np.cumsum(dx, axis=1)  # positions x_1 .. x_H, (A, H, M)
+        py = x0[:, 1] + np.cumsum(dy, axis=1)
+        xh, yh = px[:, -1], py[:, -1]
+        values, inside = map_values_clamped(self.field, xh, yh)
+        if not (eta is None and inside.all()):
+            x = np.stack([xh, yh, wrap_angle(th[:, -1])], axis=-1)
+            prev_x = px[:, -2] if hzn > 1 else np.broadcast_to(x0[:, 0], xh.shape)
+            prev_y = py[:, -2] if hzn > 1 else np.broadcast_to(x0[:, 1], xh.shape)
+            x_prev = np.stack([prev_x, prev_y, wrap_angle(th[:, -2])], axis=-1)
+            log_w = np.full((self.omegas.size, m, m), -np.log(m))
+            return self._eer_tail(x, x_prev, log_w, eta, filter_entropy)
+        n_a = self.omegas.size
+        std = self.motion.std
+        # -d^2/2 between x_H^i and the last-step means mu_j = x_H^j - n_j (noise-scaled), as one
+        # batched product of augmented coordinates centred per action (rounding ~1e-16 |y|^2)
+        th_h = th[:, -1]
+        y = np.empty((n_a, m, 5))
+        y[..., 0] = xh / std[0]
+        y[..., 1] = yh / std[1]
+        y[..., 2] = th_h / std[2]
+        b = np.empty((n_a, 5, m))
+        b[:, :3] = np.swapaxes(y[..., :3], 1, 2) - (noise[-1] / std).T
+        ctr = b[:, :3].mean(axis=-1)  # (A, 3)
+        b[:, :3] -= ctr[:, :, None]
+        y[..., :3] -= ctr[:, None, :]
+        y[..., 3] = -0.5 * np.einsum("aik,aik->ai", y[..., :3], y[..., :3])
+        y[..., 4] = 1.0
+        b[:, 3] = 1.0
+        b[:, 4] = -0.5 * np.einsum("aki,aki->ai", b[:, :3], b[:, :3])
+        buf = np.matmul(y, b)  # (A, i, j) = -d_ij^2 / 2
+        if np.ptp(th_h, axis=-1).max() + np.abs(noise[-1, :, 2]).max() >= np.pi:
+            # headings straddle +-pi within an action: explicit wrapped differences
+            dth = th_h[:, :, None] - (th_h[:, None, :] - noise[-1, :, 2])
+            dth -= 2.0 * np.pi * np.rint(dth / (2.0 * np.pi))
+            dxy = y[..., :2][:, :, None, :] - np.swapaxes(b[:, :2], 1, 2)[:, None, :, :]
+            buf = -0.5 * (np.square(dxy).sum(axis=-1) + np.square(dth / std[2]))
+        np.maximum(buf, -700.0, out=buf)
+        np.exp(buf, out=buf)
+        # log_pred (A, i) = log sum_j p(x_i | x_j) / M; the j = i term keeps the sum > 0
+        log_pred = np.log(buf.sum(axis=-1)) + (self.motion.log_norm - np.log(m))
+        # hypothesis h reads z_h = m(x_h): ll[a, h, i] = c - (a_h - a_i)^2 / 2 with
+        # a = (value - mean) / sigma, maximal (= c) at i = h; e = exp(ll - c) by the same
+        # product trick, and the sums over i by one product with [1, a, a^2, log_pred]
+        av = values / self.measurement.sigma
+        av -= av.mean(axis=-1, keepdims=True)
+        ya = np.stack([av, -0.5 * av * av, np.ones_like(av)], axis=-1)  # (A, h, 3)
+        ba = np.stack([av, np.ones_like(av), -0.5 * av * av], axis=1)  # (A, 3, i)
+        np.matmul(ya, ba, out=buf)
+        np.minimum(buf, 0.0, out=buf)
+        np.maximum(buf, -700.0, out=buf)
+        np.exp(buf, out=buf)
+        g = np.matmul(buf, np.stack([np.ones_like(av), av, av * av, log_pred], axis=-1))
+        s = g[..., 0]  # >= 1
+        c = -np.log(self.measurement.sigma) - 0.5 * LOG_2PI
+        # h_post = log_ev - sum_i w_post (ll + log_pred), log_ev = c + log s - log M
+        wq = -0.5 * (av * av * s - 2.0 * av * g[..., 1] + g[..., 2]) / s
+        h_post = np.log(s) - np.log(m) - wq - g[..., 3] / s
+        if self.reference == "predicted":
+            h_ref = -np.mean(log_pred, axis=-1)
+        else:
+            if filter_entropy is None or not np.isfinite(filter_entropy):
+                raise ValueError("reference='filter' needs the filter's finite entropy")
+            h_ref = np.full(self.omegas.size, float(filter_entropy))
+        if self.weighting == "corrected":
+            expected = h_post.mean(axis=-1)
+        else:
+            expected = np.exp(c) * h_post.sum(axis=-1)  # p(z_h | x_h) = e^c for every h
+        return (h_ref - expected) / LN2
+
+    def plan(self, particles: ArrayLike, weights: ArrayLike, goal: ArrayLike, *, w_h: float,
+             rng: np.random.Generator, filter_entropy: float | None = None,
+             fast: bool = True) -> PlanResult:
+        """Choose :math:`\\arg\\min_j J(a_j)`; return it with the per-action numbers.
+
+        ``fast=True`` computes EER with :meth:`expected_entropy_reduction_fast`, ``False``
+        with the reference :meth:`expected_entropy_reduction`: the same random draws, EER
+        within about 1e-12 and the same choice (tested).
+        """
+        if not np.isfinite(w_h) or w_h < 0:
+            raise ValueError(f"w_h must be a non-negative number; got {w_h}")
+        eer_fn = self.expected_entropy_reduction_fast if fast else self.expected_entropy_reduction
+        eer = eer_fn(particles, weights, rng, filter_entropy)
+        d = self.expected_distance(particles, weights, goal)
+        cost = w_h * self.alpha ** eer + self.w_d * d
+        j = int(np.argmin(cost))
+        return PlanResult(index=j, v=self.v, omega=float(self.omegas[j]), eer=float(eer[j]),
+                          omegas=self.omegas, eers=eer, d=d, cost=cost)
+
     def _hypothesis_readings(self, values: NDArray, eta: NDArray | None) -> NDArray:
         return values if eta is None else values + self.measurement.sigma * eta
 
@@ -250,17 +389,3 @@ class EERPlanner:
         hy = xy[1] + step * np.sin(th + self.omegas * self.motion.dt)
         g = np.asarray(goal, dtype=float)
         return np.hypot(hx - g[0], hy - g[1]) * DISTANCE_UNITS[self.distance_unit]
-
-    def plan(self, particles: ArrayLike, weights: ArrayLike, goal: ArrayLike, *, w_h: float,
-             rng: np.random.Generator, filter_entropy: float | None = None) -> PlanResult:
-        """Choose :math:`\\arg\\min_j J(a_j)`; return it with the per-action table."""
-        if not np.isfinite(w_h) or w_h < 0:
-            raise ValueError(f"w_h must be a non-negative number; got {w_h}")
-        eer = self.expected_entropy_reduction(particles, weights, rng, filter_entropy)
-        d = self.expected_distance(particles, weights, goal)
-        cost = w_h * self.alpha ** eer + self.w_d * d
-        j = int(np.argmin(cost))
-        table = pd.DataFrame({"omega": self.omegas, "omega_deg": np.rad2deg(self.omegas),
-                              "eer": eer, "d": d, "J": cost,
-                              "chosen": np.arange(cost.size) == j})
-        return PlanResult(index=j, v=self.v, omega=float(self.omegas[j]), table=table)

@@ -33,7 +33,8 @@ from magnav.maps import PAPER_GOAL, PAPER_START
 from magnav.models import MeasurementModel, MotionModel
 from magnav.planner import PAPER_OMEGAS_DEG, EERPlanner
 
-__all__ = ["run_episode", "run_sweep", "summarize_episode", "PAPER_DEFAULTS", "COLUMNS"]
+__all__ = ["run_episode", "run_sweep", "summarize_episode", "build_filter_and_planner",
+           "PAPER_DEFAULTS", "COLUMNS"]
 
 #: Defaults of every keyword parameter of :func:`run_episode` (the paper's values; inferred ones
 #: from NOTES.md).
@@ -58,6 +59,7 @@ PAPER_DEFAULTS: dict = {
     "eer_reference": "predicted",
     "hypothesis_noise": False,
     "stop_on": "estimate",
+    "entropy_method": "auto",
 }
 
 #: Columns of the frame returned by :func:`run_episode`.
@@ -98,7 +100,8 @@ def run_episode(field, *, start=(*PAPER_START, 0.0), goal=PAPER_GOAL, w_h: float
         0.15 deg), ``sigma`` (150 nT), ``init_std`` (0.1 m, 0.1 m, 5 deg),
         ``resample_threshold`` (0.5), ``resampling``, ``goal_tolerance`` (0.15 m),
         ``eer_update``, ``eer_weighting``, ``eer_reference``, ``hypothesis_noise``,
-        ``stop_on`` ("estimate" or "truth").
+        ``stop_on`` ("estimate" or "truth"), ``entropy_method`` (the filter's Boers kernel,
+        "auto": exact dense product up to 500 particles, bounded truncation above).
 
     Returns
     -------
@@ -128,21 +131,11 @@ def run_episode(field, *, start=(*PAPER_START, 0.0), goal=PAPER_GOAL, w_h: float
     if max_steps is None:
         max_steps = _default_max_steps(start, goal, cfg["v"], cfg["dt"])
 
-    motion = MotionModel(dt=cfg["dt"], noise_std=tuple(cfg["motion_std"]))
-    sensor = MeasurementModel(sigma=cfg["sigma"])
     ss = np.random.SeedSequence(seed)
     rng_truth, rng_sensor, rng_filter, rng_plan = (np.random.default_rng(s) for s in ss.spawn(4))
-    pf = ParticleFilter(field, n_particles=cfg["n_particles"], motion=motion,
-                        measurement=sensor, resample_threshold=cfg["resample_threshold"],
-                        resampling=cfg["resampling"], rng=rng_filter, on_degenerate="skip")
+    pf, planner = build_filter_and_planner(field, cfg, rng_filter)
+    motion, sensor = pf.motion, pf.measurement
     pf.initialize_gaussian(start if init_mean is None else init_mean, cfg["init_std"])
-    planner = EERPlanner(field, v=cfg["v"], omegas_deg=cfg["omegas_deg"],
-                         n_hypotheses=cfg["n_hypotheses"], horizon=cfg["horizon"],
-                         alpha=cfg["alpha"], w_d=cfg["w_d"], distance_unit=cfg["distance_unit"],
-                         update=cfg["eer_update"], weighting=cfg["eer_weighting"],
-                         reference=cfg["eer_reference"],
-                         hypothesis_noise=cfg["hypothesis_noise"], motion=motion,
-                         measurement=sensor)
 
     truth = start.copy()
     rows: list[tuple] = []
@@ -189,6 +182,30 @@ def run_episode(field, *, start=(*PAPER_START, 0.0), goal=PAPER_GOAL, w_h: float
         "cycle_ms_max": float(np.max(cycle_s) * 1e3) if cycle_s else float("nan"),
     })
     return df
+
+
+def build_filter_and_planner(field, cfg: Mapping, rng_filter: np.random.Generator
+                             ) -> tuple[ParticleFilter, EERPlanner]:
+    """The particle filter and the planner of a closed-loop run, from a parameter mapping.
+
+    ``cfg`` holds every key of :data:`PAPER_DEFAULTS`; the filter draws from ``rng_filter``
+    and skips (rather than raises on) a measurement that every particle finds impossible,
+    recording it in ``update_skipped``.
+    """
+    motion = MotionModel(dt=cfg["dt"], noise_std=tuple(cfg["motion_std"]))
+    sensor = MeasurementModel(sigma=cfg["sigma"])
+    pf = ParticleFilter(field, n_particles=cfg["n_particles"], motion=motion,
+                        measurement=sensor, resample_threshold=cfg["resample_threshold"],
+                        resampling=cfg["resampling"], rng=rng_filter, on_degenerate="skip",
+                        entropy_method=cfg["entropy_method"])
+    planner = EERPlanner(field, v=cfg["v"], omegas_deg=cfg["omegas_deg"],
+                         n_hypotheses=cfg["n_hypotheses"], horizon=cfg["horizon"],
+                         alpha=cfg["alpha"], w_d=cfg["w_d"], distance_unit=cfg["distance_unit"],
+                         update=cfg["eer_update"], weighting=cfg["eer_weighting"],
+                         reference=cfg["eer_reference"],
+                         hypothesis_noise=cfg["hypothesis_noise"], motion=motion,
+                         measurement=sensor)
+    return pf, planner
 
 
 def _gauss_bits(cov: np.ndarray) -> float:

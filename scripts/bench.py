@@ -1,0 +1,370 @@
+"""`make bench`: time the fast kernels, the cycle, the naive reference and the peer libraries.
+
+Single-threaded (thread variables set before numpy is imported, checked with threadpoolctl);
+each figure is the median of many repetitions after a warm-up, and every comparison runs in
+this one process (the peers in a subprocess of the benchmark venv, on the same inputs).
+Writes ``results/bench/summary.json`` and ``results/figures/bench_scaling.png``; prints a table.
+
+Options: ``--quick`` (fewer repetitions), ``--no-peers`` (skip the peer venv),
+``--bench-venv PATH`` (default ``.venv-bench``; created with ``bench/requirements-peers.txt``
+and ``particles==0.4 --no-deps`` when missing).
+"""
+
+from __future__ import annotations
+
+import os
+
+for _v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ[_v] = "1"
+
+import argparse  # noqa: E402
+import json  # noqa: E402
+import math  # noqa: E402
+import platform  # noqa: E402
+import subprocess  # noqa: E402
+import sys  # noqa: E402
+import tempfile  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+import scipy  # noqa: E402
+import threadpoolctl  # noqa: E402
+
+from magnav import kernels  # noqa: E402
+from magnav._reference import fast_cycle, make_state, naive_cycle  # noqa: E402
+from magnav.filter import ParticleFilter  # noqa: E402
+from magnav.maps import gaussian_peak_map  # noqa: E402
+from magnav.models import MeasurementModel, MotionModel  # noqa: E402
+from magnav.planner import EERPlanner  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+TARGETS = {
+    "cycle_ms": ("<=", 1.0),
+    "naive_speedup": (">=", 20.0),
+    "pf_step_us": ("< each peer", None),
+    "entropy_ms.10000": ("<=", 20.0),
+    "plan_ms.1000": ("<=", 100.0),
+}
+
+
+def timeit(fn, reps: int, warmup: int = 3, setup=None) -> float:
+    """Median wall time [s] of ``fn()`` over ``reps`` calls after ``warmup`` calls."""
+    for _ in range(warmup):
+        if setup:
+            setup()
+        fn()
+    ts = []
+    for _ in range(reps):
+        if setup:
+            setup()
+        t0 = time.perf_counter()
+        fn()
+        ts.append(time.perf_counter() - t0)
+    return float(np.median(ts))
+
+
+def entropy_inputs(n: int, seed: int = 0):
+    """The filter's first cycle from the paper's initial belief, with N particles."""
+    motion, sensor, field = MotionModel(), MeasurementModel(), gaussian_peak_map()
+    rng = np.random.default_rng(seed)
+    x_old = np.array([0.5, 2.25, 0.0]) + rng.standard_normal((n, 3)) * (0.1, 0.1,
+                                                                         math.radians(5.0))
+    x_new = motion.sample(x_old, 0.2, math.radians(5.0), rng)
+    lw = np.full(n, -math.log(n))
+    ll = sensor.log_likelihood(25000.0 + 150.0 * rng.standard_normal(), field, x_new[:, 0],
+                               x_new[:, 1])
+    return x_new, x_old, lw, ll, {"motion": motion, "v": 0.2, "omega": math.radians(5.0)}
+
+
+def bench_entropy(quick: bool) -> dict:
+    out, detail = {}, {}
+    plan = {250: {"exact": 50, "dense": 200, "sweep": 200, "kdtree": 100},
+            1000: {"exact": 5, "dense": 30, "sweep": 50, "kdtree": 30},
+            10000: {"dense": 2, "sweep": 15, "kdtree": 3}}
+    for n, methods in plan.items():
+        x_new, x_old, lw, ll, kw = entropy_inputs(n)
+        row = {}
+        for meth, reps in methods.items():
+            reps = max(2, reps // 5) if quick else reps
+            args = (x_new, x_old, lw, ll)
+            row[meth] = timeit(lambda a=args, m=meth, k=kw: kernels.boers_entropy_fast(
+                *a, method=m, **k), reps, warmup=1) * 1e3
+        h_sweep, bound, info = kernels.boers_entropy_sweep(x_new, x_old, lw, ll, **kw,
+                                                            return_bound=True)
+        h_dense = kernels.boers_entropy_dense(x_new, x_old, lw, ll, **kw)
+        row["sweep_minus_dense_nats"] = h_sweep - h_dense
+        row["sweep_bound_nats"] = bound
+        row["sweep_pairs"] = info["pairs"]
+        auto = "dense" if n <= kernels.DENSE_MAX_N else "sweep"
+        out[str(n)] = row[auto]
+        detail[str(n)] = {"auto": auto, **row}
+    return {"entropy_ms": out, "entropy_detail": detail}
+
+
+def bench_plan(quick: bool) -> dict:
+    field = gaussian_peak_map()
+    rng = np.random.default_rng(1)
+    p = np.array([2.0, 1.8, 0.2]) + rng.standard_normal((250, 3)) * (0.05, 0.05, 0.03)
+    w = rng.random(250)
+    w /= w.sum()
+    goal = np.array([5.5, 2.25])
+    out, ref = {}, {}
+    for m, reps in ((30, 300), (100, 60), (1000, 5)):
+        reps = max(2, reps // 5) if quick else reps
+        pl = EERPlanner(field, n_hypotheses=m)
+        r = np.random.default_rng(2)
+        out[str(m)] = timeit(lambda pl=pl, r=r: pl.plan(p, w, goal, w_h=1.0, rng=r),
+                             reps, warmup=2) * 1e3
+        ref[str(m)] = timeit(lambda pl=pl, r=r: pl.plan(p, w, goal, w_h=1.0, rng=r),
+                             max(2, reps // 3), warmup=1) * 1e3
+    return {"plan_ms": out, "plan_ms_reference_plan": ref}
+
+
+def bench_cycle(quick: bool) -> dict:
+    field = gaussian_peak_map()
+    holder = {}
+
+    def setup():
+        if "st" not in holder or holder["k"] >= 40:
+            holder["st"] = make_state(field, naive=False, seed=len(holder))
+            holder["k"] = 0
+        holder["k"] += 1
+
+    cycle = timeit(lambda: fast_cycle(holder["st"]), 60 if quick else 400, warmup=10,
+                   setup=setup)
+    nst = {}
+
+    def nsetup():
+        if "st" not in nst or nst["k"] >= 3:
+            nst["st"] = make_state(field, naive=True, seed=7)
+            nst["k"] = 0
+        nst["k"] += 1
+
+    naive = timeit(lambda: naive_cycle(nst["st"]), 2 if quick else 6, warmup=1, setup=nsetup)
+    return {"cycle_ms": cycle * 1e3, "naive_cycle_ms": naive * 1e3,
+            "naive_speedup": naive / cycle}
+
+
+def peer_inputs(path: Path, n: int = 250, steps: int = 60, seed: int = 0) -> dict:
+    """Map, initial particles, controls and readings shared by magnav and the peers."""
+    field, motion, sensor = gaussian_peak_map(), MotionModel(), MeasurementModel()
+    rng = np.random.default_rng(seed)
+    p0 = np.array([0.5, 2.25, 0.0]) + rng.standard_normal((n, 3)) * (0.1, 0.1, math.radians(5))
+    om = np.radians(rng.choice([-5.0, 5.0], steps))
+    ctrl = np.column_stack([np.full(steps, 0.2), om])
+    truth, zs = np.array([0.5, 2.25, 0.0]), []
+    for k in range(steps):
+        truth = motion.sample(truth, 0.2, om[k], rng)
+        zs.append(float(sensor.sample(field, truth[0], truth[1], rng)))
+    d = {"map_x": field.x, "map_y": field.y, "map_values": field.values, "particles": p0,
+         "controls": ctrl, "z": np.array(zs), "motion_std": motion.std, "dt": motion.dt,
+         "sigma": sensor.sigma}
+    np.savez(path, **d)
+    return d
+
+
+def bench_pf_step(d: dict, quick: bool) -> dict:
+    field = gaussian_peak_map()
+    out = {}
+    for label, kw in (("pf_step_us", {"compute_entropy": False}),
+                      ("pf_step_with_entropy_us", {"entropy_method": "auto"})):
+        times = []
+        for rep in range(2 if quick else 6):
+            pf = ParticleFilter(field, n_particles=d["particles"].shape[0],
+                                rng=np.random.default_rng(rep), on_degenerate="skip", **kw)
+            pf.initialize(d["particles"])
+            for k, z in enumerate(d["z"]):
+                v, om = d["controls"][k]
+                t0 = time.perf_counter()
+                pf.predict(v, om)
+                pf.update(z)
+                pf.resample_if_needed()
+                t1 = time.perf_counter()
+                if rep > 0 or k >= 5:  # warm-up
+                    times.append(t1 - t0)
+        out[label] = float(np.median(times) * 1e6)
+    return out
+
+
+def ensure_bench_venv(path: Path) -> Path | None:
+    py = path / "bin" / "python"
+    stamp = path / ".installed"
+    req = ROOT / "bench" / "requirements-peers.txt"
+    if stamp.exists() and stamp.stat().st_mtime >= req.stat().st_mtime and py.exists():
+        return py
+    print(f"creating the benchmark venv {path} (peers: pfilter, particles, stonesoup) ...",
+          flush=True)
+    base = os.environ.get("PYTHON", "python3")
+    pip = [str(py), "-m", "pip", "install", "--quiet", "--disable-pip-version-check"]
+    try:
+        subprocess.run([base, "-m", "venv", "--clear", str(path)], check=True)
+        subprocess.run(pip + ["-r", str(req)], check=True)
+        # particles 0.4 declares numpy<2; it runs on numpy 2 (checked by bench/peers.py)
+        subprocess.run(pip + ["--no-deps", "particles==0.4"], check=True)
+    except (subprocess.CalledProcessError, OSError) as exc:
+        print(f"benchmark venv failed: {exc}", flush=True)
+        return None
+    stamp.touch()
+    return py
+
+
+def bench_peers(npz: Path, venv: Path, quick: bool) -> dict:
+    py = ensure_bench_venv(venv)
+    names = ("pfilter", "particles", "stonesoup")
+    if py is None:
+        return {"peers_pf_step_us": dict.fromkeys(names),
+                "peers_note": "benchmark venv could not be created"}
+    out_json = npz.with_suffix(".json")
+    cmd = [str(py), str(ROOT / "bench" / "peers.py"), str(npz), str(out_json), "--reps",
+           "2" if quick else "6"]
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=900)
+    if proc.returncode != 0 or not out_json.exists():
+        return {"peers_pf_step_us": dict.fromkeys(names),
+                "peers_note": f"peer run failed: {proc.stderr[-2000:]}"}
+    res = json.loads(out_json.read_text())
+    return {"peers_pf_step_us": {k: res["peers"].get(k, {}).get("step_us") for k in names},
+            "peers_detail": res}
+
+
+def figures_timing() -> tuple[dict | None, str | None]:
+    path = ROOT / "results" / "notebook_timings.json"
+    if not path.exists():
+        return None, ("results/notebook_timings.json not found: run `make figures` "
+                      "(scripts/run_notebooks.py --all) first")
+    return json.loads(path.read_text()), None
+
+
+def fit_exponent(xs, ys) -> float:
+    return float(np.polyfit(np.log(np.asarray(xs, float)), np.log(np.asarray(ys, float)), 1)[0])
+
+
+def plot(summary: dict, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 2, figsize=(9, 3.6))
+    det = summary["entropy_detail"]
+    ns = [int(k) for k in det]
+    for meth, mk in (("dense", "o-"), ("sweep", "s-"), ("kdtree", "^-"), ("exact", "x--")):
+        pts = [(n, det[str(n)][meth]) for n in ns if meth in det[str(n)]]
+        if len(pts) >= 2:
+            xs, ys = zip(*pts, strict=True)
+            axes[0].loglog(xs, ys, mk, label=f"{meth} (slope {fit_exponent(xs, ys):.2f})")
+    axes[0].axhline(20.0, color="grey", lw=0.8, ls=":", label="target 20 ms at N = 10,000")
+    axes[0].set(xlabel="particles N", ylabel="Boers entropy [ms]", title="filter entropy")
+    axes[0].legend(fontsize=7)
+    ms = [int(k) for k in summary["plan_ms"]]
+    ys = [summary["plan_ms"][str(m)] for m in ms]
+    axes[1].loglog(ms, ys, "o-", label=f"plan, fast path (slope {fit_exponent(ms, ys):.2f})")
+    yr = [summary["plan_ms_reference_plan"][str(m)] for m in ms]
+    axes[1].loglog(ms, yr, "x--", label=f"plan, fast path (slope {fit_exponent(ms, yr):.2f})")
+    axes[1].axhline(100.0, color="grey", lw=0.8, ls=":", label="target 100 ms at M = 1000")
+    axes[1].set(xlabel="hypothesis particles M", ylabel="one planning step [ms]",
+                title="EER planner (6 actions, H = 10)")
+    axes[1].legend(fontsize=7)
+    fig.tight_layout()
+    try:
+        from magnav.plotting import save_figure
+
+        save_figure(fig, path.parents[1], path.stem, formats=("png",))
+    except ImportError:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fig.savefig(path, dpi=150, metadata={"Software": None})
+    plt.close(fig)
+
+
+def check_targets(s: dict) -> dict:
+    peers = {k: v for k, v in s["peers_pf_step_us"].items() if v is not None}
+    return {
+        "cycle_ms": {"target": "<= 1 ms", "met": s["cycle_ms"] <= 1.0},
+        "naive_cycle_ms": {"target": "fast cycle >= 20x faster",
+                           "met": s["naive_speedup"] >= 20.0},
+        "pf_step_us": {"target": "faster than each peer",
+                       "met": bool(peers) and all(s["pf_step_us"] < v for v in peers.values())},
+        "entropy_ms": {"target": "N = 10,000 in <= 20 ms",
+                       "met": s["entropy_ms"]["10000"] <= 20.0},
+        "plan_ms": {"target": "M = 1000 in <= 100 ms", "met": s["plan_ms"]["1000"] <= 100.0},
+        "figures_s": {"target": "reported (wall time of make figures)",
+                      "met": s["figures_s"] is not None},
+    }
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--no-peers", action="store_true")
+    ap.add_argument("--bench-venv", default=str(ROOT / ".venv-bench"))
+    ap.add_argument("--out", default=str(ROOT / "results" / "bench"))
+    args = ap.parse_args()
+    out_dir = Path(args.out)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    pools = threadpoolctl.threadpool_info()
+    if any(p.get("num_threads", 1) != 1 for p in pools):
+        print(f"warning: thread pools not single-threaded: {pools}", flush=True)
+    t_start = time.perf_counter()
+    s: dict = {}
+    print("cycle ...", flush=True)
+    s.update(bench_cycle(args.quick))
+    npz = Path(tempfile.mkdtemp()) / "peer_inputs.npz"
+    d = peer_inputs(npz)
+    print("filter step ...", flush=True)
+    s.update(bench_pf_step(d, args.quick))
+    print("entropy ...", flush=True)
+    s.update(bench_entropy(args.quick))
+    print("planner ...", flush=True)
+    s.update(bench_plan(args.quick))
+    if args.no_peers:
+        s["peers_pf_step_us"] = {"pfilter": None, "particles": None, "stonesoup": None}
+        s["peers_note"] = "skipped (--no-peers)"
+    else:
+        print("peers (benchmark venv) ...", flush=True)
+        s.update(bench_peers(npz, Path(args.bench_venv), args.quick))
+    figs, note = figures_timing()
+    s["figures_s"] = figs
+    if note:
+        s["figures_note"] = note
+    s["entropy_fit_exponent"] = {
+        m: fit_exponent([int(k) for k in s["entropy_detail"]],
+                        [v[m] for v in s["entropy_detail"].values()])
+        for m in ("dense", "sweep", "kdtree")}
+    s["plan_fit_exponent"] = fit_exponent([int(k) for k in s["plan_ms"]],
+                                          list(s["plan_ms"].values()))
+    s["targets"] = check_targets(s)
+    s["machine"] = {"platform": platform.platform(), "processor": platform.processor(),
+                    "cpu_count": os.cpu_count(), "python": platform.python_version(),
+                    "numpy": np.__version__, "scipy": scipy.__version__,
+                    "threadpools": [{k: p.get(k) for k in ("internal_api", "num_threads",
+                                                           "architecture")} for p in pools],
+                    "loadavg_at_start": os.getloadavg(), "quick": args.quick}
+    s["bench_wall_s"] = time.perf_counter() - t_start
+    (out_dir / "summary.json").write_text(json.dumps(s, indent=2, default=float))
+    plot(s, ROOT / "results" / "figures" / "bench_scaling.png")
+    print_table(s)
+    return 0
+
+
+def print_table(s: dict) -> None:
+    rows = [("cycle_ms (N=250, M=30, 6 actions, H=10)", f"{s['cycle_ms']:.3f}"),
+            ("naive_cycle_ms", f"{s['naive_cycle_ms']:.1f} ({s['naive_speedup']:.0f}x)"),
+            ("pf_step_us (N=250)", f"{s['pf_step_us']:.1f}")]
+    for k, v in s["peers_pf_step_us"].items():
+        rows.append((f"  peer {k}", "n/a" if v is None else f"{v:.1f}"))
+    for k, v in s["entropy_ms"].items():
+        rows.append((f"entropy_ms N={k} ({s['entropy_detail'][k]['auto']})", f"{v:.3f}"))
+    for k, v in s["plan_ms"].items():
+        rows.append((f"plan_ms M={k}", f"{v:.3f}"))
+    rows.append(("figures_s", "n/a" if s["figures_s"] is None else "see summary.json"))
+    w = max(len(r[0]) for r in rows)
+    print()
+    for k, v in rows:
+        print(f"{k:<{w}}  {v}")
+    print()
+    for k, t in s["targets"].items():
+        print(f"{k:<16} {t['target']:<40} {'met' if t['met'] else 'NOT met'}")
+
+
+if __name__ == "__main__":
+    sys.exit(main())
