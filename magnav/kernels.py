@@ -66,7 +66,7 @@ from scipy.spatial import cKDTree
 from magnav.entropy import logsumexp
 from magnav.models import MotionModel
 
-__all__ = ["map_values_clamped", "log_predictive", "log_predictive_dense", "log_predictive_kdtree",
+__all__ = ["log_predictive", "log_predictive_dense", "log_predictive_kdtree",
            "log_predictive_exact", "log_predictive_sweep", "boers_from_log_predictive",
            "boers_entropy_fast", "boers_entropy_dense", "boers_entropy_kdtree",
            "boers_entropy_sweep", "boers_entropy_exact", "DENSE_MAX_N", "ENTROPY_METHODS"]
@@ -76,41 +76,6 @@ DENSE_MAX_N = 500
 ENTROPY_METHODS = ("exact", "dense", "sweep", "kdtree", "auto")
 _TINY = 1e-280  # a truncated/dense row sum below this is recomputed with log-sum-exp
 _BLOCK_ELEMS = 1 << 15  # elements per block of the dense kernel (256 kB: stays in cache)
-
-
-def map_values_clamped(field, px: NDArray, py: NDArray) -> tuple[NDArray, NDArray]:
-    """:func:`magnav.models.evaluate_clamped` with fewer numpy calls for a bilinear GridMap.
-
-    Same values up to rounding (GridMap's snapping of points within 1e-12 cells of a node is
-    skipped, a change of at most 1e-12 of a cell's difference); any other field goes through
-    :func:`~magnav.models.evaluate_clamped`.
-    """
-    from magnav.maps import GridMap
-    from magnav.models import evaluate_clamped
-
-    if type(field) is not GridMap or field.method != "linear":
-        return evaluate_clamped(field, px, py)
-    x0, x1, y0, y1 = field.extent
-    cx = np.clip(px, x0, x1)
-    cy = np.clip(py, y0, y1)
-    inside = (cx == px) & (cy == py)
-    nx, ny = field.shape[1], field.shape[0]
-    tx = (cx - x0) * (1.0 / field.dx)
-    ty = (cy - y0) * (1.0 / field.dy)
-    i = np.minimum(tx.astype(np.intp), nx - 2)
-    j = np.minimum(ty.astype(np.intp), ny - 2)
-    fx = tx - i
-    fy = ty - j
-    k = j * nx + i
-    v = field._vflat
-    a = v[k]
-    a += fx * (v[k + 1] - a)
-    b = v[k + nx]
-    b += fx * (v[k + nx + 1] - b)
-    a += fy * (b - a)
-    if np.isnan(a).any():
-        raise ValueError("NaN particle coordinate: the particle set is corrupt")
-    return a, inside
 
 
 def _scaled(x_new: NDArray, x_old: NDArray, v: float, omega: float, motion: MotionModel):

@@ -239,6 +239,57 @@ class GridMap:
         return (fx, fy, np.take(v, k), np.take(v, k + 1), np.take(v, k + self._nx),
                 np.take(v, k + self._nx + 1))
 
+    def _bilinear_inside(self, px: NDArray, py: NDArray) -> NDArray[np.float64]:
+        """Bilinear values at points known to be inside the map (the hot path, ~15 numpy calls).
+
+        Same formula and node snapping as :meth:`_corners`, written with fewer temporaries.
+        """
+        tx = (px - self._x0) / self._dx
+        ty = (py - self._y0) / self._dy
+        for t in (tx, ty):  # snap grid coordinates within rounding of a node onto it
+            r = np.rint(t)
+            np.copyto(t, r, where=np.abs(t - r) <= _SNAP * np.maximum(1.0, r))
+        i = tx.astype(np.intp)
+        np.minimum(i, self._nx - 2, out=i)
+        j = ty.astype(np.intp)
+        np.minimum(j, self._ny - 2, out=j)
+        tx -= i
+        ty -= j
+        k = j * self._nx + i
+        v = self._vflat
+        gx = 1.0 - tx  # the weighted form returns node values exactly, also on the last node
+        a = gx * v[k]
+        a += tx * v[k + 1]
+        k += self._nx
+        b = gx * v[k]
+        b += tx * v[k + 1]
+        b *= ty
+        ty -= 1.0
+        ty *= -1.0
+        a *= ty
+        a += b
+        return a
+
+    def evaluate_clamped(self, px: ArrayLike, py: ArrayLike
+                         ) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+        """Values [nT] at the points clamped onto the map, and whether each point was inside.
+
+        For callers whose points may wander off the map (particles, planning hypotheses):
+        no ``outside`` handling, no error for outside points; NaN coordinates still raise.
+        """
+        px = np.asarray(px, dtype=float)
+        py = np.asarray(py, dtype=float)
+        if px.shape != py.shape:
+            px, py = (np.array(a) for a in np.broadcast_arrays(px, py))
+        cx = np.clip(px, self._x0, self._x1)
+        cy = np.clip(py, self._y0, self._y1)
+        inside = (cx == px) & (cy == py)
+        if not inside.all() and (np.isnan(px).any() or np.isnan(py).any()):
+            raise ValueError("NaN query coordinate")
+        if self._spline is not None:
+            return self._spline.ev(cx.ravel(), cy.ravel()).reshape(cx.shape), inside
+        return self._bilinear_inside(cx, cy), inside
+
     def __call__(self, px: ArrayLike, py: ArrayLike) -> NDArray[np.float64]:
         """Field [nT] at the query points.
 
@@ -257,6 +308,13 @@ class GridMap:
         ValueError
             A NaN coordinate, or (``outside="raise"``) a point outside the map.
         """
+        if self._spline is None:
+            qx = np.asarray(px, dtype=float)
+            qy = np.asarray(py, dtype=float)
+            if (qx.shape == qy.shape and qx.ndim and (qx >= self._x0).all()
+                    and (qx <= self._x1).all() and (qy >= self._y0).all()
+                    and (qy <= self._y1).all()):  # all inside (NaN fails the tests)
+                return self._bilinear_inside(qx, qy)
         px, py, mask = self._prepare(px, py)
         if self._spline is not None:
             b = self._spline.ev(px.ravel(), py.ravel()).reshape(px.shape)

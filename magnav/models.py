@@ -157,6 +157,8 @@ def evaluate_clamped(field, px: ArrayLike, py: ArrayLike) -> tuple[NDArray, NDAr
     Returns ``(values [nT], inside)``; ``values`` at outside points are those of the nearest
     boundary point. Used where a particle (not the true robot) may wander off the map.
     """
+    if hasattr(field, "evaluate_clamped"):
+        return field.evaluate_clamped(px, py)
     px = np.asarray(px, dtype=float)
     py = np.asarray(py, dtype=float)
     if np.isnan(px).any() or np.isnan(py).any():

@@ -43,7 +43,6 @@ from numpy.typing import ArrayLike, NDArray
 
 from magnav.angles import circular_mean, wrap_angle
 from magnav.entropy import LN2, logsumexp
-from magnav.kernels import map_values_clamped
 from magnav.models import LOG_2PI, MeasurementModel, MotionModel, evaluate_clamped
 
 __all__ = ["EERPlanner", "PlanResult", "DISTANCE_UNITS", "systematic_indexes"]
@@ -288,7 +287,7 @@ class EERPlanner:
         px = x0[:, 0] + np.cumsum(dx, axis=1)  # positions x_1 .. x_H, (A, H, M)
         py = x0[:, 1] + np.cumsum(dy, axis=1)
         xh, yh = px[:, -1], py[:, -1]
-        values, inside = map_values_clamped(self.field, xh, yh)
+        values, inside = evaluate_clamped(self.field, xh, yh)
         if not (eta is None and inside.all()):
             x = np.stack([xh, yh, wrap_angle(th[:, -1])], axis=-1)
             prev_x = px[:, -2] if hzn > 1 else np.broadcast_to(x0[:, 0], xh.shape)
