@@ -26,7 +26,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 __all__ = ["logsumexp", "boers_entropy", "boers_entropy_log", "gaussian_entropy", "nats_to_bits",
-           "bits_to_nats", "unicycle_log_transition", "weighted_covariance_entropy"]
+           "bits_to_nats", "unicycle_log_transition", "printed_entropy_from_log_pred",
+           "weighted_covariance_entropy"]
 
 LN2 = float(np.log(2.0))
 
@@ -173,6 +174,32 @@ def boers_entropy(w_prev: ArrayLike, log_transition: ArrayLike,
             raise ValueError("log_likelihood is -inf for every particle with weight: the "
                              "measurement is impossible under the belief")
     return float(boers_entropy_log(lw, lt, ll))
+
+
+def printed_entropy_from_log_pred(log_pred: ArrayLike, log_w_prev: ArrayLike,
+                                  log_likelihood: ArrayLike | None = None) -> float:
+    r"""The paper's entropy estimate *as printed* (eqs. 17-18) [nats], for the ablation only.
+
+    With :math:`\ell_i = \log\sum_j p(x_k^i \mid x_{k-1}^j) w_{k-1}^j` (``log_pred``):
+
+    .. math::
+        H_{printed} = \log\Big(\sum_i p(z_k\mid x_k^i) w_{k-1}^i\Big)
+            - \sum_i \log\big(p(z_k \mid x_k^i)\, e^{\ell_i}\, w_k^i\big),
+        \qquad H_{printed} = -\sum_i \log\big(e^{\ell_i} w_{k-1}^i\big)
+        \text{ without } z_k.
+
+    The weight sits inside the log instead of multiplying it, so the value grows like
+    :math:`N \log N` and jumps whenever resampling resets the weights to 1/N: the "spikes"
+    the paper removes with its 1.5 IQR filter. It is ``+inf`` when a particle has zero weight.
+    """
+    lp = np.asarray(log_pred, dtype=float)
+    lw = np.asarray(log_w_prev, dtype=float)
+    if log_likelihood is None:
+        return float(-np.sum(lp + lw))
+    ll = np.asarray(log_likelihood, dtype=float)
+    a = ll + lw
+    log_ev = float(logsumexp(a))
+    return float(log_ev - np.sum(ll + lp + (a - log_ev)))
 
 
 def unicycle_log_transition(x_new: ArrayLike, x_old: ArrayLike, v: float, omega: float,

@@ -25,8 +25,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from magnav.angles import circular_mean, wrap_angle
-from magnav.entropy import boers_entropy_log, logsumexp
-from magnav.kernels import ENTROPY_METHODS, boers_entropy_fast
+from magnav.entropy import logsumexp, printed_entropy_from_log_pred
+from magnav.kernels import ENTROPY_METHODS, boers_from_log_predictive, log_predictive
 from magnav.models import MeasurementModel, MotionModel
 from magnav.resampling import METHODS, effective_sample_size, resample
 
@@ -142,6 +142,8 @@ class ParticleFilter:
         self.log_weights: NDArray | None = None
         self._prev: tuple[NDArray, NDArray, float, float] | None = None
         self.entropy: float = float("nan")
+        #: The paper's printed (uncorrected) estimate of the same step [nats], for the ablation.
+        self.entropy_printed: float = float("nan")
         self.last_update_skipped = False
         self.last_resampled = False
 
@@ -212,16 +214,22 @@ class ParticleFilter:
         return self.entropy
 
     def _entropy(self, log_likelihood: NDArray | None) -> float:
+        """Boers entropy [nats] of the current set; also sets :attr:`entropy_printed`."""
         if self._prev is None:
+            self.entropy_printed = float("nan")
             return float("nan")
         x_old, lw_old, v, omega = self._prev
-        if self.entropy_method != "exact":
-            return boers_entropy_fast(self.particles, x_old, lw_old, log_likelihood,
-                                      motion=self.motion, v=v, omega=omega,
-                                      method=self.entropy_method,
+        if self.entropy_method == "exact":
+            lt = self.motion.log_transition(self.particles, x_old, v, omega)
+            log_pred = logsumexp(lt + lw_old[None, :], axis=-1)
+        else:
+            log_pred = log_predictive(self.particles, x_old, lw_old, motion=self.motion, v=v,
+                                      omega=omega, method=self.entropy_method,
                                       cutoff_sigma=self.entropy_cutoff)
-        lt = self.motion.log_transition(self.particles, x_old, v, omega)
-        return float(boers_entropy_log(lw_old, lt, log_likelihood))
+        with np.errstate(over="ignore", invalid="ignore"):
+            self.entropy_printed = printed_entropy_from_log_pred(log_pred, lw_old,
+                                                                 log_likelihood)
+        return boers_from_log_predictive(log_pred, lw_old, log_likelihood)
 
     def update(self, z: float) -> float:
         """Weight the particles by the reading ``z`` [nT]; return the Boers entropy [nats].

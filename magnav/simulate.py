@@ -64,7 +64,8 @@ PAPER_DEFAULTS: dict = {
 
 #: Columns of the frame returned by :func:`run_episode`.
 COLUMNS = ("step", "t", "x", "y", "theta", "x_est", "y_est", "theta_est", "cov_xx", "cov_xy",
-           "cov_yy", "cov_tt", "det_cov", "det_cov_full", "entropy", "entropy_gauss", "omega",
+           "cov_yy", "cov_tt", "det_cov", "det_cov_full", "entropy", "entropy_printed",
+           "entropy_gauss", "omega",
            "v", "z", "eer", "ess", "resampled", "update_skipped", "err")
 
 
@@ -109,11 +110,13 @@ def run_episode(field, *, start=(*PAPER_START, 0.0), goal=PAPER_GOAL, w_h: float
         Columns :data:`COLUMNS`: ``t`` [s]; truth ``x, y`` [m], ``theta`` [rad]; estimate
         ``x_est, y_est, theta_est``; position covariance ``cov_xx, cov_xy, cov_yy`` [m^2] and
         ``cov_tt`` [rad^2]; ``det_cov`` (position, m^4), ``det_cov_full`` (m^4 rad^2);
-        ``entropy`` (Boers, bits, before resampling); ``entropy_gauss`` (Gaussian moment
-        entropy of the 3-D covariance, bits); ``omega`` (chosen, rad/s), ``v`` [m/s]; ``z``
-        [nT]; ``eer`` of the chosen action [bits]; ``ess``; ``resampled``;
-        ``update_skipped``; ``err`` (position error, m). ``df.attrs`` holds every parameter,
-        the seed, ``reached_goal``, ``termination`` and timing.
+        ``entropy`` (Boers, bits, before resampling); ``entropy_printed`` (the paper's
+        printed, uncorrected estimate of the same step, bits; ablation only);
+        ``entropy_gauss`` (Gaussian moment entropy of the 3-D covariance, bits); ``omega``
+        (chosen, rad/s), ``v`` [m/s]; ``z`` [nT]; ``eer`` of the chosen action [bits];
+        ``ess``; ``resampled``; ``update_skipped``; ``err`` (position error, m).
+        ``df.attrs`` holds every parameter, the seed, ``reached_goal``, ``termination`` and
+        timing.
     """
     unknown = set(params) - set(PAPER_DEFAULTS)
     if unknown:
@@ -159,7 +162,8 @@ def run_episode(field, *, start=(*PAPER_START, 0.0), goal=PAPER_GOAL, w_h: float
         c = est.cov
         rows.append((k, k * cfg["dt"], truth[0], truth[1], truth[2], est.mean[0], est.mean[1],
                      est.mean[2], c[0, 0], c[0, 1], c[1, 1], c[2, 2], est.det_pos_cov,
-                     est.det_cov, pf.entropy / LN2, _gauss_bits(c), plan.omega, plan.v, z,
+                     est.det_cov, pf.entropy / LN2, pf.entropy_printed / LN2, _gauss_bits(c),
+                     plan.omega, plan.v, z,
                      plan.eer, ess, resampled, pf.last_update_skipped,
                      math.hypot(truth[0] - est.mean[0], truth[1] - est.mean[1])))
         ref = truth[:2] if cfg["stop_on"] == "truth" else est.mean[:2]

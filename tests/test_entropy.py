@@ -167,3 +167,22 @@ def test_logsumexp_matches_scipy():
     for axis in (0, 1, -1):
         np.testing.assert_allclose(logsumexp(a, axis=axis), ref(a, axis=axis), rtol=1e-12)
     assert logsumexp(np.array([-np.inf, -np.inf])) == -np.inf
+
+
+def test_printed_form_grows_like_n_log_n_and_jumps_at_resampling():
+    """The paper's printed estimator: weights inside the log. With uniform weights it is
+    about N log N larger than the corrected one, which is the paper's 'unbounded' entropy."""
+    from magnav.entropy import printed_entropy_from_log_pred
+
+    motion = MotionModel()
+    rng = np.random.default_rng(4)
+    for n in (50, 400):
+        x = rng.normal(size=(n, 3)) * [0.3, 0.3, 0.2]
+        x_new = motion.sample(x, 0.2, 0.0, rng)
+        lt = unicycle_log_transition(x_new, x, 0.2, 0.0, motion)
+        lw = np.full(n, -np.log(n))
+        log_pred = logsumexp(lt + lw[None, :], axis=1)
+        printed = printed_entropy_from_log_pred(log_pred, lw)
+        corrected = boers_entropy(np.exp(lw), lt)
+        # printed = -sum_i (l_i + log w_i) = N * corrected + N log N for uniform weights
+        assert printed == pytest.approx(n * corrected + n * np.log(n), rel=1e-9)
