@@ -179,3 +179,53 @@ def lab_path(name: str) -> np.ndarray:
     if not np.all(np.isfinite(pts)):
         raise ValueError(f"'{fname}' contains {int(np.sum(~np.isfinite(pts)))} non-finite values")
     return pts
+
+
+#: Names accepted by :func:`load_field` besides a CSV path.
+FIELD_SPECS = ("synthetic", "synthetic_25000", "lab", "lab_heading_compensated")
+__all__ += ["FIELD_SPECS", "load_field"]
+
+
+def load_field(spec: str = "synthetic", *, method: str = "linear") -> GridMap:
+    """A map from a short name or a user's survey file, for notebooks' ``map_spec`` parameter.
+
+    Parameters
+    ----------
+    spec : str
+        ``"synthetic"`` (the paper's map as read in NOTES.md: 25,000 nT + a 1000 nT bump),
+        ``"synthetic_25000"`` (the other reading: a 25,000 nT bump), ``"lab"`` (UF lab survey,
+        heading 0), ``"lab_heading_compensated"`` (the four heading surveys with the planar
+        heading model removed, :func:`magnav.lab.fit_heading_model`), or the path of a CSV
+        survey with columns ``x`` [m], ``y`` [m] and ``b`` [nT] (any order of rows, a full
+        regular grid; see :meth:`GridMap.from_points`).
+    method : {"linear", "cubic"}
+        Interpolation.
+
+    Raises
+    ------
+    ValueError
+        An unknown name, or a CSV without the columns x, y, b.
+    """
+    from magnav.maps import gaussian_peak_map
+
+    if spec == "synthetic":
+        return gaussian_peak_map(method=method)
+    if spec == "synthetic_25000":
+        return gaussian_peak_map(amplitude=25000.0, method=method)
+    if spec == "lab":
+        return lab_map(0, method=method)
+    if spec == "lab_heading_compensated":
+        from magnav.lab import fit_heading_model
+
+        fitted = fit_heading_model().map
+        return GridMap(fitted.x, fitted.y, fitted.values, method=method)
+    path = Path(spec).expanduser()
+    if path.suffix.lower() != ".csv" or not path.is_file():
+        raise ValueError(f"map spec {spec!r} is neither one of {FIELD_SPECS} nor an existing "
+                         ".csv file with columns x [m], y [m], b [nT]")
+    df = pd.read_csv(path, comment="#")
+    missing = [c for c in ("x", "y", "b") if c not in df.columns]
+    if missing:
+        raise ValueError(f"{path}: missing column(s) {missing}; a survey CSV needs x [m], y [m], "
+                         f"b [nT] (found {list(df.columns)})")
+    return GridMap.from_points(df["x"], df["y"], df["b"], method=method)

@@ -4,6 +4,7 @@ import shutil
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from magnav import datasets
@@ -127,3 +128,23 @@ def test_lab_path(name):
 def test_lab_path_unknown():
     with pytest.raises(ValueError, match="unknown lab path"):
         lab_path("spiral")
+
+
+def test_load_field_names_and_user_csv(tmp_path):
+    from magnav.datasets import load_field
+
+    syn = load_field("synthetic")
+    assert syn(3.0, 0.75) == pytest.approx(26000.0)
+    assert load_field("synthetic_25000")(3.0, 0.75) == pytest.approx(50000.0)
+    assert load_field("lab").shape == (15, 25)
+    xx, yy = np.meshgrid(np.arange(4) * 0.5, np.arange(3) * 0.5)
+    df = pd.DataFrame({"x": xx.ravel(), "y": yy.ravel(), "b": 30000 + 10 * xx.ravel()})
+    path = tmp_path / "survey.csv"
+    df.sample(frac=1.0, random_state=0).to_csv(path, index=False)
+    mine = load_field(str(path))
+    assert mine(1.25, 0.3) == pytest.approx(30012.5)
+    df.rename(columns={"b": "B"}).to_csv(path, index=False)
+    with pytest.raises(ValueError, match="missing column"):
+        load_field(str(path))
+    with pytest.raises(ValueError, match="neither"):
+        load_field("moon")
