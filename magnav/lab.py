@@ -30,12 +30,12 @@ varying speed; :class:`~magnav.tolles_lawson.TollesLawson` is fitted in referenc
 :math:`b_t - B_e(x_{mocap}, y_{mocap})` (the paper's eq. 7), with the ground-robot term set
 ``("permanent", "induced5", "bias", "velocity")``.
 
-Closed loop (:func:`run_lab_episode`): the EER planner and the particle filter of
-:mod:`magnav.simulate`, but the filter's measurement is the TL-compensated scalar reading
-:math:`b_t - A c` instead of the map value plus Gaussian noise. The robot starts facing +y as
-in the paper. Start (-1.5, -1.0), goal (2.5, 1.0) are inferred: the strong peak near
-(0, 0.7) and the trough near (-1.3, 0.5) lie beside the straight start-goal line, so the
-entropy weight has something to bend the path towards.
+Closed loop (:func:`run_lab_episode`): the loop of :func:`magnav.simulate.closed_loop` (the EER
+planner and the particle filter of :mod:`magnav.simulate`), but the filter's measurement is the
+TL-compensated scalar reading :math:`b_t - A c` instead of the map value plus Gaussian noise.
+The robot starts facing +y as in the paper. Start (-1.5, -1.0), goal (2.5, 1.0) are inferred:
+the strong peak near (0, 0.7) and the trough near (-1.3, 0.5) lie beside the straight start-goal
+line, so the entropy weight has something to bend the path towards.
 
 Heading-compensated lab map (:func:`fit_heading_model`)
 -------------------------------------------------------
@@ -49,7 +49,6 @@ are centred over all survey rows and :math:`B_e(n)` is the heading-averaged fiel
 from __future__ import annotations
 
 import math
-import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from dataclasses import field as dc_field
@@ -62,10 +61,15 @@ import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 
 from magnav.datasets import LAB_HEADINGS_DEG, lab_map, lab_path, lab_survey
-from magnav.entropy import LN2, gaussian_entropy
 from magnav.logs import REQUIRED_COLUMNS, write_log
 from magnav.maps import GridMap
-from magnav.simulate import PAPER_DEFAULTS, build_filter_and_planner
+from magnav.simulate import (
+    PAPER_DEFAULTS,
+    build_filter_and_planner,
+    closed_loop,
+    episode_rngs,
+    prepare_episode,
+)
 from magnav.tolles_lawson import TollesLawson
 
 __all__ = ["LAB_EXTENT", "LAB_START", "LAB_GOAL", "LAB_WH", "CALIBRATION_TERMS",
@@ -73,7 +77,8 @@ __all__ = ["LAB_EXTENT", "LAB_START", "LAB_GOAL", "LAB_WH", "CALIBRATION_TERMS",
            "fit_heading_model",
            "heading_features", "lab_field", "sensor_readings", "fit_path_to_extent",
            "drive_path", "emulate_calibration_run", "calibrate_tl", "run_lab_episode",
-           "LabExperiment", "run_lab_experiment", "wh_label"]
+           "LabExperiment", "run_lab_experiment", "wh_label", "ENTROPY_ESTIMATORS",
+           "iqr_outliers", "iqr_outlier_table"]
 
 #: (xmin, xmax, ymin, ymax) of the UF lab map [m].
 LAB_EXTENT = (-3.0, 3.0, -1.75, 1.75)
@@ -97,7 +102,10 @@ CALIBRATION_TERMS = ("permanent", "induced5", "bias", "velocity")
 #: Columns of :func:`run_lab_episode` (the log schema's required columns, then online outputs).
 EPISODE_COLUMNS = (*REQUIRED_COLUMNS, "step", "bt_comp", "be_ref", "x_est", "y_est",
                    "theta_est", "cov_xx", "cov_xy", "cov_yy", "cov_tt", "det_cov", "entropy",
-                   "entropy_gauss", "eer", "ess", "resampled", "update_skipped", "err")
+                   "entropy_printed", "entropy_gauss", "eer", "ess", "resampled",
+                   "update_skipped", "err")
+#: Lab column -> key of the :func:`magnav.simulate.closed_loop` record it is taken from.
+_LOOP_ALIASES = {"v_cmd": "v", "omega_cmd": "omega", "bt_comp": "z"}
 
 
 def wh_label(w_h: float) -> str:
@@ -451,103 +459,160 @@ def calibrate_tl(log: pd.DataFrame, field: GridMap, *,
 
 
 # ============================================================================ closed loop
-def _default_max_steps(start, goal, v: float, dt: float) -> int:
-    dist = math.hypot(goal[0] - start[0], goal[1] - start[1])
-    return int(math.ceil(3.0 * dist / (v * dt))) + 50
-
-
 def run_lab_episode(field: GridMap, tl: TollesLawson, *, w_h: float, seed: int,
                     start: Sequence[float] = LAB_START, goal: Sequence[float] = LAB_GOAL,
                     model: OwnshipModel | None = None, max_steps: int | None = None,
                     init_mean: Sequence[float] | None = None, **params) -> pd.DataFrame:
     """One emulated closed-loop lab run: planner, robot, magnetometers, TL, particle filter.
 
-    As :func:`magnav.simulate.run_episode` (same parameters, defaults
-    :data:`magnav.simulate.PAPER_DEFAULTS` updated with :data:`LAB_PLANNER_DEFAULTS`, same
-    stopping rules), except that the reading given
-    to the filter is the TL-compensated scalar magnetometer ``bt_comp = bt - A c`` of the
-    emulated sensors (:func:`sensor_readings`), with ``tl`` fitted by :func:`calibrate_tl`.
+    As :func:`magnav.simulate.run_episode` (the same loop, :func:`magnav.simulate.closed_loop`;
+    same parameters, defaults :data:`magnav.simulate.PAPER_DEFAULTS` updated with
+    :data:`LAB_PLANNER_DEFAULTS`, same stopping rules and random streams), except that the
+    reading given to the filter is the TL-compensated scalar magnetometer ``bt_comp = bt - A c``
+    of the emulated sensors (:func:`sensor_readings`), with ``tl`` fitted by
+    :func:`calibrate_tl`.
 
     Returns
     -------
     pandas.DataFrame
-        Columns :data:`EPISODE_COLUMNS` (log schema; ``entropy`` and ``entropy_gauss`` in bits,
-        entropy before resampling; ``det_cov`` of the position block [m^4]). ``attrs``: every
-        parameter, ``emulated=True``, ``start``, ``goal``, ``termination``,
-        ``reached_goal``.
+        Columns :data:`EPISODE_COLUMNS` (log schema; ``entropy``, ``entropy_printed`` and
+        ``entropy_gauss`` in bits, entropies before resampling; ``det_cov`` of the position
+        block [m^4]). ``attrs``: every parameter, ``emulated=True``, ``start``, ``goal``,
+        ``termination``, ``reached_goal``.
     """
-    unknown = set(params) - set(PAPER_DEFAULTS)
-    if unknown:
-        raise TypeError(f"unknown parameter(s) {sorted(unknown)}; known: {sorted(PAPER_DEFAULTS)}")
-    cfg = {**PAPER_DEFAULTS, **LAB_PLANNER_DEFAULTS, **params}
+    cfg, start_a, goal_a, max_steps = prepare_episode(
+        field, start, goal, params, {**PAPER_DEFAULTS, **LAB_PLANNER_DEFAULTS}, max_steps)
     model = OwnshipModel() if model is None else model
-    start_a = np.asarray(start, dtype=float)
-    goal_a = np.asarray(goal, dtype=float)
-    if start_a.shape != (3,) or goal_a.shape != (2,):
-        raise ValueError("start must be (x, y, theta) and goal (x, y)")
-    if not (field.contains(start_a[0], start_a[1]) and field.contains(goal_a[0], goal_a[1])):
-        raise ValueError(f"start {start_a[:2]} and goal {goal_a} must lie on the map "
-                         f"{field.extent}")
-    if max_steps is None:
-        max_steps = _default_max_steps(start_a, goal_a, cfg["v"], cfg["dt"])
     use_v = "velocity" in tl.terms
 
-    ss = np.random.SeedSequence(seed)
-    rng_truth, rng_sensor, rng_filter, rng_plan = (np.random.default_rng(s) for s in ss.spawn(4))
+    rng_truth, rng_sensor, rng_filter, rng_plan = episode_rngs(seed)
     pf, planner = build_filter_and_planner(field, cfg, rng_filter)
-    motion = pf.motion
     pf.initialize_gaussian(start_a if init_mean is None else init_mean, cfg["init_std"])
-    truth = start_a.copy()
-    rows: list[tuple] = []
-    termination = "max_steps"
-    t0 = time.perf_counter()
-    for k in range(1, max_steps + 1):
-        plan = planner.plan(pf.particles, pf.weights, goal_a, w_h=w_h, rng=rng_plan,
-                            filter_entropy=pf.entropy)
-        truth = motion.sample(truth, plan.v, plan.omega, rng_truth)
-        if not field.contains(truth[0], truth[1]):
-            termination = "left_map"
-            break
-        s = sensor_readings(field, truth[0], truth[1], truth[2], plan.v, rng_sensor, model)
+
+    def measure(truth, v, omega, rng):
+        s = sensor_readings(field, truth[0], truth[1], truth[2], v, rng, model)
         bt, bx, by, bz = (s[c].to_numpy() for c in ("bt", "bx", "by", "bz"))
         z = float(bt[0] - tl.interference(bx, by, bz, bt,
-                                          velocity=np.array([plan.v]) if use_v else None)[0])
-        pf.predict(plan.v, plan.omega)
-        pf.update(z)
-        est = pf.estimate()
-        ess = pf.ess()
-        resampled = pf.resample_if_needed()
-        c = est.cov
-        rows.append((k * cfg["dt"], truth[0], truth[1], truth[2], plan.v, plan.omega,
-                     bt[0], bx[0], by[0], bz[0], k, z, float(s.be_ref.iloc[0]),
-                     est.mean[0], est.mean[1], est.mean[2], c[0, 0], c[0, 1], c[1, 1],
-                     c[2, 2], est.det_pos_cov, pf.entropy / LN2, _gauss_bits(c), plan.eer,
-                     ess, int(resampled), int(pf.last_update_skipped),
-                     math.hypot(truth[0] - est.mean[0], truth[1] - est.mean[1])))
-        ref = truth[:2] if cfg["stop_on"] == "truth" else est.mean[:2]
-        if math.hypot(ref[0] - goal_a[0], ref[1] - goal_a[1]) < cfg["goal_tolerance"]:
-            termination = "goal"
-            break
-    df = pd.DataFrame(rows, columns=list(EPISODE_COLUMNS))
-    final = df[["x", "y"]].to_numpy()[-1] if len(df) else start_a[:2]
+                                          velocity=np.array([v]) if use_v else None)[0])
+        return z, {"bt": bt[0], "bx": bx[0], "by": by[0], "bz": bz[0],
+                   "be_ref": float(s.be_ref.iloc[0])}
+
+    loop = closed_loop(field, pf, planner, start=start_a, goal=goal_a, w_h=w_h,
+                       max_steps=max_steps, cfg=cfg, rng_truth=rng_truth,
+                       rng_sensor=rng_sensor, rng_plan=rng_plan, measure=measure)
+    for r in loop.records:
+        r["resampled"], r["update_skipped"] = int(r["resampled"]), int(r["update_skipped"])
+    df = loop.frame(EPISODE_COLUMNS, aliases=_LOOP_ALIASES)
+    final = loop.final_xy
     df.attrs.update({k: (list(v) if isinstance(v, tuple) else v) for k, v in cfg.items()})
     df.attrs.update({
         "emulated": True, "kind": "closed_loop", "w_h": float(w_h), "seed": int(seed),
         "start": start_a.tolist(), "goal": goal_a.tolist(), "max_steps": int(max_steps),
-        "termination": termination,
+        "termination": loop.termination,
         "reached_goal": bool(math.hypot(final[0] - goal_a[0], final[1] - goal_a[1])
                              < cfg["goal_tolerance"]),
         "tl_terms": list(tl.terms), "tl_coef": tl.coef_.tolist(), "ownship": model.as_dict(),
-        "wall_s": time.perf_counter() - t0,
+        "wall_s": loop.wall_s,
     })
     return df
 
 
-def _gauss_bits(cov: NDArray) -> float:
-    try:
-        return gaussian_entropy(cov) / LN2
-    except ValueError:
-        return float("-inf")
+#: Entropy estimators of a closed-loop log for :func:`iqr_outlier_table`: name -> column.
+ENTROPY_ESTIMATORS: dict[str, str] = {"corrected": "entropy", "printed": "entropy_printed"}
+
+
+def iqr_outliers(df: pd.DataFrame, column: str = "entropy", *, k: float = 1.5) -> pd.DataFrame:
+    r"""Per-step 1.5 IQR (Tukey) outlier marks of one entropy column of a closed-loop log.
+
+    The fences are those of :func:`magnav.outliers.iqr_filter` over the whole run (offline),
+    computed from the finite values; NaN values are left out (never outliers), and an
+    infinite value (the printed estimator is ``+inf`` when a particle has zero weight) counts
+    as an outlier beyond the fence on its side.
+
+    Timing, with the filter's cycle at step k (predict from the set :math:`\{x_{k-1}, w_{k-1}\}`,
+    update, entropy, then resample if ESS < N/2):
+
+    * ``at_resampling``: ``resampled[k] = 1``; the filter resampled at the end of step k,
+      *after* this entropy value was computed from the same (uneven) posterior weights
+      :math:`w_k` whose ESS triggered the resampling;
+    * ``after_resampling``: ``resampled[k-1] = 1``; the set propagated into step k carried
+      the uniform weights 1/N that the resampling of step k-1 left.
+
+    Both can hold (two resamplings in a row).
+
+    Returns
+    -------
+    pandas.DataFrame
+        Index of ``df``; ``value`` (the column), ``filtered`` (NaN at outliers), ``outlier``,
+        ``high`` (above the upper fence), ``at_resampling``, ``after_resampling`` (bool);
+        ``attrs["fences"] = (lo, hi)``.
+    """
+    from magnav.outliers import iqr_bounds, iqr_filter
+
+    v = df[column].to_numpy(dtype=float)
+    inf = np.isinf(v)
+    finite = np.where(inf, np.nan, v)
+    filtered, mask = iqr_filter(finite, k=k, nan_policy="omit")
+    mask = mask | inf
+    filtered[inf] = np.nan
+    ok = np.isfinite(finite)
+    lo, hi = iqr_bounds(finite[ok], k) if ok.any() else (np.nan, np.nan)
+    res = df["resampled"].to_numpy() > 0
+    out = pd.DataFrame({"value": v, "filtered": filtered, "outlier": mask,
+                        "high": mask & ((v > hi) | (v == np.inf)),
+                        "at_resampling": res, "after_resampling": np.r_[False, res[:-1]]},
+                       index=df.index)
+    out.attrs["fences"] = (lo, hi)
+    return out
+
+
+def iqr_outlier_table(runs: Mapping[float, pd.DataFrame], *, k: float = 1.5,
+                      estimators: Mapping[str, str] | None = None
+                      ) -> tuple[pd.DataFrame, dict[tuple[str, float], pd.DataFrame]]:
+    """1.5 IQR outliers of the entropy estimators of every run, and where they sit.
+
+    Parameters
+    ----------
+    runs : mapping {w_h: closed-loop log}
+        Frames with ``resampled`` and the estimator columns (:func:`run_lab_episode` or a
+        loaded log).
+    k : float
+        Fence multiplier.
+    estimators : mapping {name: column}, optional
+        Default :data:`ENTROPY_ESTIMATORS` (the corrected Boers entropy and the paper's printed
+        estimator); an estimator whose column a log lacks is skipped for that log.
+
+    Returns
+    -------
+    (table, marks)
+        ``table``: one row per estimator and run, columns ``estimator, w_h, n_points,
+        n_outliers, n_outliers_at_resampling, n_outliers_after_resampling, n_resampled,
+        column, n_outliers_high, n_outliers_at_or_after_resampling, n_outliers_elsewhere,
+        fence_lo, fence_hi`` (the timing of "at" and "after" as in :func:`iqr_outliers`:
+        at = the filter resampled at the end of that step, after computing the value; after =
+        it resampled at the previous step). ``marks``: ``{(estimator, w_h): frame of
+        iqr_outliers}``.
+    """
+    estimators = ENTROPY_ESTIMATORS if estimators is None else estimators
+    rows, marks = [], {}
+    for name, col in estimators.items():
+        for w, df in runs.items():
+            if col not in df:
+                continue
+            m = iqr_outliers(df, col, k=k)
+            marks[(name, float(w))] = m
+            o = m.outlier.to_numpy()
+            at, after = m.at_resampling.to_numpy(), m.after_resampling.to_numpy()
+            rows.append({
+                "estimator": name, "w_h": float(w), "n_points": int(df[col].notna().sum()),
+                "n_outliers": int(o.sum()), "n_outliers_at_resampling": int((o & at).sum()),
+                "n_outliers_after_resampling": int((o & after).sum()),
+                "n_resampled": int(at.sum()), "column": col,
+                "n_outliers_high": int(m.high.sum()),
+                "n_outliers_at_or_after_resampling": int((o & (at | after)).sum()),
+                "n_outliers_elsewhere": int((o & ~at & ~after).sum()),
+                "fence_lo": m.attrs["fences"][0], "fence_hi": m.attrs["fences"][1]})
+    return pd.DataFrame(rows), marks
 
 
 @dataclass

@@ -16,15 +16,16 @@ column                  unit      meaning
 ``bx``, ``by``, ``bz``  nT        vector magnetometer, body frame, raw
 ======================  ========  ========================================================
 
-Optional columns (:data:`OPTIONAL_COLUMNS`), present when the run was online or emulated:
-the filter estimate ``x_est, y_est`` [m], ``theta_est`` [rad]; its covariance ``cov_xx,
-cov_xy, cov_yy`` [m^2], ``cov_tt`` [rad^2], ``det_cov`` [m^4] (2x2 position block);
-``entropy`` (Boers estimate before resampling, bits); ``eer`` (expected entropy reduction of
-the chosen action, bits); ``ess`` (effective sample size); ``resampled`` and
-``update_skipped`` (0/1); ``bt_comp`` (Tolles-Lawson-compensated scalar reading fed to the
-filter, nT); ``be_ref`` (map value at the mocap pose, nT); ``step``; ``err`` (position error
-of the estimate, m). Optional columns may hold NaN (e.g. the entropy before the first
-update); required ones may not. Any further column is kept as it is.
+Optional columns (:data:`OPTIONAL_COLUMNS`), present when the run was online or emulated: the
+filter estimate ``x_est, y_est`` [m], ``theta_est`` [rad]; its covariance ``cov_xx, cov_xy,
+cov_yy`` [m^2], ``cov_tt`` [rad^2], ``det_cov`` [m^4] (2x2 position block); ``entropy`` (Boers
+estimate before resampling, bits); ``entropy_printed`` (the paper's printed, uncorrected
+estimator of the same step, bits; it grows like N log N and jumps after resampling, ablation
+only); ``eer`` (expected entropy reduction of the chosen action, bits); ``ess`` (effective
+sample size); ``resampled`` and ``update_skipped`` (0/1); ``bt_comp`` (Tolles-Lawson-compensated
+scalar reading fed to the filter, nT); ``be_ref`` (map value at the mocap pose, nT); ``step``;
+``err`` (position error of the estimate, m). Optional columns may hold NaN (e.g. the entropy
+before the first update); required ones may not. Any further column is kept as it is.
 
 :func:`load_log` validates and raises :class:`ValueError` naming the column and/or row of the
 first problem; it never drops or repairs rows silently. :func:`write_log` writes CSV with a
@@ -54,7 +55,8 @@ REQUIRED_COLUMNS: tuple[str, ...] = ("t", "x", "y", "theta", "v_cmd", "omega_cmd
 
 #: Columns with a documented meaning that a log may have (online filter/planner outputs etc.).
 OPTIONAL_COLUMNS: tuple[str, ...] = ("step", "x_est", "y_est", "theta_est", "cov_xx", "cov_xy",
-                                     "cov_yy", "cov_tt", "det_cov", "entropy", "eer", "ess",
+                                     "cov_yy", "cov_tt", "det_cov", "entropy", "entropy_printed",
+                                     "eer", "ess",
                                      "resampled", "update_skipped", "bt_comp", "be_ref", "err")
 
 #: Unit of every documented column ("1" = dimensionless, "bool" = 0/1).
@@ -63,6 +65,7 @@ UNITS: dict[str, str] = {
     "bt": "nT", "bx": "nT", "by": "nT", "bz": "nT",
     "step": "1", "x_est": "m", "y_est": "m", "theta_est": "rad", "cov_xx": "m^2",
     "cov_xy": "m^2", "cov_yy": "m^2", "cov_tt": "rad^2", "det_cov": "m^4", "entropy": "bit",
+    "entropy_printed": "bit",
     "eer": "bit", "ess": "1", "resampled": "bool", "update_skipped": "bool", "bt_comp": "nT",
     "be_ref": "nT", "err": "m",
 }
@@ -77,6 +80,7 @@ DESCRIPTIONS: dict[str, str] = {
     "theta_est": "estimate heading (circular mean)", "cov_xx": "covariance xx",
     "cov_xy": "covariance xy", "cov_yy": "covariance yy", "cov_tt": "covariance theta-theta",
     "det_cov": "det of 2x2 position covariance", "entropy": "Boers entropy before resampling",
+    "entropy_printed": "paper's printed (uncorrected) entropy estimator, before resampling",
     "eer": "EER of the chosen action", "ess": "effective sample size",
     "resampled": "resampled at this step", "update_skipped": "measurement update skipped",
     "bt_comp": "TL-compensated scalar reading (filter input)",

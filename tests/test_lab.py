@@ -16,6 +16,8 @@ from magnav.lab import (
     fit_heading_model,
     fit_path_to_extent,
     heading_features,
+    iqr_outlier_table,
+    iqr_outliers,
     run_lab_episode,
     run_lab_experiment,
     sensor_readings,
@@ -167,3 +169,38 @@ def test_experiment_writes_logs_that_load(tmp_path):
                                           check_dtype=False)
             assert {"entropy", "det_cov", "resampled", "eer"} <= set(log.columns)
     assert exp.tl_summary["residual_std_nT"] < 1.2 * exp.tl_summary["injected_noise_nT"]
+
+
+def test_episode_records_printed_entropy(field, calibration):
+    _, tl = calibration
+    df = run_lab_episode(field, tl, w_h=0.0, seed=2, max_steps=30, **SMALL)
+    i = list(df.columns).index("entropy")
+    assert df.columns[i + 1] == "entropy_printed"
+    assert np.all(df.entropy_printed > df.entropy)
+    assert {"entropy_printed"} <= set(load_log(df).attrs["units"])
+    # resampling at step k-1 resets the weights: the printed value drops at step k
+    res = df.resampled.to_numpy() > 0
+    jump = np.diff(df.entropy_printed.to_numpy())
+    assert np.median(jump[res[:-1]]) < 0 < np.median(jump[~res[:-1]])
+
+
+def test_iqr_outliers_timing_and_table():
+    e = np.array([1.0, 2.0, 3.0, 2.0, 30.0, 2.0, 1.0, 3.0, 2.0, -30.0, 2.0, np.inf, np.nan])
+    res = np.zeros(e.size, dtype=int)
+    res[[4, 8]] = 1  # resampled at the end of steps 4 and 8
+    df = pd.DataFrame({"entropy": np.ones(e.size), "entropy_printed": e, "resampled": res})
+    m = iqr_outliers(df, "entropy_printed")
+    assert np.flatnonzero(m.outlier).tolist() == [4, 9, 11]
+    assert np.flatnonzero(m.high).tolist() == [4, 11]
+    assert np.flatnonzero(m.at_resampling).tolist() == [4, 8]
+    assert np.flatnonzero(m.after_resampling).tolist() == [5, 9]
+    assert np.isnan(m.filtered[[4, 9, 11, 12]]).all() and not m.outlier[12]
+    assert m.attrs["fences"] == pytest.approx((0.0, 4.0))
+    table, marks = iqr_outlier_table({0.0: df, 5.0: df.drop(columns="entropy_printed")})
+    assert table.estimator.tolist() == ["corrected", "corrected", "printed"]
+    assert set(marks) == {("corrected", 0.0), ("corrected", 5.0), ("printed", 0.0)}
+    row = table[table.estimator == "printed"].iloc[0]
+    assert (row.n_points, row.n_outliers, row.n_outliers_at_resampling,
+            row.n_outliers_after_resampling, row.n_outliers_elsewhere,
+            row.n_resampled) == (12, 3, 1, 1, 1, 2)
+    assert table[table.estimator == "corrected"].n_outliers.tolist() == [0, 0]

@@ -4,7 +4,14 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from magnav.logs import OPTIONAL_COLUMNS, REQUIRED_COLUMNS, UNITS, load_log, write_log
+from magnav.logs import (
+    DESCRIPTIONS,
+    OPTIONAL_COLUMNS,
+    REQUIRED_COLUMNS,
+    UNITS,
+    load_log,
+    write_log,
+)
 
 
 def _log(n=20, seed=0):
@@ -151,3 +158,15 @@ def test_missing_file_and_empty_log(tmp_path):
         load_log(tmp_path / "none.csv")
     with pytest.raises(ValueError, match="no rows"):
         load_log(_log().iloc[:0])
+
+
+def test_printed_entropy_is_documented(tmp_path):
+    assert "entropy_printed" in OPTIONAL_COLUMNS and UNITS["entropy_printed"] == "bit"
+    assert "printed" in DESCRIPTIONS["entropy_printed"]
+    df = _log()
+    df["entropy_printed"] = np.r_[np.nan, 1000.0 + np.arange(len(df) - 1)]
+    out = load_log(write_log(df, tmp_path / "p.csv"))
+    i = list(out.columns).index("entropy")
+    assert out.columns[i + 1] == "entropy_printed"
+    assert out.attrs["units"]["entropy_printed"] == "bit"
+    np.testing.assert_array_equal(out.entropy_printed.to_numpy(), df.entropy_printed.to_numpy())
