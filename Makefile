@@ -18,7 +18,11 @@ export PYDEVD_DISABLE_FILE_VALIDATION := 1
 help: ## list the targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | sed 's/:.*## /\t/' | expand -t 18
 
+# the venv's own kernelspec (python3) comes first for papermill and JupyterLab
+export JUPYTER_PATH := $(CURDIR)/$(VENV)/share/jupyter
+
 $(STAMP): environment.txt pyproject.toml
+	@$(PYTHON) -c 'import sys; sys.exit(0 if sys.version_info[:2] == (3, 11) else "environment.txt pins versions for Python 3.11; $(PYTHON) is " + sys.version.split()[0] + " (use make PYTHON=python3.11)")'
 	rm -rf $(VENV)
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --disable-pip-version-check -r environment.txt

@@ -196,8 +196,9 @@ def load_field(spec: str = "synthetic", *, method: str = "linear") -> GridMap:
         ``"synthetic_25000"`` (the other reading: a 25,000 nT bump), ``"lab"`` (UF lab survey,
         heading 0), ``"lab_heading_compensated"`` (the four heading surveys with the planar
         heading model removed, :func:`magnav.lab.fit_heading_model`), or the path of a CSV
-        survey with columns ``x`` [m], ``y`` [m] and ``b`` [nT] (any order of rows, a full
-        regular grid; see :meth:`GridMap.from_points`).
+        survey with columns ``x`` [m], ``y`` [m] and ``b`` (or ``scalar_mag``) [nT] (any order
+        of rows, a full regular grid; see :meth:`GridMap.from_points`); the header may be a
+        commented first line (``# x,y,theta,scalar_mag``, the UF lab format).
     method : {"linear", "cubic"}
         Interpolation.
 
@@ -223,7 +224,15 @@ def load_field(spec: str = "synthetic", *, method: str = "linear") -> GridMap:
     if path.suffix.lower() != ".csv" or not path.is_file():
         raise ValueError(f"map spec {spec!r} is neither one of {FIELD_SPECS} nor an existing "
                          ".csv file with columns x [m], y [m], b [nT]")
-    df = pd.read_csv(path, comment="#")
+    with open(path) as fh:
+        first = fh.readline().strip()
+    if first.startswith("#") and "," in first:  # a commented header, as in the UF lab files
+        df = pd.read_csv(path, skiprows=1, header=None,
+                         names=[c.strip() for c in first.lstrip("#").split(",")])
+    else:
+        df = pd.read_csv(path, comment="#")
+    if "b" not in df.columns and "scalar_mag" in df.columns:
+        df = df.rename(columns={"scalar_mag": "b"})
     missing = [c for c in ("x", "y", "b") if c not in df.columns]
     if missing:
         raise ValueError(f"{path}: missing column(s) {missing}; a survey CSV needs x [m], y [m], "

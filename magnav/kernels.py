@@ -13,12 +13,19 @@ Every Boers estimate (:mod:`magnav.entropy`) needs, for each propagated particle
 builds the full N x N log-matrix with about fifteen numpy passes. Two faster routes:
 
 * :func:`log_predictive_dense` -- **exact** (no truncation): :math:`-\tfrac12 d^2` for a block of
-  rows comes from one matrix product of augmented, centred, noise-scaled coordinates
+  rows comes from one matrix product of augmented, noise-scaled coordinates (x, y centred)
   :math:`[y, -\tfrac12|y|^2, 1]\cdot[\mu, 1, -\tfrac12|\mu|^2]^T`, then one ``exp`` and one
   matrix-vector product with the weights (rescaled by their maximum). Rows whose sum
   underflows (a particle far from every predecessor, or tiny weights) are recomputed with
-  log-sum-exp. Rounding: centring keeps :math:`|y|^2` small, the error in :math:`d^2` is about
-  :math:`10^{-16}\max|y|^2`, i.e. below 1e-11 nats for clouds within 300 sigma.
+  log-sum-exp. Rounding: the product form loses about :math:`\epsilon\max(|y|^2, |\mu|^2)`
+  (:math:`\epsilon \approx 2.2\times10^{-16}`) to cancellation in :math:`d^2/2`. Only x and
+  y are centred (on the mean predicted position), so their share stays small for clouds within a
+  few hundred sigma; the heading is *not* centred (it stays in (-pi, pi], or is rotated by the
+  circular mean when the cloud straddles +-pi), so :math:`|y_\theta| \le \pi/\sigma_\theta`
+  (1200 with the default noise) and the heading term dominates: the error is at most about
+  :math:`\epsilon(\pi/\sigma_\theta)^2 \approx 3\times10^{-10}` nats per :math:`\ell_i`
+  (measured: 1e-13 near heading 0, 2e-10 near +-3 rad), plus
+  :math:`\epsilon\,(\Delta_{xy}/\sigma)^2` for an x-y spread :math:`\Delta_{xy}`.
   O(N^2) work but only three passes over memory; the fastest exact method at the paper's N.
 * :func:`log_predictive_kdtree` -- sums over neighbours only: a :class:`scipy.spatial.cKDTree`
   over the noise-scaled predicted means :math:`\mu_j = f(x_{k-1}^j, u)/\sigma` and one over the
@@ -101,7 +108,14 @@ def log_predictive_exact(x_new: ArrayLike, x_old: ArrayLike, log_w_prev: ArrayLi
 
 def _prepare(x_new: NDArray, x_old: NDArray, lw: NDArray, motion: MotionModel, v: float,
              omega: float):
-    """Augmented, centred, noise-scaled coordinates for the product form of -d^2/2.
+    r"""Augmented, noise-scaled coordinates for the product form of -d^2/2.
+
+    x and y are centred on the mean predicted position; the heading is not centred (it is only
+    rotated by the circular mean when the cloud straddles +-pi), so the scaled heading reaches
+    :math:`\pi/\sigma_\theta` (1200 with the default noise) and dominates the rounding of the
+    product form: about :math:`\epsilon\max(|y|^2, |\mu|^2) \le
+    \epsilon((\pi/\sigma_\theta)^2 + (\Delta_{xy}/\sigma)^2)`, i.e. at most about 3e-10
+    nats for clouds within a few hundred sigma in x-y (see the module docstring).
 
     Returns ``(Y (N, 5), Bt (5, M), wt (M,), lmax)`` with ``Y[i] @ Bt[:, j] = -d_ij^2 / 2`` and
     ``wt = exp(lw - lmax)``, or ``None`` when the headings do not fit in an arc shorter than pi

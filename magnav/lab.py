@@ -77,8 +77,10 @@ __all__ = ["LAB_EXTENT", "LAB_START", "LAB_GOAL", "LAB_WH", "CALIBRATION_TERMS",
            "fit_heading_model",
            "heading_features", "lab_field", "sensor_readings", "fit_path_to_extent",
            "drive_path", "emulate_calibration_run", "calibrate_tl", "run_lab_episode",
-           "LabExperiment", "run_lab_experiment", "wh_label", "ENTROPY_ESTIMATORS",
-           "iqr_outliers", "iqr_outlier_table"]
+           "LabExperiment", "run_lab_experiment", "run_lab_runs", "wh_label",
+           "ENTROPY_ESTIMATORS", "iqr_outliers", "iqr_outlier_table", "outlier_text",
+           "PAPER_W_D", "w_d_text", "RUN_TABLE_COLUMNS", "run_summary", "run_table",
+           "run_table_text"]
 
 #: (xmin, xmax, ymin, ymax) of the UF lab map [m].
 LAB_EXTENT = (-3.0, 3.0, -1.75, 1.75)
@@ -96,6 +98,8 @@ LAB_WH = (0.0, 0.5, 1.0, 5.0)
 #: 2 mm) weigh nothing. w_d = 0.1 per mm gives the behaviour the paper describes for its lab
 #: runs (w_h = 0 turns straight to the goal, larger w_h detour via the peak and arrive).
 LAB_PLANNER_DEFAULTS: dict[str, Any] = {"w_d": 0.1}
+#: The paper's distance weight [per mm] (``PAPER_DEFAULTS["w_d"]``, 1/500).
+PAPER_W_D = float(PAPER_DEFAULTS["w_d"])
 #: TL term set for a ground robot (well conditioned with a varying speed; NOTES.md item 5).
 CALIBRATION_TERMS = ("permanent", "induced5", "bias", "velocity")
 
@@ -106,6 +110,34 @@ EPISODE_COLUMNS = (*REQUIRED_COLUMNS, "step", "bt_comp", "be_ref", "x_est", "y_e
                    "update_skipped", "err")
 #: Lab column -> key of the :func:`magnav.simulate.closed_loop` record it is taken from.
 _LOOP_ALIASES = {"v_cmd": "v", "omega_cmd": "omega", "bt_comp": "z"}
+
+
+def _per_mm(w: float) -> str:
+    """``0.1`` -> ``"0.1/mm"``, ``1/500`` -> ``"1/500 per mm"`` (1/n for n > 100)."""
+    w = float(w)
+    if 0 < w < 0.01 and abs(1 / w - round(1 / w)) < 1e-9 * (1 / w):
+        return f"1/{round(1 / w)} per mm"
+    return f"{w:g}/mm"
+
+
+def w_d_text(w_d: float, *, tex: bool = False) -> str:
+    """Label of a distance weight for titles and tables, saying where it comes from.
+
+    ``w_d_text(0.1)`` -> ``"w_d = 0.1/mm (inferred; paper 1/500)"`` (the lab default
+    :data:`LAB_PLANNER_DEFAULTS`), ``w_d_text(1/500)`` -> ``"w_d = 1/500 per mm (paper)"``, any
+    other value -> ``"w_d = <value>/mm (paper 1/500)"``; NaN -> ``"w_d not logged"``.
+    ``tex=True`` writes the symbol as ``$w_d$`` (matplotlib).
+    """
+    sym = "$w_d$" if tex else "w_d"
+    w_d = float(w_d)
+    if not math.isfinite(w_d):
+        return f"{sym} not logged"
+    paper = _per_mm(PAPER_W_D).removesuffix(" per mm").removesuffix("/mm")
+    if math.isclose(w_d, PAPER_W_D, rel_tol=1e-9):
+        return f"{sym} = {_per_mm(w_d)} (paper)"
+    if math.isclose(w_d, float(LAB_PLANNER_DEFAULTS["w_d"]), rel_tol=1e-9):
+        return f"{sym} = {_per_mm(w_d)} (inferred; paper {paper})"
+    return f"{sym} = {_per_mm(w_d)} (paper {paper})"
 
 
 def wh_label(w_h: float) -> str:
@@ -621,7 +653,8 @@ class LabExperiment:
 
     Attributes: ``field`` (true map = filter map), ``calibration`` (calibration log),
     ``tl`` (fitted compensator), ``tl_summary`` (residual std, injected noise, condition
-    number, ...), ``runs`` ({w_h: episode frame}), ``files`` ({name: written path}).
+    number, ...), ``runs`` ({w_h: episode frame}), ``files`` ({name: written path}),
+    ``model`` (the emulated platform, reused by :func:`run_lab_runs`).
     """
 
     field: GridMap
@@ -630,6 +663,7 @@ class LabExperiment:
     tl_summary: dict[str, Any]
     runs: dict[float, pd.DataFrame] = dc_field(default_factory=dict)
     files: dict[str, Path] = dc_field(default_factory=dict)
+    model: OwnshipModel = dc_field(default_factory=OwnshipModel)
 
 
 def run_lab_experiment(out_dir: str | Path | None = None, *,
@@ -660,18 +694,137 @@ def run_lab_experiment(out_dir: str | Path | None = None, *,
                "injected_noise_nT": model.scalar_noise, "cond": float(tl.cond_),
                "ridge": ridge, "path_note": cal.attrs["path_note"]}
     cal["bt_comp"] = comp
-    exp = LabExperiment(field=fld, calibration=cal, tl=tl, tl_summary=summary)
+    exp = LabExperiment(field=fld, calibration=cal, tl=tl, tl_summary=summary, model=model)
     meta = {"emulated": True, "field_variant": field_variant, "seed": int(seed)}
     if out_dir is not None:
         out = Path(out_dir)
         exp.files["calibration"] = write_log(cal, out / "lab_emulated_calibration.csv",
                                              metadata={**meta, "tl_summary": summary})
-    for w in w_h_values:
-        df = run_lab_episode(fld, tl, w_h=float(w), seed=seed, start=start, goal=goal,
-                             model=model, max_steps=max_steps, **params)
+    exp.runs = run_lab_runs(exp, w_h_values, seed=seed, start=start, goal=goal,
+                            max_steps=max_steps, **params)
+    for w, df in exp.runs.items():
         df.attrs["field_variant"] = field_variant
-        exp.runs[float(w)] = df
         if out_dir is not None:
             exp.files[f"wh{wh_label(w)}"] = write_log(
                 df, Path(out_dir) / f"lab_emulated_wh{wh_label(w)}.csv", metadata=meta)
     return exp
+
+
+def run_lab_runs(exp: LabExperiment, w_h_values: Sequence[float] = LAB_WH, *, seed: int,
+                 start: Sequence[float] = LAB_START, goal: Sequence[float] = LAB_GOAL,
+                 max_steps: int | None = None, **params) -> dict[float, pd.DataFrame]:
+    """Closed-loop runs, one per ``w_h``, on the field, compensator and platform of ``exp``.
+
+    :func:`run_lab_episode` with ``exp.field``, ``exp.tl`` and ``exp.model``, the same
+    ``seed`` for every run (common random numbers). Used by :func:`run_lab_experiment` and to
+    rerun the same weights with other planner parameters (e.g. ``w_d=PAPER_W_D``) without a
+    new calibration. Returns ``{w_h: episode frame}`` (not written to disk).
+    """
+    return {float(w): run_lab_episode(exp.field, exp.tl, w_h=float(w), seed=seed, start=start,
+                                      goal=goal, model=exp.model, max_steps=max_steps,
+                                      **params)
+            for w in w_h_values}
+
+
+#: Columns of :func:`run_table`.
+RUN_TABLE_COLUMNS = ("w_d", "w_d_source", "w_h", "steps", "termination", "reached_goal",
+                     "final_dist_goal_m", "rmse_m", "mean_log10_det_cov")
+
+
+def run_summary(df: pd.DataFrame, *, w_d: float | None = None,
+                w_h: float | None = None) -> dict[str, Any]:
+    """One row of :func:`run_table` for a closed-loop log.
+
+    ``w_d`` [per mm] and ``w_h`` default to ``df.attrs`` (NaN when missing). ``steps``: the
+    recorded steps; ``termination`` (``"goal"``, ``"left_map"``, ``"max_steps"``, or
+    ``"unknown"`` for a log without it); ``final_dist_goal_m``: distance [m] of the *true*
+    position at the last recorded step to the goal (``attrs["goal"]``, default
+    :data:`LAB_GOAL`; a run that left the map has no record of the step that left, so it is the
+    last position on the map); ``reached_goal``: ``attrs["reached_goal"]`` when present, else
+    that distance < ``goal_tolerance``; ``rmse_m``: RMS position error of the estimate over
+    the run [m]; ``mean_log10_det_cov``: time-average of log10 det(position covariance)
+    [log10 m^4] (both as in :func:`magnav.simulate.summarize_episode`; NaN for a run without
+    steps).
+    """
+    a = df.attrs
+    w_d = float(a.get("w_d", float("nan"))) if w_d is None else float(w_d)
+    w_h = float(a.get("w_h", float("nan"))) if w_h is None else float(w_h)
+    goal = np.asarray(a.get("goal", LAB_GOAL), dtype=float)[:2]
+    tol = float(a.get("goal_tolerance", PAPER_DEFAULTS["goal_tolerance"]))
+    if len(df):
+        xy = df[["x", "y"]].to_numpy(dtype=float)
+        final = xy[-1]
+        err2 = (df.x - df.x_est).to_numpy() ** 2 + (df.y - df.y_est).to_numpy() ** 2
+        rmse = float(np.sqrt(np.mean(err2)))
+        mean_log_det = float(np.mean(np.log10(df.det_cov.to_numpy(dtype=float))))
+    else:
+        final = np.asarray(a.get("start", LAB_START), dtype=float)[:2]
+        rmse = mean_log_det = float("nan")
+    dist = float(np.hypot(*(final - goal)))
+    reached = bool(a["reached_goal"]) if "reached_goal" in a else bool(dist < tol)
+    if not math.isfinite(w_d):
+        source = "unknown"
+    elif math.isclose(w_d, PAPER_W_D, rel_tol=1e-9):
+        source = "paper"
+    elif math.isclose(w_d, float(LAB_PLANNER_DEFAULTS["w_d"]), rel_tol=1e-9):
+        source = "inferred"
+    else:
+        source = "custom"
+    return {"w_d": w_d, "w_d_source": source, "w_h": w_h, "steps": int(len(df)),
+            "termination": str(a.get("termination", "unknown")), "reached_goal": reached,
+            "final_dist_goal_m": dist, "rmse_m": rmse, "mean_log10_det_cov": mean_log_det}
+
+
+def run_table(runs: Mapping[tuple[float, float], pd.DataFrame]) -> pd.DataFrame:
+    """Outcome of every run: one :func:`run_summary` row per ``(w_d, w_h)`` key of ``runs``.
+
+    Columns :data:`RUN_TABLE_COLUMNS`, sorted by ``w_d`` (descending: the lab default first)
+    and ``w_h``.
+    """
+    rows = [run_summary(df, w_d=wd, w_h=wh) for (wd, wh), df in runs.items()]
+    table = pd.DataFrame(rows, columns=list(RUN_TABLE_COLUMNS))
+    return table.sort_values(["w_d", "w_h"], ascending=[False, True],
+                             ignore_index=True)
+
+
+def run_table_text(table: pd.DataFrame) -> str:
+    """One sentence per distance weight of a :func:`run_table`: how each run ended.
+
+    E.g. ``"w_d = 0.1/mm (inferred; paper 1/500): w_h = 0 goal after 61 steps (0.14 m from
+    the goal), w_h = 0.5 left_map after 22 steps (2.31 m from the goal); ..."``, then, per
+    weight, how many of its runs with ``w_h > 0`` reached the goal and how many left the map.
+    """
+    out = []
+    for wd, t in table.groupby("w_d", sort=False, dropna=False):
+        parts = [f"w_h = {r.w_h:g} {r.termination} after {r.steps} steps "
+                 f"({r.final_dist_goal_m:.2f} m from the goal)" for r in t.itertuples()]
+        pos = t[t.w_h > 0]
+        tail = ""
+        if len(pos):
+            tail = (f" Of the {len(pos)} runs with w_h > 0, {int(pos.reached_goal.sum())} "
+                    f"reached the goal and {int((pos.termination == 'left_map').sum())} left "
+                    "the map.")
+        out.append(f"{w_d_text(wd)}: " + "; ".join(parts) + "." + tail)
+    return "\n".join(out)
+
+
+def outlier_text(table: pd.DataFrame) -> str:
+    """Sentence per estimator of an :func:`iqr_outlier_table`: outliers and where they sit.
+
+    E.g. ``"corrected estimator: 0 outliers in 4 runs (no 1.5 IQR outlier in these runs)"``
+    and ``"printed estimator: 31 outliers in 4 runs, 17 at resampling steps, 9 after one, 5
+    elsewhere"``.
+    """
+    lines = []
+    for name, t in table.groupby("estimator", sort=False):
+        n = int(t.n_outliers.sum())
+        line = f"{name} estimator: {n} outliers in {len(t)} runs"
+        if n == 0:
+            line += " (no IQR outlier in these runs)"
+        else:
+            line += (f", {int(t.n_outliers_at_resampling.sum())} at resampling steps, "
+                     f"{int(t.n_outliers_after_resampling.sum())} after one, "
+                     f"{int(t.n_outliers_elsewhere.sum())} elsewhere "
+                     f"({int(t.n_outliers_high.sum())} above the upper fence)")
+        lines.append(line)
+    return "; ".join(lines) + "." if lines else "no entropy estimator in these logs."

@@ -214,10 +214,13 @@ def closed_loop(field, pf: ParticleFilter, planner: EERPlanner, *, start, goal, 
     termination = "max_steps"
     dt, tol, stop_on = cfg["dt"], cfg["goal_tolerance"], cfg["stop_on"]
     t_start = time.perf_counter()
+    # the belief at k = 0 is the Gaussian N(start, diag(init_std^2)): its exact entropy stands in
+    # for the filter's (undefined before the first propagation) when reference="filter"
+    h_initial = gaussian_entropy(np.diag(np.square(np.asarray(cfg["init_std"], dtype=float))))
     for k in range(1, max_steps + 1):
         t0 = time.perf_counter()
         plan = planner.plan(pf.particles, pf.weights, goal, w_h=w_h, rng=rng_plan,
-                            filter_entropy=pf.entropy)
+                            filter_entropy=pf.entropy if k > 1 else h_initial)
         truth = motion.sample(truth, plan.v, plan.omega, rng_truth)
         if not field.contains(truth[0], truth[1]):
             termination = "left_map"
@@ -358,24 +361,36 @@ def _gauss_bits(cov: np.ndarray) -> float:
 def summarize_episode(df: pd.DataFrame) -> dict:
     """One row of run-level statistics for a sweep table.
 
-    ``path_length`` [m], ``max_dev`` (largest signed distance to the start-goal line, positive
-    toward the side of the map's larger values is not assumed: sign is +left of start->goal),
-    ``mean_log_det`` (time-average of log10 det_cov), ``final_det_cov``, ``rmse`` [m],
-    ``nees_mean`` (mean position NEES, 2 for a consistent filter), arrival and time.
+    ``path_length`` [m]; ``max_dev_left`` / ``max_dev_right`` / ``max_abs_dev``: largest
+    distance [m] of the true path to the left of / to the right of / either side of the line
+    start -> goal; ``mean_log_det`` (time-average of log10 det_cov [m^4]); ``final_det_cov``;
+    ``rmse`` [m] of the position estimate; ``nees_mean`` (mean position NEES, 2 for a
+    consistent filter); ``final_dist_goal`` [m], the true distance to the goal when the run
+    stopped (runs stop on the *estimate*, see :func:`run_episode`); ``reached_goal`` (that
+    distance < ``goal_tolerance``); ``time_s`` [s] when it stopped. A run with no step (the
+    robot left the map at once) gives NaN statistics.
     """
     a = df.attrs
     s, g = np.asarray(a["start"][:2]), np.asarray(a["goal"])
+    row = {"w_h": a["w_h"], "seed": a["seed"], "steps": len(df),
+           "reached_goal": a["reached_goal"], "termination": a["termination"],
+           "cycle_ms_median": a["cycle_ms_median"]}
+    keys = ("time_s", "path_length", "max_dev_right", "max_dev_left", "max_abs_dev",
+            "mean_log_det", "final_det_cov", "rmse", "final_err", "final_dist_goal",
+            "nees_mean")
+    if len(df) == 0:
+        return {**row, **dict.fromkeys(keys, float("nan")), "n_resampled": 0, "n_skipped": 0}
     u = (g - s) / np.linalg.norm(g - s)
-    rel = df[["x", "y"]].to_numpy() - s
+    xy = df[["x", "y"]].to_numpy()
+    rel = xy - s
     signed = u[0] * rel[:, 1] - u[1] * rel[:, 0]  # + to the left of start -> goal
-    steps = np.diff(np.vstack([s, df[["x", "y"]].to_numpy()]), axis=0)
+    steps = np.diff(np.vstack([s, xy]), axis=0)
     ex, ey = (df.x - df.x_est).to_numpy(), (df.y - df.y_est).to_numpy()
     det = (df.cov_xx * df.cov_yy - df.cov_xy**2).to_numpy()
     nees = (df.cov_yy * ex**2 - 2 * df.cov_xy * ex * ey + df.cov_xx * ey**2).to_numpy() / det
     return {
-        "w_h": a["w_h"], "seed": a["seed"], "steps": len(df),
-        "time_s": float(df.t.iloc[-1]) if len(df) else float("nan"),
-        "reached_goal": a["reached_goal"], "termination": a["termination"],
+        **row,
+        "time_s": float(df.t.iloc[-1]),
         "path_length": float(np.hypot(steps[:, 0], steps[:, 1]).sum()),
         "max_dev_right": float(max(0.0, -signed.min())),
         "max_dev_left": float(max(0.0, signed.max())),
@@ -384,10 +399,10 @@ def summarize_episode(df: pd.DataFrame) -> dict:
         "final_det_cov": float(df.det_cov.iloc[-1]),
         "rmse": float(np.sqrt(np.mean(ex**2 + ey**2))),
         "final_err": float(df.err.iloc[-1]),
+        "final_dist_goal": float(np.hypot(*(xy[-1] - g))),
         "nees_mean": float(np.mean(nees)),
         "n_resampled": int(df.resampled.sum()),
         "n_skipped": int(df.update_skipped.sum()),
-        "cycle_ms_median": a["cycle_ms_median"],
     }
 
 

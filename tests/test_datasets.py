@@ -148,3 +148,13 @@ def test_load_field_names_and_user_csv(tmp_path):
         load_field(str(path))
     with pytest.raises(ValueError, match="neither"):
         load_field("moon")
+
+
+def test_load_field_reads_the_lab_file_format(tmp_path):
+    from magnav.datasets import fetch, load_field
+
+    path = tmp_path / "lab_copy.csv"
+    shutil.copy(fetch("uf_lab/0_map.csv"), path)
+    mine = load_field(str(path))
+    ref = load_field("lab")
+    np.testing.assert_array_equal(mine.values, ref.values)

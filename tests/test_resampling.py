@@ -45,6 +45,23 @@ def test_reproducible_from_seed_and_leaves_global_state(method):
     np.testing.assert_array_equal(np.random.get_state()[1], before)  # noqa: NPY002 (filterpy uses the global state)
 
 
+def test_safe_normalize_lifts_a_cumulative_sum_that_ends_below_one():
+    """Weights whose normalised cumulative sum rounds to 1 - 1 ulp get their last weight
+    nudged so that the cumulative sum reaches 1 (else filterpy indexes past the end)."""
+    found = None
+    rng = np.random.default_rng(0)
+    for _ in range(2000):
+        w = rng.random(250)
+        w /= w.sum()
+        if np.cumsum(w)[-1] < 1.0:
+            found = w
+            break
+    assert found is not None, "no weight vector with a short cumulative sum was found"
+    fixed = safe_normalize(found)
+    assert np.cumsum(fixed)[-1] >= 1.0
+    assert np.abs(fixed - found).max() < 1e-14  # a few ulps on one weight, nothing else
+
+
 @pytest.mark.parametrize("method", sorted(METHODS))
 def test_weights_summing_slightly_below_one(method):
     n = 1000

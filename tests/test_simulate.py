@@ -109,3 +109,16 @@ def test_printed_entropy_recorded_and_stop_on_checked():
     with pytest.raises(ValueError, match="stop_on"):
         run_episode(FIELD, w_h=0, seed=0, stop_on="never")
     assert default_max_steps((0, 0), (3, 4), 0.2, 0.1) == 750 + 50
+
+
+def test_filter_reference_runs_in_closed_loop():
+    """reference='filter' (EER = H_now - mean H_post, NOTES item 3) needs H_now at step 1,
+    before the filter has propagated once: the exact entropy of the Gaussian initial belief."""
+    df = run_episode(FIELD, w_h=5.0, seed=0, max_steps=5, eer_reference="filter", **SMALL)
+    assert len(df) == 5 and np.all(np.isfinite(df.eer))
+
+
+def test_summary_of_an_empty_run_is_nan_not_a_crash():
+    df = run_episode(FIELD, w_h=0.0, seed=0, max_steps=3, **SMALL).iloc[:0]
+    s = summarize_episode(df)
+    assert s["steps"] == 0 and np.isnan(s["rmse"])

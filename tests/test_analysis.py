@@ -1,0 +1,60 @@
+"""Claims table and metrics on synthetic sweep tables with known answers."""
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from magnav.analysis import claims_table, metrics_table, seed_matrix, toward_peak_column
+
+
+def fake_runs(effect: float, seeds: int = 30, noise: float = 0.02, seed: int = 0):
+    """A sweep table where the deviation and the covariance change with w_h by ``effect``."""
+    rng = np.random.default_rng(seed)
+    rows = []
+    for s in range(seeds):
+        base = rng.normal(0, noise)  # a per-seed effect shared by every weight (pairing)
+        for w in (0.0, 1.0, 5.0):
+            dev = 0.1 + effect * w + base + rng.normal(0, noise)
+            logdet = -4.0 - effect * w + base + rng.normal(0, noise)
+            rows.append({"w_h": w, "seed": s, "max_abs_dev": abs(dev), "max_dev_right": dev,
+                         "mean_log_det": logdet, "final_det_cov": 10 ** logdet,
+                         "reached_goal": w > 0, "termination": "goal", "time_s": 20 + w,
+                         "rmse": 0.1, "nees_mean": 2.0, "final_dist_goal": 0.1,
+                         "path_length": 5.0})
+    return pd.DataFrame(rows)
+
+
+def test_claims_hold_with_an_effect_and_fail_without():
+    yes = claims_table(fake_runs(0.05), dev_col="max_dev_right")
+    assert yes.holds.tolist() == [True, True, True, True]
+    assert list(yes.columns[:7]) == ["claim", "statistic", "value", "ci_low", "ci_high", "CI",
+                                     "holds"]
+    no = claims_table(fake_runs(0.0), dev_col="max_dev_right")
+    assert no.holds.tolist()[1:] == [False, False, False]
+    assert (no.ci_low <= no.value).all() and (no.value <= no.ci_high).all()
+
+
+def test_c1_threshold_and_compare_checks():
+    runs = fake_runs(0.05)
+    assert not claims_table(runs, dev_col="max_dev_right", straight_tol=0.05).holds[0]
+    with pytest.raises(ValueError, match="compare"):
+        claims_table(runs, dev_col="max_dev_right", compare=(0.0, 10.0))
+
+
+def test_seed_matrix_needs_a_full_grid():
+    runs = fake_runs(0.05, seeds=3)
+    ws, m = seed_matrix(runs, "rmse")
+    assert ws.tolist() == [0.0, 1.0, 5.0] and m.shape == (3, 3)
+    with pytest.raises(ValueError, match="full"):
+        seed_matrix(runs.iloc[1:], "rmse")
+
+
+def test_metrics_arrival_and_time_to_goal():
+    m = metrics_table(fake_runs(0.05, seeds=5))
+    assert m.arrival_rate.tolist() == [0.0, 1.0, 1.0]
+    assert np.isnan(m.time_to_goal_s.iloc[0]) and m.time_to_goal_s.iloc[2] == 25.0
+
+
+def test_toward_peak_side():
+    assert toward_peak_column((0.5, 2.25), (5.5, 2.25), (3.0, 0.75)) == "max_dev_right"
+    assert toward_peak_column((0.5, 2.25), (5.5, 2.25), (3.0, 4.0)) == "max_dev_left"
