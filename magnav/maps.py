@@ -239,14 +239,18 @@ class GridMap:
         return (fx, fy, np.take(v, k), np.take(v, k + 1), np.take(v, k + self._nx),
                 np.take(v, k + self._nx + 1))
 
-    def _bilinear_inside(self, px: NDArray, py: NDArray) -> NDArray[np.float64]:
-        """Bilinear values at points known to be inside the map (the hot path, ~15 numpy calls).
+    def _bilinear_inside(self, px: NDArray, py: NDArray, snap: bool = True
+                         ) -> NDArray[np.float64]:
+        """Bilinear values at points known to be inside the map (the hot path).
 
-        Same formula and node snapping as :meth:`_corners`, written with fewer temporaries.
+        Same formula as :meth:`_corners`, written with fewer temporaries. ``snap`` moves grid
+        coordinates within rounding of a node onto it (so that a query on a node returns the
+        node value bit for bit); without it a result differs by rounding only (~1e-12 of a
+        cell's difference).
         """
         tx = (px - self._x0) / self._dx
         ty = (py - self._y0) / self._dy
-        for t in (tx, ty):  # snap grid coordinates within rounding of a node onto it
+        for t in (tx, ty) if snap else ():
             r = np.rint(t)
             np.copyto(t, r, where=np.abs(t - r) <= _SNAP * np.maximum(1.0, r))
         i = tx.astype(np.intp)
@@ -281,14 +285,14 @@ class GridMap:
         py = np.asarray(py, dtype=float)
         if px.shape != py.shape:
             px, py = (np.array(a) for a in np.broadcast_arrays(px, py))
-        cx = np.clip(px, self._x0, self._x1)
-        cy = np.clip(py, self._y0, self._y1)
+        cx = np.minimum(np.maximum(px, self._x0), self._x1)  # np.clip has more overhead
+        cy = np.minimum(np.maximum(py, self._y0), self._y1)
         inside = (cx == px) & (cy == py)
         if not inside.all() and (np.isnan(px).any() or np.isnan(py).any()):
             raise ValueError("NaN query coordinate")
         if self._spline is not None:
             return self._spline.ev(cx.ravel(), cy.ravel()).reshape(cx.shape), inside
-        return self._bilinear_inside(cx, cy), inside
+        return self._bilinear_inside(cx, cy, snap=False), inside
 
     def __call__(self, px: ArrayLike, py: ArrayLike) -> NDArray[np.float64]:
         """Field [nT] at the query points.

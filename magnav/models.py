@@ -49,6 +49,13 @@ def unicycle_mean(states: ArrayLike, v: ArrayLike, omega: ArrayLike, dt: float) 
     s = np.asarray(states, dtype=float)
     if s.shape[-1:] != (3,):
         raise ValueError(f"states must have shape (..., 3) = (x, y, theta); got {s.shape}")
+    if np.ndim(v) == 0 and np.ndim(omega) == 0:  # the filter's case: one control, no broadcast
+        th = s[..., 2]
+        out = np.empty(s.shape)
+        out[..., 0] = s[..., 0] + v * np.cos(th) * dt
+        out[..., 1] = s[..., 1] + v * np.sin(th) * dt
+        out[..., 2] = wrap_angle(th + omega * dt)
+        return out
     v = np.asarray(v, dtype=float)
     omega = np.asarray(omega, dtype=float)
     th = s[..., 2]
@@ -109,9 +116,9 @@ class MotionModel:
             if not isinstance(rng, np.random.Generator):
                 raise TypeError("rng must be a numpy.random.Generator")
             noise = rng.standard_normal(mu.shape)
-        out = mu + np.asarray(noise) * self.std
-        out[..., 2] = wrap_angle(out[..., 2])
-        return out
+        mu += np.asarray(noise) * self.std
+        mu[..., 2] = wrap_angle(mu[..., 2])
+        return mu
 
     def log_transition(self, x_new: ArrayLike, x_old: ArrayLike, v: ArrayLike,
                        omega: ArrayLike) -> NDArray:
@@ -211,8 +218,8 @@ class MeasurementModel:
             raise ValueError(f"measurement z must be a finite number of nT; got {z}")
         values, inside = evaluate_clamped(field, px, py)
         ll = self.log_likelihood_of_values(z, values)
-        if self.off_map == "reject":
-            ll = np.where(inside, ll, -np.inf)
+        if self.off_map == "reject" and not inside.all():
+            ll[~inside] = -np.inf
         return ll
 
     def sample(self, field, px: ArrayLike, py: ArrayLike, rng: np.random.Generator) -> NDArray:
