@@ -51,5 +51,5 @@ lab: $(STAMP) ## JupyterLab on 127.0.0.1 with the venv's python3 kernel
 	$(BIN)/jupyter lab --ip=127.0.0.1 --no-browser --allow-root --notebook-dir=.
 
 clean: ## remove the venv, caches and generated (uncommitted) results
-	rm -rf $(VENV) .venv-bench .pytest_cache .ruff_cache .hypothesis results/notebooks results/bench results/sweeps results/logs results/test-run results/notebook_timings.json
+	rm -rf $(VENV) .venv-bench .pytest_cache .ruff_cache .hypothesis results/notebooks results/bench results/sweeps results/logs results/test-run results/notebook_timings*.json
 	find . -name __pycache__ -type d -prune -exec rm -rf {} +

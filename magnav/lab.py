@@ -809,22 +809,21 @@ def run_table_text(table: pd.DataFrame) -> str:
 
 
 def outlier_text(table: pd.DataFrame) -> str:
-    """Sentence per estimator of an :func:`iqr_outlier_table`: outliers and where they sit.
+    """One sentence per estimator of an :func:`iqr_outlier_table`: outliers and where they sit.
 
-    E.g. ``"corrected estimator: 0 outliers in 4 runs (no 1.5 IQR outlier in these runs)"``
-    and ``"printed estimator: 31 outliers in 4 runs, 17 at resampling steps, 9 after one, 5
-    elsewhere"``.
+    E.g. ``"corrected estimator: 0 outliers in 4 runs."`` and ``"printed estimator: 36
+    outliers in 4 runs (36 above the upper fence): 33 at resampling steps, 11 after one, 3
+    elsewhere (a step can be both at and after a resampling)."``, one per line.
     """
     lines = []
     for name, t in table.groupby("estimator", sort=False):
         n = int(t.n_outliers.sum())
-        line = f"{name} estimator: {n} outliers in {len(t)} runs"
-        if n == 0:
-            line += " (no IQR outlier in these runs)"
-        else:
-            line += (f", {int(t.n_outliers_at_resampling.sum())} at resampling steps, "
+        line = f"{name} estimator: {n} outlier{'s' * (n != 1)} in {len(t)} runs"
+        if n:
+            line += (f" ({int(t.n_outliers_high.sum())} above the upper fence): "
+                     f"{int(t.n_outliers_at_resampling.sum())} at resampling steps, "
                      f"{int(t.n_outliers_after_resampling.sum())} after one, "
-                     f"{int(t.n_outliers_elsewhere.sum())} elsewhere "
-                     f"({int(t.n_outliers_high.sum())} above the upper fence)")
-        lines.append(line)
-    return "; ".join(lines) + "." if lines else "no entropy estimator in these logs."
+                     f"{int(t.n_outliers_elsewhere.sum())} elsewhere (a step can be both at "
+                     "and after a resampling)")
+        lines.append(line + ".")
+    return "\n".join(lines) if lines else "no entropy estimator in these logs."

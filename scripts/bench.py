@@ -227,12 +227,18 @@ def bench_peers(npz: Path, venv: Path, quick: bool) -> dict:
             "peers_detail": res}
 
 
-def figures_timing() -> tuple[dict | None, str | None]:
-    path = ROOT / "results" / "notebook_timings.json"
-    if not path.exists():
-        return None, ("results/notebook_timings.json not found: run `make figures` "
-                      "(scripts/run_notebooks.py --all) first")
-    return json.loads(path.read_text()), None
+def figures_timing(results_dir: Path = ROOT / "results") -> tuple[dict | None, str | None]:
+    """``({"total_s", "notebooks_s"}, None)`` of the last complete ``make figures``, or
+    ``(None, note)``: only ``notebook_timings.json`` counts, which
+    ``scripts/run_notebooks.py`` writes for a successful run of every registered notebook
+    (a partial ``--only`` run writes ``notebook_timings_partial.json``, ignored here)."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("_magnav_run_notebooks",
+                                                  ROOT / "scripts" / "run_notebooks.py")
+    runner = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(runner)
+    return runner.read_full_timings(results_dir)
 
 
 def fit_exponent(xs, ys) -> float:
@@ -323,9 +329,10 @@ def main() -> int:
         print("peers (benchmark venv) ...", flush=True)
         s.update(bench_peers(npz, Path(args.bench_venv), args.quick))
     figs, note = figures_timing()
-    s["figures_s"] = figs
+    s["figures_s"] = None if figs is None else figs["total_s"]
+    s["figures_notebooks_s"] = None if figs is None else figs["notebooks_s"]
     if note:
-        s["figures_note"] = note
+        s["figures_note"] = f"figures_s not reported: {note}"
     s["entropy_fit_exponent"] = {
         m: fit_exponent([int(k) for k in s["entropy_detail"]],
                         [v[m] for v in s["entropy_detail"].values()])
@@ -356,7 +363,10 @@ def print_table(s: dict) -> None:
         rows.append((f"entropy_ms N={k} ({s['entropy_detail'][k]['auto']})", f"{v:.3f}"))
     for k, v in s["plan_ms"].items():
         rows.append((f"plan_ms M={k}", f"{v:.3f}"))
-    rows.append(("figures_s", "n/a" if s["figures_s"] is None else "see summary.json"))
+    rows.append(("figures_s (make figures)",
+                 "n/a" if s["figures_s"] is None else f"{s['figures_s']:.1f}"))
+    for k, v in (s.get("figures_notebooks_s") or {}).items():
+        rows.append((f"  {k}", f"{v:.1f}"))
     w = max(len(r[0]) for r in rows)
     print()
     for k, v in rows:
@@ -364,6 +374,8 @@ def print_table(s: dict) -> None:
     print()
     for k, t in s["targets"].items():
         print(f"{k:<16} {t['target']:<40} {'met' if t['met'] else 'NOT met'}")
+    if s.get("figures_note"):
+        print(f"note: {s['figures_note']}")
 
 
 if __name__ == "__main__":

@@ -16,8 +16,13 @@ For every notebook ``notebooks/<name>.ipynb`` in :data:`REGISTRY` the runner
 2. saves the executed copy as ``<results_dir>/notebooks/<name>.ipynb``;
 3. checks that every expected file exists and is non-empty (a figure stem stands for its
    ``.pdf`` and ``.png``), and fails naming the missing files otherwise;
-4. records the wall time; ``<results_dir>/notebook_timings.json`` gets ``{name: seconds, ...,
-   "total": seconds}`` for the notebooks of this run.
+4. records the wall times ``{name: seconds, ..., "total": seconds, "parameters": "full" or
+   "small"}``: in ``<results_dir>/notebook_timings.json`` only when the run covered every
+   registered notebook and all of them succeeded (``--all``, or ``--only`` naming the whole
+   registry), so that file is always the wall time of a complete ``make figures``
+   (``scripts/bench.py`` reports it as ``figures_s``); any other run writes
+   ``<results_dir>/notebook_timings_partial.json`` instead (with ``"failed"``, the notebooks
+   that failed) and leaves the full file of the last complete run alone.
 
 The exit status is 0 when every selected notebook ran and wrote its files, 1 otherwise (all
 selected notebooks are attempted; the failures are listed at the end).
@@ -53,6 +58,10 @@ DEFAULT_RESULTS_DIR = ROOT / "results"
 FIGURE_FORMATS = ("pdf", "png")
 KERNEL_NAME = "python3"
 KERNEL_MPLBACKEND = "module://matplotlib_inline.backend_inline"
+#: Timings of a complete run of every registered notebook (read by ``scripts/bench.py``).
+TIMINGS_FULL = "notebook_timings.json"
+#: Timings of any other run (a subset, or a run in which a notebook failed).
+TIMINGS_PARTIAL = "notebook_timings_partial.json"
 
 #: One entry per notebook, run in this order. ``full``: paper parameters; ``small``: overrides
 #: of ``full`` for tests; ``figures``: figure stems written to ``figures/`` (as .pdf and .png);
@@ -108,7 +117,7 @@ REGISTRY: list[dict[str, Any]] = [
      "figures": ["fig08a_lab_emulated_wh0", "fig08b_lab_emulated_wh0p5",
                  "fig08c_lab_emulated_wh1", "fig08d_lab_emulated_wh5",
                  "fig09a_lab_entropy_iqr", "fig09b_lab_det_cov"],
-     "tables": ["lab_iqr_outliers.csv"]},
+     "tables": ["lab_iqr_outliers.csv", "lab_runs.csv"]},
 ]
 
 
@@ -218,10 +227,58 @@ def run_notebook(entry: Mapping[str, Any], results_dir: str | Path, *, small: bo
     return dt
 
 
+def is_full_selection(names: Sequence[str]) -> bool:
+    """True when ``names`` is every registered notebook (in any order, each once)."""
+    return len(names) == len(set(names)) and set(names) == set(registry_names())
+
+
+def timings_file(names: Sequence[str], failures: Mapping[str, str] | Sequence[str] = ()) -> str:
+    """:data:`TIMINGS_FULL` for a complete, successful run of the registry, else
+    :data:`TIMINGS_PARTIAL`."""
+    return TIMINGS_FULL if is_full_selection(names) and not failures else TIMINGS_PARTIAL
+
+
+def read_full_timings(results_dir: str | Path = DEFAULT_RESULTS_DIR
+                      ) -> tuple[dict[str, Any] | None, str | None]:
+    """The timings of the last complete run of every registered notebook in ``results_dir``.
+
+    Returns
+    -------
+    (dict or None, str or None)
+        ``({"total_s": seconds, "notebooks_s": {name: seconds}}, None)`` from
+        :data:`TIMINGS_FULL` when it exists, was run with the full parameters and covers exactly
+        the current registry; otherwise ``(None, note)`` saying what is missing or wrong.
+    """
+    rd = Path(results_dir)
+    path = rd / TIMINGS_FULL
+    hint = "run `make figures` (scripts/run_notebooks.py --all)"
+    if not path.is_file():
+        extra = (f"; only {TIMINGS_PARTIAL}, from a partial or failed run, exists"
+                 if (rd / TIMINGS_PARTIAL).is_file() else "")
+        return None, f"{path} not found{extra}: {hint}"
+    data = json.loads(path.read_text())
+    if data.get("parameters", "full") != "full":
+        return None, (f"{path} is from a run with {data.get('parameters')!r} parameters, not "
+                      f"the paper's: {hint}")
+    per = {k: float(v) for k, v in data.items() if k not in ("total", "parameters", "failed")}
+    reg = registry_names()
+    missing = [n for n in reg if n not in per]
+    unknown = [n for n in per if n not in reg]
+    if missing or unknown or "total" not in data:
+        return None, (f"{path} does not match the current registry (missing {missing}, "
+                      f"no longer registered {unknown}): {hint}")
+    return {"total_s": float(data["total"]), "notebooks_s": per}, None
+
+
 def run_all(names: Sequence[str], results_dir: str | Path, *, small: bool = False,
             notebooks_dir: str | Path = NOTEBOOKS_DIR,
             log: Callable[[str], None] = print) -> tuple[dict[str, float], dict[str, str]]:
-    """Run the named notebooks in order; write ``notebook_timings.json``.
+    """Run the named notebooks in order; write their wall times.
+
+    The times go to ``<results_dir>/notebook_timings.json`` (:data:`TIMINGS_FULL`) only when
+    ``names`` is the whole registry and every notebook succeeded; otherwise to
+    ``notebook_timings_partial.json`` (:data:`TIMINGS_PARTIAL`, with the failed names), and an
+    existing full file is left as it is (see :func:`timings_file`).
 
     Returns
     -------
@@ -242,7 +299,12 @@ def run_all(names: Sequence[str], results_dir: str | Path, *, small: bool = Fals
             failures[name] = str(exc)
             log(f"[run_notebooks] {name}: FAILED: {exc}")
     timings["total"] = round(time.perf_counter() - t0, 3)
-    (rd / "notebook_timings.json").write_text(json.dumps(timings, indent=2) + "\n")
+    record: dict[str, Any] = {**timings, "parameters": "small" if small else "full"}
+    name = timings_file(names, failures)
+    if name == TIMINGS_PARTIAL:
+        record["failed"] = sorted(failures)
+    (rd / name).write_text(json.dumps(record, indent=2) + "\n")
+    log(f"[run_notebooks] timings in {rd / name}")
     return timings, failures
 
 
@@ -273,7 +335,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     rd = args.results_dir if args.results_dir is not None else DEFAULT_RESULTS_DIR
     timings, failures = run_all(names, rd, small=args.small)
     print(f"[run_notebooks] {len(names) - len(failures)}/{len(names)} notebook(s) ok in "
-          f"{timings['total']:.1f} s; timings in {Path(rd).resolve() / 'notebook_timings.json'}")
+          f"{timings['total']:.1f} s; timings in "
+          f"{Path(rd).resolve() / timings_file(names, failures)}")
     if failures:
         print(f"[run_notebooks] FAILED: {', '.join(failures)}", file=sys.stderr)
         for name, msg in failures.items():

@@ -42,8 +42,77 @@ def test_notebook_runs_small(name, tmp_path):
         assert p.is_file() and p.stat().st_size > 0, f"{name} did not write {p}"
     assert {p.suffix for p in expected if p.parent.name == "figures"} <= {".pdf", ".png"}
     assert (tmp_path / "notebooks" / f"{name}.ipynb").is_file()
-    saved = json.loads((tmp_path / "notebook_timings.json").read_text())
-    assert set(saved) == {name, "total"} and saved[name] > 0
+    saved = json.loads((tmp_path / runner.timings_file([name])).read_text())
+    assert set(saved) - {"parameters", "failed"} == {name, "total"} and saved[name] > 0
+    assert saved["parameters"] == "small"
+
+
+# ---------------------------------------------------------------------------- timings files
+@pytest.fixture
+def fake_runs(monkeypatch):
+    """run_notebook replaced by a stub (no notebook is executed); names in the returned set
+    fail."""
+    failing: set[str] = set()
+
+    def fake(entry, results_dir, **kw):
+        if entry["name"] in failing:
+            raise runner.NotebookError(f"{entry['name']} failed (fake)")
+        return 1.5
+
+    monkeypatch.setattr(runner, "run_notebook", fake)
+    return failing
+
+
+def test_full_run_writes_full_timings_partial_run_does_not_touch_them(tmp_path, fake_runs):
+    names = runner.registry_names()
+    runner.run_all(list(reversed(names)), tmp_path, log=lambda s: None)  # order irrelevant
+    full = tmp_path / runner.TIMINGS_FULL
+    saved = json.loads(full.read_text())
+    assert set(saved) == {*names, "total", "parameters"} and saved["parameters"] == "full"
+    assert all(saved[n] == 1.5 for n in names)
+    assert not (tmp_path / runner.TIMINGS_PARTIAL).exists()
+    got, note = runner.read_full_timings(tmp_path)
+    assert note is None and got["notebooks_s"] == {n: 1.5 for n in names}
+    assert got["total_s"] == saved["total"]
+
+    before = full.read_text()
+    runner.run_all(names[:1], tmp_path, log=lambda s: None)
+    assert full.read_text() == before  # the partial run left the full record alone
+    part = json.loads((tmp_path / runner.TIMINGS_PARTIAL).read_text())
+    assert set(part) == {names[0], "total", "parameters", "failed"} and part["failed"] == []
+
+    fake_runs.add(names[-1])  # a "full" run with a failure is not a full record either
+    _, failures = runner.run_all(names, tmp_path, log=lambda s: None)
+    assert set(failures) == {names[-1]} and full.read_text() == before
+    assert json.loads((tmp_path / runner.TIMINGS_PARTIAL).read_text())["failed"] == [names[-1]]
+
+
+def test_read_full_timings_notes(tmp_path, fake_runs):
+    names = runner.registry_names()
+    got, note = runner.read_full_timings(tmp_path)
+    assert got is None and "not found" in note and "make figures" in note
+    if len(names) > 1:
+        runner.run_all(names[:1], tmp_path, log=lambda s: None)
+        got, note = runner.read_full_timings(tmp_path)
+        assert got is None and runner.TIMINGS_PARTIAL in note
+    runner.run_all(names, tmp_path, small=True, log=lambda s: None)
+    got, note = runner.read_full_timings(tmp_path)
+    assert got is None and "'small'" in note
+    (tmp_path / runner.TIMINGS_FULL).write_text(json.dumps({"old_nb": 1.0, "total": 1.0}))
+    got, note = runner.read_full_timings(tmp_path)
+    assert got is None and "old_nb" in note and names[0] in note
+
+
+def test_cli_only_reports_partial_file(tmp_path, fake_runs, capsys):
+    name = runner.registry_names()[0]
+    assert runner.main(["--only", name, "--results-dir", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    expected = runner.TIMINGS_FULL if runner.is_full_selection([name]) else runner.TIMINGS_PARTIAL
+    assert expected in out and (tmp_path / expected).is_file()
+    assert runner.main(["--all", "--results-dir", str(tmp_path)]) == 0
+    assert runner.TIMINGS_FULL in capsys.readouterr().out
+    assert runner.is_full_selection(runner.registry_names())
+    assert not runner.is_full_selection(runner.registry_names() * 2)
 
 
 def test_registry_is_consistent():
