@@ -116,7 +116,7 @@ def bench_plan(quick: bool) -> dict:
         r = np.random.default_rng(2)
         out[str(m)] = timeit(lambda pl=pl, r=r: pl.plan(p, w, goal, w_h=1.0, rng=r),
                              reps, warmup=2) * 1e3
-        ref[str(m)] = timeit(lambda pl=pl, r=r: pl.plan(p, w, goal, w_h=1.0, rng=r),
+        ref[str(m)] = timeit(lambda pl=pl, r=r: pl.plan(p, w, goal, w_h=1.0, rng=r, fast=False),
                              max(2, reps // 3), warmup=1) * 1e3
     return {"plan_ms": out, "plan_ms_reference_plan": ref}
 
@@ -266,7 +266,8 @@ def plot(summary: dict, path: Path) -> None:
     ys = [summary["plan_ms"][str(m)] for m in ms]
     axes[1].loglog(ms, ys, "o-", label=f"plan, fast path (slope {fit_exponent(ms, ys):.2f})")
     yr = [summary["plan_ms_reference_plan"][str(m)] for m in ms]
-    axes[1].loglog(ms, yr, "x--", label=f"plan, fast path (slope {fit_exponent(ms, yr):.2f})")
+    axes[1].loglog(ms, yr, "x--",
+                   label=f"plan, reference EER (slope {fit_exponent(ms, yr):.2f})")
     axes[1].axhline(100.0, color="grey", lw=0.8, ls=":", label="target 100 ms at M = 1000")
     axes[1].set(xlabel="hypothesis particles M", ylabel="one planning step [ms]",
                 title="EER planner (6 actions, H = 10)")
