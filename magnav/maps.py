@@ -315,10 +315,12 @@ class GridMap:
         if self._spline is None:
             qx = np.asarray(px, dtype=float)
             qy = np.asarray(py, dtype=float)
-            if (qx.shape == qy.shape and qx.ndim and (qx >= self._x0).all()
+            if (qx.shape == qy.shape and (qx >= self._x0).all()
                     and (qx <= self._x1).all() and (qy >= self._y0).all()
                     and (qy <= self._y1).all()):  # all inside (NaN fails the tests)
-                return self._bilinear_inside(qx, qy)
+                if qx.ndim:
+                    return self._bilinear_inside(qx, qy)
+                return self._bilinear_inside(qx.reshape(1), qy.reshape(1)).reshape(())
         px, py, mask = self._prepare(px, py)
         if self._spline is not None:
             b = self._spline.ev(px.ravel(), py.ravel()).reshape(px.shape)
