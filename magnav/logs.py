@@ -44,7 +44,8 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-__all__ = ["REQUIRED_COLUMNS", "OPTIONAL_COLUMNS", "UNITS", "DESCRIPTIONS", "SCHEMA_VERSION",
+__all__ = ["REQUIRED_COLUMNS", "OPTIONAL_COLUMNS", "FIGURE_LOG_COLUMNS", "UNITS", "DESCRIPTIONS",
+           "SCHEMA_VERSION",
            "FIELD_RANGE_NT", "load_log", "write_log", "read_log_metadata"]
 
 SCHEMA_VERSION = "magnav-lab-log/1"
@@ -58,6 +59,10 @@ OPTIONAL_COLUMNS: tuple[str, ...] = ("step", "x_est", "y_est", "theta_est", "cov
                                      "cov_yy", "cov_tt", "det_cov", "entropy", "entropy_printed",
                                      "eer", "ess",
                                      "resampled", "update_skipped", "bt_comp", "be_ref", "err")
+#: Columns a log needs for the Fig. 8/9 notebook: the required ones plus the online filter's
+#: outputs (estimate, covariance, both entropy estimates, resampling flags).
+FIGURE_LOG_COLUMNS = REQUIRED_COLUMNS + ("x_est", "y_est", "cov_xx", "cov_xy", "cov_yy",
+                                         "det_cov", "entropy", "entropy_printed", "resampled")
 
 #: Unit of every documented column ("1" = dimensionless, "bool" = 0/1).
 UNITS: dict[str, str] = {
@@ -128,7 +133,8 @@ def read_log_metadata(path: str | Path) -> dict[str, Any]:
 
 
 def _row_label(df: pd.DataFrame, i: int) -> str:
-    return f"row {i} (0-based data row; t = {df['t'].iloc[i]!r})" if "t" in df else f"row {i}"
+    return (f"row {i} (0-based data row; t = {float(df['t'].iloc[i]):g})" if "t" in df
+            else f"row {i}")
 
 
 def load_log(path_or_df: str | Path | pd.DataFrame, *,
@@ -247,11 +253,16 @@ def load_log(path_or_df: str | Path | pd.DataFrame, *,
             t = t - t[0]
         df["t"] = t
         dt = np.diff(t)
+        if check_units and dt.size and np.nanmedian(dt) > 60.0:
+            raise ValueError(f"column 't': the median time step is {np.nanmedian(dt):.3g} s in "
+                             f"{source}; this looks like milliseconds (a robot log has steps of "
+                             "about 0.1 s): convert t to seconds, or pass check_units=False")
         bad = np.flatnonzero(~(dt > 0))
         if bad.size:
             i = int(bad[0]) + 1
             raise ValueError(f"time 't' is not strictly increasing at row {i} (0-based data "
-                             f"row): t[{i - 1}] = {t[i - 1]!r}, t[{i}] = {t[i]!r} in {source} "
+                             f"row): t[{i - 1}] = {t[i - 1]:.10g}, t[{i}] = {t[i]:.10g} in "
+                             f"{source} "
                              f"({bad.size} such row(s)); sort or de-duplicate the log")
 
     if check_units:

@@ -101,8 +101,11 @@ def prepare_episode(field, start, goal, params: Mapping, defaults: Mapping = PAP
     if start.shape != (3,) or goal.shape != (2,):
         raise ValueError(f"start must be (x, y, theta) and goal (x, y); got {start.shape}, "
                          f"{goal.shape}")
-    if not (field.contains(start[0], start[1]) and field.contains(goal[0], goal[1])):
-        raise ValueError(f"start {start[:2]} and goal {goal} must lie on the map {field.extent}")
+    for name, p in (("start", start[:2]), ("goal", goal)):
+        if not field.contains(p[0], p[1]):
+            x0, x1, y0, y1 = field.extent
+            raise ValueError(f"{name} ({p[0]:g}, {p[1]:g}) is not on the map: x in [{x0:g}, "
+                             f"{x1:g}], y in [{y0:g}, {y1:g}] m")
     if cfg["stop_on"] not in ("estimate", "truth"):
         raise ValueError(f"stop_on must be 'estimate' or 'truth'; got {cfg['stop_on']!r}")
     if max_steps is None:

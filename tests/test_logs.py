@@ -170,3 +170,21 @@ def test_printed_entropy_is_documented(tmp_path):
     assert out.columns[i + 1] == "entropy_printed"
     assert out.attrs["units"]["entropy_printed"] == "bit"
     np.testing.assert_array_equal(out.entropy_printed.to_numpy(), df.entropy_printed.to_numpy())
+
+
+def test_time_in_milliseconds_is_caught(tmp_path):
+    import numpy as np
+    import pandas as pd
+
+    from magnav.logs import REQUIRED_COLUMNS, load_log
+
+    n = 20
+    df = pd.DataFrame({c: np.zeros(n) for c in REQUIRED_COLUMNS})
+    df["t"] = np.arange(n) * 100.0  # ms
+    df["x"] = np.linspace(0, 1, n)
+    df["bt"] = 45000.0
+    df["bx"], df["by"], df["bz"] = 20000.0, 1000.0, 40000.0
+    with pytest.raises(ValueError, match="milliseconds"):
+        load_log(df)
+    df["t"] = np.arange(n) * 0.1
+    assert len(load_log(df)) == n
