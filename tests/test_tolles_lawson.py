@@ -8,7 +8,8 @@ import pytest
 import scipy.io
 import scipy.signal
 
-from magnav.datasets import fetch
+from magnav.datasets import fetch, lab_path
+from magnav.lab import drive_path
 from magnav.tolles_lawson import (
     TERM_COLUMNS,
     TLConditioningWarning,
@@ -132,33 +133,9 @@ TRUE_COEF = np.array([400.0, -250.0, 150.0,                     # permanent [nT]
 
 
 def _drive(speed="varying", laps=3):
-    """Sample a drive along the figure-8 waypoints at 10 Hz; returns x, y, heading, speed."""
-    wp = np.loadtxt(fetch("uf_lab/figure8_path.csv"), delimiter=",")
-    assert wp.ndim == 2 and wp.shape[1] == 2
-    if np.allclose(wp[0], wp[-1]):
-        wp = wp[:-1]
-    closed = np.vstack([wp, wp[:1]])
-    s_wp = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(closed, axis=0).T))])
-    length = s_wp[-1]
-    tangent = np.gradient(np.vstack([wp[-1:], wp, wp[:1]]), axis=0)[1:-1]
-    head = np.unwrap(np.arctan2(tangent[:, 1], tangent[:, 0]))
-    turn = 2 * np.pi * np.round((head[-1] - head[0]) / (2 * np.pi))  # net turn per lap
-    head = np.concatenate([head, [head[0] + turn]])
-    t = np.arange(0.0, 1.5 * laps * length / 0.2, 1.0 / FS)
-    if speed == "varying":  # 0.2 m/s with slow variations and three stops
-        v = 0.2 + 0.04 * np.sin(2 * np.pi * t / 17.0) + 0.02 * np.sin(2 * np.pi * t / 5.3)
-        for t0 in (20.0, 75.0, 130.0):
-            v = v * (1 - np.clip(1 - np.clip(np.abs(t - t0) - 1.5, 0, None) / 2.0, 0, 1))
-    else:  # the paper's constant V = 0.2 m/s
-        v = np.full_like(t, 0.2)
-    s = np.cumsum(v) / FS
-    keep = s < laps * length
-    v, s = v[keep], s[keep]
-    s_lap = np.mod(s, length)
-    x = np.interp(s_lap, s_wp, closed[:, 0])
-    y = np.interp(s_lap, s_wp, closed[:, 1])
-    theta = np.interp(s_lap, s_wp, head) + np.floor(s / length) * turn
-    return x, y, theta, v
+    """A drive along the lab's figure-8 waypoints at 10 Hz: x, y, heading, speed."""
+    d = drive_path(lab_path("figure8_path"), laps=laps, fs=FS, speed=speed)
+    return (d[c].to_numpy() for c in ("x", "y", "theta", "v_cmd"))
 
 
 def _robot(speed="varying", seed=0, jitter_deg=0.05):
