@@ -201,6 +201,15 @@ def log_predictive_dense(x_new: ArrayLike, x_old: ArrayLike, log_w_prev: ArrayLi
     return out + motion.log_norm
 
 
+def _truncation_inputs(x_new, x_old, log_w_prev, cutoff_sigma):
+    """Float arrays of the particle sets and log-weights, and the checked cutoff radius."""
+    r = float(cutoff_sigma)
+    if not r > 0:
+        raise ValueError(f"cutoff_sigma must be positive; got {cutoff_sigma}")
+    return (np.asarray(x_new, dtype=float), np.asarray(x_old, dtype=float),
+            np.asarray(log_w_prev, dtype=float), r)
+
+
 def log_predictive_sweep(x_new: ArrayLike, x_old: ArrayLike, log_w_prev: ArrayLike, *,
                          motion: MotionModel, v: float, omega: float,
                          cutoff_sigma: float = 7.0, row_tol: float = 1e-3, block: int = 64
@@ -217,12 +226,7 @@ def log_predictive_sweep(x_new: ArrayLike, x_old: ArrayLike, log_w_prev: ArrayLi
     more than the sorting; returns ``(log_pred, delta, info)`` like
     :func:`log_predictive_kdtree`.
     """
-    x_new = np.asarray(x_new, dtype=float)
-    x_old = np.asarray(x_old, dtype=float)
-    lw = np.asarray(log_w_prev, dtype=float)
-    r = float(cutoff_sigma)
-    if not r > 0:
-        raise ValueError(f"cutoff_sigma must be positive; got {cutoff_sigma}")
+    x_new, x_old, lw, r = _truncation_inputs(x_new, x_old, log_w_prev, cutoff_sigma)
     prep = _prepare(x_new, x_old, lw, motion, v, omega)
     if prep is None:
         return log_predictive_kdtree(x_new, x_old, lw, motion=motion, v=v, omega=omega,
@@ -290,12 +294,7 @@ def log_predictive_kdtree(x_new: ArrayLike, x_old: ArrayLike, log_w_prev: ArrayL
     info : dict
         ``pairs`` (number of pairs summed), ``exact_rows`` (rows recomputed), ``cutoff``.
     """
-    x_new = np.asarray(x_new, dtype=float)
-    x_old = np.asarray(x_old, dtype=float)
-    lw = np.asarray(log_w_prev, dtype=float)
-    r = float(cutoff_sigma)
-    if not r > 0:
-        raise ValueError(f"cutoff_sigma must be positive; got {cutoff_sigma}")
+    x_new, x_old, lw, r = _truncation_inputs(x_new, x_old, log_w_prev, cutoff_sigma)
     n = x_new.shape[0]
     y, mu = _scaled(x_new, x_old, v, omega, motion)
     period = 2.0 * np.pi / motion.std[2]
