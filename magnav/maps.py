@@ -419,7 +419,10 @@ class GridMap:
         if np.any(counts == 0):
             j, i = np.argwhere(counts == 0)[0]
             raise ValueError(f"{int(np.sum(counts == 0))} of {xs.size}*{ys.size} = {counts.size} "
-                             f"grid nodes are missing, e.g. ({_fmt(xs[i])}, {_fmt(ys[j])})")
+                             f"grid nodes are missing, e.g. ({_fmt(xs[i])}, {_fmt(ys[j])}); "
+                             f"the survey has {xs.size} distinct x and {ys.size} distinct y "
+                             f"values after rounding to {decimals} decimals: a coordinate slightly "
+                             "off the grid adds a value (round the survey, or lower decimals)")
         grid = np.empty((ys.size, xs.size), dtype=float)
         grid[iy, ix] = ba
         return cls(xs, ys, grid, method=method, outside=outside)
