@@ -92,6 +92,12 @@ def naive_boers_entropy(x_new, x_old, log_w_prev, log_lik, motion: MotionModel, 
     n = len(x_new)
     log_pred = [_lse([_log_transition(x_new[i], x_old[j], v, omega, motion) + log_w_prev[j]
                       for j in range(n)]) for i in range(n)]
+    return _naive_boers_from_log_pred(log_pred, log_w_prev, log_lik)
+
+
+def _naive_boers_from_log_pred(log_pred, log_w_prev, log_lik) -> float:
+    """The Boers sums over particles, given log sum_j p(x_i | x_j) w_j for every i [nats]."""
+    n = len(log_pred)
     if log_lik is None:
         return -sum(math.exp(log_w_prev[i]) * log_pred[i] for i in range(n)
                     if log_w_prev[i] > -math.inf)
@@ -144,19 +150,13 @@ def naive_plan(planner: EERPlanner, particles, weights, goal, w_h: float,
         vals = [_bilinear(pl.field, s[0], s[1]) for s in xs]
         log_pred = [_lse([_log_transition(xs[i], prev[j], pl.v, omega, motion)
                           for j in range(m)]) - math.log(m) for i in range(m)]
-        h_ref = -sum(log_pred) / m
+        uniform = [-math.log(m)] * m
+        h_ref = _naive_boers_from_log_pred(log_pred, uniform, None)
         h_post_sum = 0.0
         for h in range(m):
             z_h = vals[h][0]
             ll = [_log_lik(z_h, vals[i][0], vals[i][1], sigma) for i in range(m)]
-            a = [ll[i] - math.log(m) for i in range(m)]
-            log_ev = _lse(a)
-            hp = log_ev
-            for i in range(m):
-                w_post = math.exp(a[i] - log_ev)
-                if w_post > 0:
-                    hp -= w_post * (ll[i] + log_pred[i])
-            h_post_sum += hp
+            h_post_sum += _naive_boers_from_log_pred(log_pred, uniform, ll)
         eer = (h_ref - h_post_sum / m) / LN2
         hx = mx + pl.v * dt * math.cos(mth + omega * dt)
         hy = my + pl.v * dt * math.sin(mth + omega * dt)
