@@ -26,8 +26,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 __all__ = ["logsumexp", "boers_entropy", "boers_entropy_log", "gaussian_entropy", "nats_to_bits",
-           "bits_to_nats", "unicycle_log_transition", "printed_entropy_from_log_pred",
-           "weighted_covariance_entropy"]
+           "bits_to_nats", "unicycle_log_transition", "printed_entropy_from_log_pred"]
 
 LN2 = float(np.log(2.0))
 
@@ -74,15 +73,6 @@ def gaussian_entropy(cov: ArrayLike) -> float:
         raise ValueError("cov is not positive definite")
     n = c.shape[0]
     return float(0.5 * (n * np.log(2.0 * np.pi * np.e) + logdet))
-
-
-def weighted_covariance_entropy(particles: ArrayLike, weights: ArrayLike) -> float:
-    """Gaussian moment entropy [nats] of a weighted particle set (no angle wrapping)."""
-    x = np.asarray(particles, dtype=float)
-    w = np.asarray(weights, dtype=float)
-    mu = w @ x
-    d = x - mu
-    return gaussian_entropy((w[:, None] * d).T @ d)
 
 
 def _xlogy_sum(w: NDArray, term: NDArray) -> NDArray:
