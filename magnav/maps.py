@@ -21,18 +21,25 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.interpolate import RectBivariateSpline
 
+from magnav.gridding import grid_from_points
+from magnav.params import (
+    PAPER_GOAL,
+    PAPER_PEAK,
+    PAPER_START,
+    SYNTHETIC_AMPLITUDE_NT,
+    SYNTHETIC_BASE_NT,
+    SYNTHETIC_RESOLUTION_M,
+    SYNTHETIC_SIGMA_M,
+    SYNTHETIC_X_RANGE,
+    SYNTHETIC_Y_RANGE,
+)
+
 __all__ = ["GridMap", "gaussian_peak_map", "PAPER_START", "PAPER_GOAL", "PAPER_PEAK",
            "METHODS", "OUTSIDE_MODES"]
 
 METHODS = ("linear", "cubic")
 OUTSIDE_MODES = ("raise", "nan", "nearest")
 
-#: Start position (m) of the paper's synthetic runs (inferred, see ``NOTES.md``).
-PAPER_START = (0.5, 2.25)
-#: Goal position (m) of the paper's synthetic runs (inferred).
-PAPER_GOAL = (5.5, 2.25)
-#: Position (m) of the Gaussian peak of the synthetic map (inferred), beside the start-goal line.
-PAPER_PEAK = (3.0, 0.75)
 
 # Fractional grid coordinates within this (relative) distance of an integer are snapped to it, so
 # that a query exactly on a node returns the node value bit-for-bit despite rounding in
@@ -371,6 +378,13 @@ class GridMap:
             gy[mask] = np.nan
         return gx, gy
 
+    def gradient_magnitude(self) -> GridMap:
+        """:math:`|\nabla B|` [nT/m] at the nodes, as a map on the same grid (for plots of
+        where the field localises)."""
+        xx, yy = np.meshgrid(self._x, self._y)
+        gx, gy = self.gradient(xx, yy)
+        return GridMap(self._x, self._y, np.hypot(gx, gy))
+
     # ------------------------------------------------------------------ constructors
     @classmethod
     def from_points(cls, x: ArrayLike, y: ArrayLike, b: ArrayLike, *, method: str = "linear",
@@ -399,32 +413,7 @@ class GridMap:
             Inputs of different lengths or not 1-D, NaN in any input, a node surveyed more than
             once, a node missing, or (from the constructor) a non-uniform grid.
         """
-        xa, ya, ba = (np.asarray(a, dtype=float) for a in (x, y, b))
-        if not (xa.ndim == ya.ndim == ba.ndim == 1) or not (xa.size == ya.size == ba.size):
-            raise ValueError(f"x, y, b must be 1-D of equal length, got shapes {xa.shape}, "
-                             f"{ya.shape}, {ba.shape}")
-        for name, a in (("x", xa), ("y", ya), ("b", ba)):
-            n_bad = int(np.sum(~np.isfinite(a)))
-            if n_bad:
-                raise ValueError(f"{name} contains {n_bad} NaN/inf value(s)")
-        xr, yr = np.round(xa, decimals), np.round(ya, decimals)
-        xs, ix = np.unique(xr, return_inverse=True)
-        ys, iy = np.unique(yr, return_inverse=True)
-        counts = np.zeros((ys.size, xs.size), dtype=np.intp)
-        np.add.at(counts, (iy, ix), 1)
-        if np.any(counts > 1):
-            j, i = np.argwhere(counts > 1)[0]
-            raise ValueError(f"duplicate node: ({_fmt(xs[i])}, {_fmt(ys[j])}) appears "
-                             f"{counts[j, i]} times; {int(np.sum(counts > 1))} node(s) duplicated")
-        if np.any(counts == 0):
-            j, i = np.argwhere(counts == 0)[0]
-            raise ValueError(f"{int(np.sum(counts == 0))} of {xs.size}*{ys.size} = {counts.size} "
-                             f"grid nodes are missing, e.g. ({_fmt(xs[i])}, {_fmt(ys[j])}); "
-                             f"the survey has {xs.size} distinct x and {ys.size} distinct y "
-                             f"values after rounding to {decimals} decimals: a coordinate slightly "
-                             "off the grid adds a value (round the survey, or lower decimals)")
-        grid = np.empty((ys.size, xs.size), dtype=float)
-        grid[iy, ix] = ba
+        xs, ys, grid = grid_from_points(x, y, b, decimals=decimals)
         return cls(xs, ys, grid, method=method, outside=outside)
 
 
@@ -439,10 +428,11 @@ def _axis(lo: float, hi: float, resolution: float, name: str) -> NDArray[np.floa
     return np.linspace(lo, hi, n + 1)
 
 
-def gaussian_peak_map(*, x_range: Sequence[float] = (0.0, 6.0),
-                      y_range: Sequence[float] = (0.0, 4.5), resolution: float = 0.05,
-                      base: float = 25000.0, amplitude: float = 1000.0,
-                      peak: Sequence[float] = PAPER_PEAK, sigma: float = 1.0,
+def gaussian_peak_map(*, x_range: Sequence[float] = SYNTHETIC_X_RANGE,
+                      y_range: Sequence[float] = SYNTHETIC_Y_RANGE,
+                      resolution: float = SYNTHETIC_RESOLUTION_M,
+                      base: float = SYNTHETIC_BASE_NT, amplitude: float = SYNTHETIC_AMPLITUDE_NT,
+                      peak: Sequence[float] = PAPER_PEAK, sigma: float = SYNTHETIC_SIGMA_M,
                       method: str = "linear", outside: str = "raise") -> GridMap:
     r"""The paper's synthetic map: a uniform field plus an isotropic Gaussian bump.
 
@@ -453,7 +443,8 @@ def gaussian_peak_map(*, x_range: Sequence[float] = (0.0, 6.0),
 
     The paper describes the map as "a multivariate Gaussian with a mean of 25,000 nT and
     standard deviation of 1000 nT added to a uniform 25,000 nT", which is ambiguous. The default
-    reading (see ``NOTES.md``) is a 1000 nT bump of 1 m spatial standard deviation on a uniform
+    reading (:mod:`magnav.params`, ``docs/corrections.md#defaults-the-paper-leaves-out``) is a
+    1000 nT bump of 1 m spatial standard deviation on a uniform
     25,000 nT; the variant reading is ``amplitude=25000``. The default workspace (6 m x 4.5 m,
     about the lab's size) contains the paper's start :data:`PAPER_START` = (0.5, 2.25) and goal
     :data:`PAPER_GOAL` = (5.5, 2.25); the peak :data:`PAPER_PEAK` = (3.0, 0.75) lies beside the

@@ -23,6 +23,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from magnav.angles import wrap_angle
+from magnav.params import PAPER_DT, PAPER_MOTION_STD, PAPER_SIGMA_NT
 
 __all__ = ["MotionModel", "MeasurementModel", "unicycle_mean", "evaluate_clamped"]
 
@@ -79,8 +80,8 @@ class MotionModel:
         the paper's (0.01 m, 0.01 m, 0.15 deg).
     """
 
-    dt: float = 0.1
-    noise_std: tuple[float, float, float] = (0.01, 0.01, float(np.deg2rad(0.15)))
+    dt: float = PAPER_DT
+    noise_std: tuple[float, float, float] = PAPER_MOTION_STD
 
     def __post_init__(self) -> None:
         std = np.asarray(self.noise_std, dtype=float)
@@ -191,7 +192,7 @@ class MeasurementModel:
         value of the map.
     """
 
-    sigma: float = 150.0
+    sigma: float = PAPER_SIGMA_NT
     off_map: str = "reject"
 
     def __post_init__(self) -> None:

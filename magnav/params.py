@@ -1,0 +1,193 @@
+"""Every paper value and every inferred default, in one place, each with its provenance.
+
+The modules read their defaults from here (``magnav.maps``, ``magnav.models``,
+``magnav.planner``, ``magnav.simulate``, ``magnav.emulator``, ``magnav.lab``,
+``magnav.datasets``), so a value is changed, checked or cited in exactly one place.
+:data:`PROVENANCE` says where each constant comes from: ``"paper, <where>"`` for a value the
+paper states, ``"inferred: <why>"`` for a choice the paper leaves open (the reasoning is in
+``docs/corrections.md#defaults-the-paper-leaves-out``); :data:`EPISODE_PROVENANCE` does the same
+for every key of :data:`PAPER_DEFAULTS`. ``tests/test_params.py`` checks that nothing lacks one.
+
+Units: positions [m], angles [rad] unless the name ends in ``_DEG``, fields [nT], times [s].
+"""
+
+from __future__ import annotations
+
+import math
+from types import MappingProxyType
+from typing import Any
+
+__all__ = ["PAPER_START", "PAPER_GOAL", "PAPER_PEAK", "SYNTHETIC_BASE_NT",
+           "SYNTHETIC_AMPLITUDE_NT", "SYNTHETIC_SIGMA_M", "SYNTHETIC_X_RANGE",
+           "SYNTHETIC_Y_RANGE", "SYNTHETIC_RESOLUTION_M", "PAPER_OMEGAS_DEG", "PAPER_DT",
+           "PAPER_MOTION_STD", "PAPER_SIGMA_NT", "PAPER_DEFAULTS", "EPISODE_PROVENANCE",
+           "LAB_HEADINGS_DEG", "LAB_EXTENT", "LAB_START", "LAB_GOAL", "LAB_WH",
+           "LAB_PLANNER_DEFAULTS", "PAPER_W_D", "CALIBRATION_TERMS", "OWNSHIP_DEFAULTS",
+           "PROVENANCE"]
+
+# ---------------------------------------------------------------------------- synthetic map
+#: Start position (x, y) [m] of the paper's synthetic runs.
+PAPER_START = (0.5, 2.25)
+#: Goal position (x, y) [m] of the paper's synthetic runs.
+PAPER_GOAL = (5.5, 2.25)
+#: Centre (x, y) [m] of the Gaussian bump of the synthetic map, beside the start-goal line.
+PAPER_PEAK = (3.0, 0.75)
+#: Uniform field of the synthetic map [nT].
+SYNTHETIC_BASE_NT = 25000.0
+#: Height of the bump above the uniform field [nT] (the variant reading is 25,000 nT).
+SYNTHETIC_AMPLITUDE_NT = 1000.0
+#: Spatial standard deviation of the bump [m].
+SYNTHETIC_SIGMA_M = 1.0
+#: Extent of the synthetic map along x and y [m] (about the UF lab's size).
+SYNTHETIC_X_RANGE = (0.0, 6.0)
+SYNTHETIC_Y_RANGE = (0.0, 4.5)
+#: Grid spacing of the synthetic map [m].
+SYNTHETIC_RESOLUTION_M = 0.05
+
+# ---------------------------------------------------------------------------- models, planner
+#: Angular velocities of the six actions [deg/s].
+PAPER_OMEGAS_DEG = (-25.0, -15.0, -5.0, 5.0, 15.0, 25.0)
+#: Time step [s] (10 Hz).
+PAPER_DT = 0.1
+#: Motion-noise standard deviations (x [m], y [m], theta [rad]).
+PAPER_MOTION_STD = (0.01, 0.01, math.radians(0.15))
+#: Magnetometer noise standard deviation [nT].
+PAPER_SIGMA_NT = 150.0
+
+#: Defaults of every keyword parameter of :func:`magnav.simulate.run_episode` (the paper's
+#: values; the inferred ones are marked in :data:`EPISODE_PROVENANCE`).
+PAPER_DEFAULTS: dict[str, Any] = {
+    "n_particles": 250,
+    "n_hypotheses": 30,
+    "horizon": 10,
+    "v": 0.2,
+    "omegas_deg": PAPER_OMEGAS_DEG,
+    "alpha": 0.9,
+    "w_d": 1.0 / 500.0,
+    "distance_unit": "mm",
+    "dt": PAPER_DT,
+    "motion_std": PAPER_MOTION_STD,
+    "sigma": PAPER_SIGMA_NT,
+    "init_std": (0.1, 0.1, math.radians(5.0)),
+    "resample_threshold": 0.5,
+    "resampling": "systematic",
+    "goal_tolerance": 0.15,
+    "eer_update": "horizon_end",
+    "eer_weighting": "corrected",
+    "eer_reference": "predicted",
+    "hypothesis_noise": False,
+    "stop_on": "estimate",
+    "entropy_method": "auto",
+}
+
+_CORR = "docs/corrections.md"
+#: Where every key of :data:`PAPER_DEFAULTS` comes from.
+EPISODE_PROVENANCE: MappingProxyType = MappingProxyType({
+    "n_particles": "paper, Sec. IV (N = 250 particles)",
+    "n_hypotheses": "paper, Sec. IV (M = 30 EER particles)",
+    "horizon": "paper, Sec. IV ('10 time steps ahead'; held action, inferred reading: "
+               f"{_CORR}#future-entropy-indices)",
+    "v": "paper, Sec. IV (V = 0.2 m/s)",
+    "omegas_deg": "paper, Sec. IV (omega_j in {-25, -15, -5, 5, 15, 25} deg/s)",
+    "alpha": "paper, Sec. IV (alpha = 0.9 in the cost, eq. cost_function)",
+    "w_d": "paper, Sec. IV (w_d = 1/500)",
+    "distance_unit": "inferred: with metres the distance term is 10-500x smaller than the EER "
+                     "term and every w_h >= 0.5 orbits the peak; millimetres reproduce the "
+                     "paper's gradual bending",
+    "dt": "paper, Sec. IV (10 Hz)",
+    "motion_std": "paper, Sec. IV (0.01 m, 0.01 m, 0.15 deg)",
+    "sigma": "paper, Sec. IV (150 nT)",
+    "init_std": "inferred: the paper gives no initial belief; a Gaussian of 0.1 m, 0.1 m, "
+                "5 deg around the start",
+    "resample_threshold": "paper, Sec. IV (resampling threshold N/2)",
+    "resampling": "inferred: the paper does not name the scheme; systematic (low variance)",
+    "goal_tolerance": "inferred: the paper gives no stopping rule; 0.15 m",
+    "eer_update": "inferred: one hypothetical measurement at the horizon end "
+                  f"({_CORR}#future-entropy-indices)",
+    "eer_weighting": f"corrected: 1/M average over hypotheses ({_CORR}#eer-weighting)",
+    "eer_reference": "inferred: H_ref is the Boers entropy of the same M-particle set without a "
+                     f"measurement, so EER <= log2 M ({_CORR}#eer-weighting)",
+    "hypothesis_noise": "inferred: noise-free hypothesised readings z_h = m(x_h)",
+    "stop_on": "inferred: the robot stops when its estimate is within the tolerance (it does "
+               "not know the truth)",
+    "entropy_method": "implementation choice: exact dense kernel up to 500 particles, bounded "
+                      "truncation above (magnav.kernels)",
+})
+
+# ---------------------------------------------------------------------------- UF lab
+#: Headings [deg] at which the UF lab floor was surveyed.
+LAB_HEADINGS_DEG = (0, 90, 180, 270)
+#: (xmin, xmax, ymin, ymax) of the UF lab map [m].
+LAB_EXTENT = (-3.0, 3.0, -1.75, 1.75)
+#: Start pose (x [m], y [m], theta [rad]) of the emulated lab runs, facing +y.
+LAB_START = (-1.5, -1.0, math.pi / 2)
+#: Goal (x, y) [m] of the emulated lab runs.
+LAB_GOAL = (2.5, 1.0)
+#: The paper's lab entropy weights (Fig. 8 a-d).
+LAB_WH = (0.0, 0.5, 1.0, 5.0)
+#: Planner parameters of the emulated lab runs that differ from :data:`PAPER_DEFAULTS`. With the
+#: paper's w_d = 1/500 per mm every run with w_h >= 0.5 drives off the lab map: the lab field
+#: has large gradients everywhere, so the EER term never vanishes and the one-step distance
+#: differences between actions (about 2 mm) weigh nothing. w_d = 0.1 per mm gives the
+#: behaviour the paper describes for its lab runs (w_h = 0 turns straight to the goal, larger
+#: w_h detour via the peak and arrive).
+LAB_PLANNER_DEFAULTS: dict[str, Any] = {"w_d": 0.1}
+#: The paper's distance weight [per mm] (``PAPER_DEFAULTS["w_d"]``, 1/500).
+PAPER_W_D = float(PAPER_DEFAULTS["w_d"])
+#: Tolles-Lawson term set for a ground robot (well conditioned with a varying speed;
+#: ``docs/corrections.md#tolles-lawson``).
+CALIBRATION_TERMS = ("permanent", "induced5", "bias", "velocity")
+#: Defaults of the emulated platform field and magnetometers (:class:`magnav.emulator.
+#: OwnshipModel`): permanent field [nT, body frame], induced matrix D [1], bias [nT], motor term
+#: [nT per m/s], scalar and vector noise [nT], roll/pitch std [deg], earth-field inclination and
+#: azimuth [deg].
+OWNSHIP_DEFAULTS: MappingProxyType = MappingProxyType({
+    "permanent": (730.0, -500.0, 250.0),
+    "induced": ((-0.004, 0.0015, 0.001), (0.0015, 0.0085, -0.0005), (0.001, -0.0005, 0.003)),
+    "bias": 120.0,
+    "velocity": 300.0,
+    "scalar_noise": 10.0,
+    "vector_noise": 5.0,
+    "tilt_std_deg": 0.3,
+    "inclination_deg": 57.0,
+    "azimuth_deg": 0.0,
+})
+
+#: Provenance of every constant of this module (``name -> "paper, ..."`` or
+#: ``"inferred: ..."``).
+PROVENANCE: MappingProxyType = MappingProxyType({
+    "PAPER_START": "inferred: the paper shows but does not give the start; (0.5, 2.25) on a "
+                   "6 m x 4.5 m workspace",
+    "PAPER_GOAL": "inferred: 5 m along +x from the start",
+    "PAPER_PEAK": "inferred: beside the straight start-goal line, so that the paths bend "
+                  "toward it as w_h grows (paper Fig. 5)",
+    "SYNTHETIC_BASE_NT": "paper, Sec. IV ('a uniform value of 25,000 nT')",
+    "SYNTHETIC_AMPLITUDE_NT": "inferred: the paper's 'standard deviation of 1000 nT' read as "
+                              "the bump's height (variant reading 25,000 nT: "
+                              "load_field('synthetic_25000'))",
+    "SYNTHETIC_SIGMA_M": "inferred: 1 m spatial std, so the bump fills the paper's Fig. 4a",
+    "SYNTHETIC_X_RANGE": "inferred: about the UF lab's 6 m",
+    "SYNTHETIC_Y_RANGE": "inferred: 4.5 m, room for the start-goal line at y = 2.25 m",
+    "SYNTHETIC_RESOLUTION_M": "inferred: 5 cm, far below the bump's 1 m scale",
+    "PAPER_OMEGAS_DEG": "paper, Sec. IV",
+    "PAPER_DT": "paper, Sec. IV (10 Hz)",
+    "PAPER_MOTION_STD": "paper, Sec. IV",
+    "PAPER_SIGMA_NT": "paper, Sec. IV",
+    "PAPER_DEFAULTS": "per key: EPISODE_PROVENANCE",
+    "EPISODE_PROVENANCE": "this module",
+    "LAB_HEADINGS_DEG": "paper data: the four UF lab surveys (uf_lab/<H>_map.csv)",
+    "LAB_EXTENT": "paper data: the UF lab survey grid",
+    "LAB_START": "inferred: facing +y as in the paper's lab runs; the strong peak near (0, 0.7) "
+                 "and the trough near (-1.3, 0.5) lie beside the start-goal line",
+    "LAB_GOAL": "inferred: see LAB_START",
+    "LAB_WH": "paper, Fig. 8 a-d",
+    "LAB_PLANNER_DEFAULTS": "inferred: w_d = 0.1 per mm; with the paper's 1/500 every lab run "
+                            "with w_h >= 0.5 leaves the map (see the comment above)",
+    "PAPER_W_D": "paper, Sec. IV (w_d = 1/500)",
+    "CALIBRATION_TERMS": "inferred: the paper's augmented TL model is collinear for a ground "
+                         "robot; 3 permanent + 5 induced + bias + velocity is well conditioned "
+                         f"({_CORR}#tolles-lawson)",
+    "OWNSHIP_DEFAULTS": "inferred: chosen so that the emulated heading effect has the size the "
+                        "four UF heading surveys show (first harmonic about 480 nT, second "
+                        "about 80 nT); 57 deg inclination as in Gainesville, FL",
+})
