@@ -2,7 +2,8 @@ r"""Entropy of a particle belief.
 
 Boers et al. (2010) estimate the differential entropy of the filtering density from the
 particle set :math:`\{x_k^i, w_k^i\}` and the set :math:`\{x_{k-1}^j, w_{k-1}^j\}` it was
-propagated from. In the corrected form (the weight multiplies the log; see NOTES.md, item 1):
+propagated from. In the corrected form (the weight multiplies the log; paper eqs. 19-20 corrected,
+``docs/corrections.md#boers-entropy``):
 
 with a measurement :math:`z_k`,
 
@@ -25,8 +26,11 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from magnav.models import MotionModel
+
 __all__ = ["logsumexp", "boers_entropy", "boers_entropy_log", "gaussian_entropy", "nats_to_bits",
-           "bits_to_nats", "unicycle_log_transition", "printed_entropy_from_log_pred"]
+           "bits_to_nats", "unicycle_log_transition", "printed_entropy_from_log_pred",
+           "boers_from_log_predictive"]
 
 LN2 = float(np.log(2.0))
 
@@ -75,9 +79,59 @@ def gaussian_entropy(cov: ArrayLike) -> float:
     return float(0.5 * (n * np.log(2.0 * np.pi * np.e) + logdet))
 
 
-def _xlogy_sum(w: NDArray, term: NDArray) -> NDArray:
-    """Sum over the last axis of ``w * term`` with ``0 * (-inf) = 0`` (zero-weight particles)."""
-    return np.sum(np.where(w > 0, w * np.where(w > 0, term, 0.0), 0.0), axis=-1)
+def _xlogy_sum(w: NDArray, term: NDArray) -> NDArray | float:
+    """Sum over the last axis of ``w * term`` with ``0 * (-inf) = 0`` (zero-weight particles).
+
+    1-D input (the filter's hot path) is a dot product over the positive weights; batched
+    input (the planner's actions x hypotheses) a masked sum.
+    """
+    if w.ndim == 1:
+        pos = w > 0
+        return float(np.dot(w[pos], term[pos]))
+    return np.sum(w * np.where(w > 0, term, 0.0), axis=-1)  # NaN weights stay NaN
+
+
+def boers_from_log_predictive(log_pred: ArrayLike, log_w_prev: ArrayLike,
+                              log_likelihood: ArrayLike | None = None) -> NDArray | float:
+    r"""Boers entropy [nats] from the predictive log-densities :math:`\ell_i`.
+
+    The one implementation of the Boers sums (``docs/corrections.md#boers-entropy``; paper
+    eqs. ``entropy_current_particle`` and ``entropy_current_particle_no_measurement``, corrected),
+    with :math:`\ell_i = \log\sum_j p(x_k^i \mid x_{k-1}^j, u)\, w_{k-1}^j`:
+
+    .. math::
+        H = \log\Big(\sum_i p(z_k\mid x_k^i) w_{k-1}^i\Big)
+            - \sum_i w_k^i \big(\log p(z_k \mid x_k^i) + \ell_i\big),
+        \qquad H = -\sum_i w_{k-1}^i \ell_i \text{ without } z_k.
+
+    Parameters
+    ----------
+    log_pred : array_like, shape (..., N)
+        :math:`\ell_i` [nats], e.g. from :mod:`magnav.kernels`.
+    log_w_prev : array_like, shape (..., N)
+        Normalised log-weights :math:`\log w_{k-1}^i` of the propagated set (broadcast against
+        ``log_likelihood``).
+    log_likelihood : array_like, shape (..., N), optional
+        :math:`\log p(z_k \mid x_k^i)`; ``None`` for the no-measurement form.
+
+    Returns
+    -------
+    float or ndarray, shape (...)
+        A float for 1-D input; leading axes broadcast (actions x hypotheses in the planner).
+    """
+    lp = np.asarray(log_pred, dtype=float)
+    lw = np.asarray(log_w_prev, dtype=float)
+    if log_likelihood is None:
+        return -_xlogy_sum(np.exp(lw), lp)
+    ll = np.asarray(log_likelihood, dtype=float)
+    a = ll + lw
+    log_ev = logsumexp(a, axis=-1)
+    if a.ndim == 1:
+        log_ev = float(log_ev)
+        w_post = np.exp(a - log_ev)
+    else:
+        w_post = np.exp(a - log_ev[..., None])
+    return log_ev - _xlogy_sum(w_post, ll + lp)
 
 
 def boers_entropy_log(log_w_prev: ArrayLike, log_transition: ArrayLike,
@@ -102,13 +156,8 @@ def boers_entropy_log(log_w_prev: ArrayLike, log_transition: ArrayLike,
     lt = np.asarray(log_transition, dtype=float)
     # log sum_j p(x^i | x^j) w^j  -> (..., N)
     log_pred = logsumexp(lt + lw[..., None, :], axis=-1)
-    if log_likelihood is None:
-        return -_xlogy_sum(np.exp(lw), log_pred)
-    ll = np.asarray(log_likelihood, dtype=float)
-    a = ll + lw
-    log_evidence = logsumexp(a, axis=-1)
-    w_post = np.exp(a - log_evidence[..., None])
-    return log_evidence - _xlogy_sum(w_post, ll + log_pred)
+    ll = None if log_likelihood is None else np.asarray(log_likelihood, dtype=float)
+    return np.asarray(boers_from_log_predictive(log_pred, lw, ll))
 
 
 def boers_entropy(w_prev: ArrayLike, log_transition: ArrayLike,
@@ -168,7 +217,7 @@ def boers_entropy(w_prev: ArrayLike, log_transition: ArrayLike,
 
 def printed_entropy_from_log_pred(log_pred: ArrayLike, log_w_prev: ArrayLike,
                                   log_likelihood: ArrayLike | None = None) -> float:
-    r"""The paper's entropy estimate *as printed* (eqs. 17-18) [nats], for the ablation only.
+    r"""The paper's entropy estimate *as printed* (eqs. 19-20) [nats], for the ablation only.
 
     With :math:`\ell_i = \log\sum_j p(x_k^i \mid x_{k-1}^j) w_{k-1}^j` (``log_pred``):
 
@@ -205,7 +254,5 @@ def unicycle_log_transition(x_new: ArrayLike, x_old: ArrayLike, v: float, omega:
     motion : MotionModel, optional
         Model with ``dt`` and noise; the paper's defaults when omitted.
     """
-    from magnav.models import MotionModel
-
     motion = MotionModel() if motion is None else motion
     return motion.log_transition(x_new, x_old, v, omega)

@@ -70,7 +70,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial import cKDTree
 
-from magnav.entropy import logsumexp
+from magnav.entropy import _xlogy_sum, boers_entropy_log, boers_from_log_predictive, logsumexp
 from magnav.models import MotionModel
 
 __all__ = ["log_predictive", "log_predictive_dense", "log_predictive_kdtree",
@@ -358,26 +358,6 @@ def log_predictive(x_new: ArrayLike, x_old: ArrayLike, log_w_prev: ArrayLike, *,
     return log_predictive_kdtree(x_new, x_old, log_w_prev, cutoff_sigma=cutoff_sigma, **kw)[0]
 
 
-def _xlogy_sum(w: NDArray, term: NDArray) -> float:
-    pos = w > 0
-    return float(np.dot(w[pos], term[pos]))
-
-
-def boers_from_log_predictive(log_pred: ArrayLike, log_w_prev: ArrayLike,
-                              log_likelihood: ArrayLike | None = None) -> float:
-    """Boers entropy [nats] from :math:`\\ell_i` (same formula as
-    :func:`magnav.entropy.boers_entropy_log`, 1-D)."""
-    lp = np.asarray(log_pred, dtype=float)
-    lw = np.asarray(log_w_prev, dtype=float)
-    if log_likelihood is None:
-        return -_xlogy_sum(np.exp(lw), lp)
-    ll = np.asarray(log_likelihood, dtype=float)
-    a = ll + lw
-    log_ev = float(logsumexp(a))
-    w_post = np.exp(a - log_ev)
-    return log_ev - _xlogy_sum(w_post, ll + lp)
-
-
 def _omega_weights(log_w_prev: NDArray, log_likelihood: NDArray | None) -> NDArray:
     if log_likelihood is None:
         return np.exp(log_w_prev)
@@ -388,8 +368,6 @@ def _omega_weights(log_w_prev: NDArray, log_likelihood: NDArray | None) -> NDArr
 def boers_entropy_exact(x_new, x_old, log_w_prev, log_likelihood=None, *, motion: MotionModel,
                         v: float, omega: float) -> float:
     """Reference: :func:`magnav.entropy.boers_entropy_log` on the full log-transition matrix."""
-    from magnav.entropy import boers_entropy_log
-
     lt = motion.log_transition(np.asarray(x_new, float), np.asarray(x_old, float), v, omega)
     return float(boers_entropy_log(log_w_prev, lt, log_likelihood))
 

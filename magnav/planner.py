@@ -1,6 +1,6 @@
 r"""Uncertainty-aware action selection: expected entropy reduction (EER) against distance.
 
-For each action :math:`a_j = [V, \omega_j]` the planner minimises (paper eq. 13)
+For each action :math:`a_j = [V, \omega_j]` the planner minimises (paper eqs. 17-18)
 
 .. math:: J(a_j) = w_h\, \alpha^{\mathrm{EER}(a_j)} + w_d\, d(a_j),
 
@@ -8,9 +8,11 @@ with :math:`d(a_j) = \lVert \hat x_{k+1} - x_f \rVert` the distance from the exp
 :math:`\hat x_{k+1} = \bar x + V\Delta t\,[\cos(\bar\theta + \omega_j\Delta t),
 \sin(\bar\theta + \omega_j\Delta t)]` (posterior mean position, circular-mean heading; the
 :math:`\Delta t` on V is missing in print) to the goal, in ``distance_unit`` (millimetres by
-default, see NOTES.md).
+default, see ``docs/corrections.md#defaults-the-paper-leaves-out``; the expected position is
+``docs/corrections.md#expected-position``, paper eqs. 15-16).
 
-EER (bits), corrected form of NOTES.md items 2-3 and the recommended "horizon-end" reading:
+EER (bits), paper eqs. 21-22 in the corrected form of ``docs/corrections.md#future-entropy-indices``
+and ``docs/corrections.md#eer-weighting``, with the "horizon-end" reading of "M = 30, 10 steps":
 
 1. draw M hypothesis particles from the belief (systematic resampling) and standard-normal
    motion-noise draws for H steps, the same for every action;
@@ -42,21 +44,14 @@ import pandas as pd
 from numpy.typing import ArrayLike, NDArray
 
 from magnav.angles import circular_mean, wrap_angle
-from magnav.entropy import LN2, logsumexp
+from magnav.entropy import LN2, boers_from_log_predictive, logsumexp
 from magnav.models import LOG_2PI, MeasurementModel, MotionModel, evaluate_clamped
+from magnav.params import PAPER_OMEGAS_DEG
+from magnav.resampling import systematic_indexes
 
-__all__ = ["EERPlanner", "PlanResult", "DISTANCE_UNITS", "systematic_indexes"]
+__all__ = ["EERPlanner", "PlanResult", "DISTANCE_UNITS", "PAPER_OMEGAS_DEG", "systematic_indexes"]
 
 DISTANCE_UNITS = {"m": 1.0, "cm": 100.0, "mm": 1000.0}
-PAPER_OMEGAS_DEG = (-25.0, -15.0, -5.0, 5.0, 15.0, 25.0)
-
-
-def systematic_indexes(weights: ArrayLike, m: int, rng: np.random.Generator) -> NDArray[np.intp]:
-    """``m`` systematic-resampling indexes from normalised ``weights`` (one uniform draw)."""
-    w = np.asarray(weights, dtype=float)
-    cum = np.cumsum(w)
-    positions = (rng.random() + np.arange(m)) / m * cum[-1]
-    return np.minimum(np.searchsorted(cum, positions, side="right"), w.size - 1)
 
 
 @dataclass(frozen=True)
@@ -231,11 +226,7 @@ class EERPlanner:
         else:
             log_pred_h = logsumexp(lt[:, None, :, :] + log_w[:, :, None, :], axis=-1)
             log_pred = logsumexp(lt, axis=-1) - np.log(m)
-        a = ll + log_w
-        log_ev = logsumexp(a, axis=-1)  # (A, h)
-        w_post = np.exp(a - log_ev[..., None])
-        term = np.where(w_post > 0, ll + log_pred_h, 0.0)
-        h_post = log_ev - np.sum(w_post * term, axis=-1)  # (A, h) nats
+        h_post = boers_from_log_predictive(log_pred_h, log_w, ll)  # (A, h) nats
         if self.reference == "predicted":
             h_ref = -np.mean(log_pred, axis=-1)  # no-measurement Boers with w = 1/M
         else:

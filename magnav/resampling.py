@@ -1,7 +1,9 @@
 r"""Reproducible resampling on top of :mod:`filterpy.monte_carlo`.
 
-filterpy's resamplers (``systematic_resample``, ``stratified_resample``,
-``multinomial_resample``) are used as they are, with two pitfalls handled here:
+filterpy's ``stratified_resample`` and ``multinomial_resample`` are used as they are;
+"systematic" is :func:`systematic_indexes`, the one systematic scheme of the package (the
+planner draws its M hypotheses with it too), tested equal to filterpy's ``systematic_resample``.
+Two pitfalls of filterpy's resamplers are handled here:
 
 * they draw from the global :mod:`numpy.random` state (``from numpy.random import random`` in
   ``filterpy.monte_carlo.resampling``). :func:`resample` temporarily points that module-level
@@ -29,7 +31,7 @@ from filterpy.monte_carlo import resampling as _fp
 from numpy.typing import ArrayLike, NDArray
 
 __all__ = ["METHODS", "resample", "safe_normalize", "residual_resample",
-           "effective_sample_size"]
+           "effective_sample_size", "systematic_indexes"]
 
 _LOCK = threading.Lock()
 
@@ -85,6 +87,22 @@ def residual_resample(weights: ArrayLike, rng: np.random.Generator) -> NDArray[n
     return np.sort(idx)
 
 
+def systematic_indexes(weights: ArrayLike, m: int, rng: np.random.Generator) -> NDArray[np.intp]:
+    r"""``m`` systematic-resampling indexes from normalised ``weights`` (one uniform draw).
+
+    Positions :math:`u_k = (U + k)/m \cdot c_N`, :math:`k = 0..m-1`, one :math:`U \sim
+    \mathcal U[0, 1)` from ``rng``, and index :math:`k \mapsto \min\{j : u_k < c_j\}` with
+    :math:`c = \operatorname{cumsum}(w)` (scaled by :math:`c_N` so that weights whose sum is a
+    few ulps off 1 still give valid indexes). With ``m = N`` this is filterpy's
+    ``systematic_resample`` (tested equal), vectorised with :func:`numpy.searchsorted`; the
+    planner draws ``m = M`` hypotheses from the filter's ``N`` particles with it.
+    """
+    w = np.asarray(weights, dtype=float)
+    cum = np.cumsum(w)
+    positions = (rng.random() + np.arange(m)) / m * cum[-1]
+    return np.minimum(np.searchsorted(cum, positions, side="right"), w.size - 1)
+
+
 def _with_rng(fn: Callable[[NDArray], NDArray]
               ) -> Callable[[NDArray, np.random.Generator], NDArray]:
     def run(weights: NDArray, rng: np.random.Generator) -> NDArray:
@@ -101,7 +119,7 @@ def _with_rng(fn: Callable[[NDArray], NDArray]
 
 
 METHODS: dict[str, Callable[[NDArray, np.random.Generator], NDArray]] = {
-    "systematic": _with_rng(_fp.systematic_resample),
+    "systematic": lambda w, rng: systematic_indexes(w, w.size, rng),
     "stratified": _with_rng(_fp.stratified_resample),
     "multinomial": _with_rng(_fp.multinomial_resample),
     "residual": lambda w, rng: residual_resample(w, rng),
