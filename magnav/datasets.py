@@ -22,15 +22,15 @@ import numpy as np
 import pandas as pd
 import pooch
 
-from magnav.maps import GridMap
+from magnav.heading import HeadingFit, fit_heading_model
+from magnav.maps import GridMap, gaussian_peak_map
+from magnav.params import LAB_HEADINGS_DEG
 
 DATA_DIR_ENV = "MAGNAV_DATA_DIR"
 CACHE_DIR_ENV = "MAGNAV_CACHE_DIR"
 
 __all__ = ["DATA_DIR_ENV", "CACHE_DIR_ENV", "registry", "fetch", "lab_map", "lab_survey",
-           "lab_path", "LAB_HEADINGS_DEG"]
-
-LAB_HEADINGS_DEG = (0, 90, 180, 270)
+           "lab_surveys", "lab_heading_fit", "lab_path", "LAB_HEADINGS_DEG", "read_csv_table"]
 
 
 @lru_cache(maxsize=1)
@@ -104,6 +104,23 @@ LAB_PATHS = ("figure8_path", "lawnmower_path25", "continous_cycle")
 __all__ += ["LAB_COLUMNS", "LAB_PATHS"]
 
 
+def read_csv_table(path: str | Path) -> pd.DataFrame:
+    """A CSV table whose header is either a normal first line or a commented one.
+
+    The UF lab files start with ``# x,y,theta,scalar_mag``; a plain header line works too.
+    Spaces after commas and around column names are ignored; other ``#`` lines are comments.
+    """
+    with open(path) as fh:
+        first = fh.readline().strip()
+    if first.startswith("#") and "," in first:  # a commented header, as in the UF lab files
+        cols = [c.strip() for c in first.lstrip("#").split(",")]
+        return pd.read_csv(path, skiprows=1, header=None, names=cols, skipinitialspace=True,
+                           comment="#")
+    df = pd.read_csv(path, skipinitialspace=True, comment="#")
+    df.columns = [str(c).strip() for c in df.columns]
+    return df
+
+
 def _check_heading(heading_deg: int) -> int:
     if isinstance(heading_deg, bool) or heading_deg not in LAB_HEADINGS_DEG:
         raise ValueError(f"heading_deg must be one of {LAB_HEADINGS_DEG}, got {heading_deg!r}")
@@ -134,19 +151,25 @@ def lab_survey(heading_deg: int = 0) -> pd.DataFrame:
     h = _check_heading(heading_deg)
     name = f"uf_lab/{h}_map.csv"
     path = fetch(name)
-    with open(path) as fh:
-        first = fh.readline()
-    if first.lstrip().startswith("#"):
-        cols = [c.strip() for c in first.strip().lstrip("#").split(",")]
-        df = pd.read_csv(path, skiprows=1, header=None, names=cols, skipinitialspace=True)
-    else:
-        df = pd.read_csv(path, skipinitialspace=True)
-        df.columns = [str(c).strip() for c in df.columns]
+    df = read_csv_table(path)
     missing = [c for c in LAB_COLUMNS if c not in df.columns]
     if missing:
         raise ValueError(f"'{name}' ({path}) lacks column(s) {missing}; found {list(df.columns)}")
     df = df[list(LAB_COLUMNS)].astype(float).reset_index(drop=True)
     return df
+
+
+def lab_surveys() -> dict[int, pd.DataFrame]:
+    """The four UF lab surveys, ``{heading_deg: lab_survey(heading_deg)}``."""
+    return {h: lab_survey(h) for h in LAB_HEADINGS_DEG}
+
+
+def lab_heading_fit(*, heading: str = "measured", method: str = "linear",
+                    outside: str = "raise", decimals: int = 6) -> HeadingFit:
+    """:func:`magnav.heading.fit_heading_model` of the four UF lab surveys
+    (:func:`lab_surveys`); ``.map`` is the heading-compensated lab map."""
+    return fit_heading_model(lab_surveys(), heading=heading, method=method, outside=outside,
+                             decimals=decimals)
 
 
 def lab_map(heading_deg: int = 0, *, method: str = "linear", outside: str = "raise") -> GridMap:
@@ -192,10 +215,11 @@ def load_field(spec: str = "synthetic", *, method: str = "linear") -> GridMap:
     Parameters
     ----------
     spec : str
-        ``"synthetic"`` (the paper's map as read in NOTES.md: 25,000 nT + a 1000 nT bump),
+        ``"synthetic"`` (the paper's map in the default reading of :mod:`magnav.params`:
+        25,000 nT + a 1000 nT bump),
         ``"synthetic_25000"`` (the other reading: a 25,000 nT bump), ``"lab"`` (UF lab survey,
         heading 0), ``"lab_heading_compensated"`` (the four heading surveys with the planar
-        heading model removed, :func:`magnav.lab.fit_heading_model`), or the path of a CSV
+        heading model removed, :func:`lab_heading_fit`), or the path of a CSV
         survey with columns ``x`` [m], ``y`` [m] and ``b`` (or ``scalar_mag``) [nT] (any order
         of rows, a full regular grid; see :meth:`GridMap.from_points`); the header may be a
         commented first line (``# x,y,theta,scalar_mag``, the UF lab format).
@@ -207,8 +231,6 @@ def load_field(spec: str = "synthetic", *, method: str = "linear") -> GridMap:
     ValueError
         An unknown name, or a CSV without the columns x, y, b.
     """
-    from magnav.maps import gaussian_peak_map
-
     if spec == "synthetic":
         return gaussian_peak_map(method=method)
     if spec == "synthetic_25000":
@@ -216,21 +238,12 @@ def load_field(spec: str = "synthetic", *, method: str = "linear") -> GridMap:
     if spec == "lab":
         return lab_map(0, method=method)
     if spec == "lab_heading_compensated":
-        from magnav.lab import fit_heading_model
-
-        fitted = fit_heading_model().map
-        return GridMap(fitted.x, fitted.y, fitted.values, method=method)
+        return lab_heading_fit(method=method).map
     path = Path(spec).expanduser()
     if path.suffix.lower() != ".csv" or not path.is_file():
         raise ValueError(f"map spec {spec!r} is neither one of {FIELD_SPECS} nor an existing "
                          ".csv file with columns x [m], y [m], b [nT]")
-    with open(path) as fh:
-        first = fh.readline().strip()
-    if first.startswith("#") and "," in first:  # a commented header, as in the UF lab files
-        df = pd.read_csv(path, skiprows=1, header=None,
-                         names=[c.strip() for c in first.lstrip("#").split(",")])
-    else:
-        df = pd.read_csv(path, comment="#")
+    df = read_csv_table(path)
     if "b" not in df.columns and "scalar_mag" in df.columns:
         df = df.rename(columns={"scalar_mag": "b"})
     missing = [c for c in ("x", "y", "b") if c not in df.columns]

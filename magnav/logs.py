@@ -96,9 +96,6 @@ DESCRIPTIONS: dict[str, str] = {
 #: anomalies stay well inside this). A median outside it means another unit.
 FIELD_RANGE_NT = (1.0e3, 1.0e6)
 
-_READINGS = ("bt", "bx", "by", "bz")
-
-
 def _field_unit_hint(median: float) -> str:
     if median == 0:
         return "the readings are all zero"
@@ -130,11 +127,6 @@ def read_log_metadata(path: str | Path) -> dict[str, Any]:
                 except json.JSONDecodeError:
                     meta[key.strip()] = val
     return meta
-
-
-def _row_label(df: pd.DataFrame, i: int) -> str:
-    return (f"row {i} (0-based data row; t = {float(df['t'].iloc[i]):g})" if "t" in df
-            else f"row {i}")
 
 
 def load_log(path_or_df: str | Path | pd.DataFrame, *,

@@ -3,15 +3,19 @@
 The paper removes entropy spikes (which come from resampling resetting the weights) with a
 1.5 IQR rule before plotting Fig. 9a. :func:`iqr_filter` marks, never drops: the returned
 series has the same length, with outliers replaced by NaN, and a boolean mask says which.
+:func:`iqr_outliers` and :func:`iqr_outlier_table` mark the entropy estimators of closed-loop
+logs and say where the outliers sit relative to the filter's resampling steps (Fig. 9a).
 """
 
 from __future__ import annotations
+
+from collections.abc import Mapping
 
 import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
 
-__all__ = ["iqr_filter", "iqr_bounds"]
+__all__ = ["iqr_filter", "iqr_bounds", "iqr_outliers", "iqr_outlier_table", "ENTROPY_ESTIMATORS"]
 
 
 def iqr_bounds(values, k: float = 1.5) -> tuple[float, float]:
@@ -104,3 +108,99 @@ def iqr_filter(series, k: float = 1.5, *, rolling: int | None = None,
 
 def _as_bool(mask: NDArray) -> NDArray[np.bool_]:
     return np.asarray(mask, dtype=bool)
+
+
+#: Entropy estimators of a closed-loop log for :func:`iqr_outlier_table`: name -> column.
+ENTROPY_ESTIMATORS: dict[str, str] = {"corrected": "entropy", "printed": "entropy_printed"}
+
+
+def iqr_outliers(df: pd.DataFrame, column: str = "entropy", *, k: float = 1.5) -> pd.DataFrame:
+    r"""Per-step 1.5 IQR (Tukey) outlier marks of one entropy column of a closed-loop log.
+
+    The fences are those of :func:`magnav.outliers.iqr_filter` over the whole run (offline),
+    computed from the finite values; NaN values are left out (never outliers), and an
+    infinite value (the printed estimator is ``+inf`` when a particle has zero weight) counts
+    as an outlier beyond the fence on its side.
+
+    Timing, with the filter's cycle at step k (predict from the set :math:`\{x_{k-1}, w_{k-1}\}`,
+    update, entropy, then resample if ESS < N/2):
+
+    * ``at_resampling``: ``resampled[k] = 1``; the filter resampled at the end of step k,
+      *after* this entropy value was computed from the same (uneven) posterior weights
+      :math:`w_k` whose ESS triggered the resampling;
+    * ``after_resampling``: ``resampled[k-1] = 1``; the set propagated into step k carried
+      the uniform weights 1/N that the resampling of step k-1 left.
+
+    Both can hold (two resamplings in a row).
+
+    Returns
+    -------
+    pandas.DataFrame
+        Index of ``df``; ``value`` (the column), ``filtered`` (NaN at outliers), ``outlier``,
+        ``high`` (above the upper fence), ``at_resampling``, ``after_resampling`` (bool);
+        ``attrs["fences"] = (lo, hi)``.
+    """
+    v = df[column].to_numpy(dtype=float)
+    inf = np.isinf(v)
+    finite = np.where(inf, np.nan, v)
+    filtered, mask = iqr_filter(finite, k=k, nan_policy="omit")
+    mask = mask | inf
+    filtered[inf] = np.nan
+    ok = np.isfinite(finite)
+    lo, hi = iqr_bounds(finite[ok], k) if ok.any() else (np.nan, np.nan)
+    res = df["resampled"].to_numpy() > 0
+    out = pd.DataFrame({"value": v, "filtered": filtered, "outlier": mask,
+                        "high": mask & ((v > hi) | (v == np.inf)),
+                        "at_resampling": res, "after_resampling": np.r_[False, res[:-1]]},
+                       index=df.index)
+    out.attrs["fences"] = (lo, hi)
+    return out
+
+
+def iqr_outlier_table(runs: Mapping[float, pd.DataFrame], *, k: float = 1.5,
+                      estimators: Mapping[str, str] | None = None
+                      ) -> tuple[pd.DataFrame, dict[tuple[str, float], pd.DataFrame]]:
+    """1.5 IQR outliers of the entropy estimators of every run, and where they sit.
+
+    Parameters
+    ----------
+    runs : mapping {w_h: closed-loop log}
+        Frames with ``resampled`` and the estimator columns (:func:`run_lab_episode` or a
+        loaded log).
+    k : float
+        Fence multiplier.
+    estimators : mapping {name: column}, optional
+        Default :data:`ENTROPY_ESTIMATORS` (the corrected Boers entropy and the paper's printed
+        estimator); an estimator whose column a log lacks is skipped for that log.
+
+    Returns
+    -------
+    (table, marks)
+        ``table``: one row per estimator and run, columns ``estimator, w_h, n_points,
+        n_outliers, n_outliers_at_resampling, n_outliers_after_resampling, n_resampled,
+        column, n_outliers_high, n_outliers_at_or_after_resampling, n_outliers_elsewhere,
+        fence_lo, fence_hi`` (the timing of "at" and "after" as in :func:`iqr_outliers`:
+        at = the filter resampled at the end of that step, after computing the value; after =
+        it resampled at the previous step). ``marks``: ``{(estimator, w_h): frame of
+        iqr_outliers}``.
+    """
+    estimators = ENTROPY_ESTIMATORS if estimators is None else estimators
+    rows, marks = [], {}
+    for name, col in estimators.items():
+        for w, df in runs.items():
+            if col not in df:
+                continue
+            m = iqr_outliers(df, col, k=k)
+            marks[(name, float(w))] = m
+            o = m.outlier.to_numpy()
+            at, after = m.at_resampling.to_numpy(), m.after_resampling.to_numpy()
+            rows.append({
+                "estimator": name, "w_h": float(w), "n_points": int(df[col].notna().sum()),
+                "n_outliers": int(o.sum()), "n_outliers_at_resampling": int((o & at).sum()),
+                "n_outliers_after_resampling": int((o & after).sum()),
+                "n_resampled": int(at.sum()), "column": col,
+                "n_outliers_high": int(m.high.sum()),
+                "n_outliers_at_or_after_resampling": int((o & (at | after)).sum()),
+                "n_outliers_elsewhere": int((o & ~at & ~after).sum()),
+                "fence_lo": m.attrs["fences"][0], "fence_hi": m.attrs["fences"][1]})
+    return pd.DataFrame(rows), marks
