@@ -36,16 +36,16 @@ lint: $(STAMP) ## ruff over the package, tests, scripts and notebooks
 	$(BIN)/ruff check .
 
 check-notebooks: $(STAMP) ## fail if a notebook is committed with outputs or a non-python3 kernel
-	$(PY) scripts/check_notebooks.py notebooks
+	$(PY) -m magnav.notebook_check notebooks
 
 test: lint check-notebooks ## ruff, notebook check, then pytest (unit tests + every notebook with small parameters)
 	$(BIN)/pytest -q
 
 figures: $(STAMP) ## run every notebook with the paper's parameters into results/
-	$(PY) scripts/run_notebooks.py --all
+	$(PY) -m magnav.notebooks --all
 
 bench: $(STAMP) ## benchmarks into results/bench/ (see README, Performance)
-	$(PY) scripts/bench.py
+	$(PY) -m bench.bench
 
 lab: $(STAMP) ## JupyterLab on 127.0.0.1 with the venv's python3 kernel
 	$(BIN)/jupyter lab --ip=127.0.0.1 --no-browser --allow-root --notebook-dir=.

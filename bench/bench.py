@@ -1,4 +1,5 @@
-"""`make bench`: time the fast kernels, the cycle, the naive reference and the peer libraries.
+"""`make bench` (``python -m bench.bench``): time the fast kernels, the cycle, the naive
+reference (:mod:`bench.reference`) and the peer libraries (:mod:`bench.peers`).
 
 Single-threaded (thread variables set before numpy is imported, checked with threadpoolctl);
 each figure is the median of many repetitions after a warm-up, and every comparison runs in
@@ -31,21 +32,14 @@ import numpy as np  # noqa: E402
 import scipy  # noqa: E402
 import threadpoolctl  # noqa: E402
 
+from bench.reference import fast_cycle, make_state, naive_cycle  # noqa: E402
 from magnav import kernels  # noqa: E402
-from magnav._reference import fast_cycle, make_state, naive_cycle  # noqa: E402
 from magnav.filter import ParticleFilter  # noqa: E402
 from magnav.maps import gaussian_peak_map  # noqa: E402
 from magnav.models import MeasurementModel, MotionModel  # noqa: E402
 from magnav.planner import EERPlanner  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
-TARGETS = {
-    "cycle_ms": ("<=", 1.0),
-    "naive_speedup": (">=", 20.0),
-    "pf_step_us": ("< each peer", None),
-    "entropy_ms.10000": ("<=", 20.0),
-    "plan_ms.1000": ("<=", 100.0),
-}
 
 
 def timeit(fn, reps: int, warmup: int = 3, setup=None) -> float:
@@ -229,16 +223,12 @@ def bench_peers(npz: Path, venv: Path, quick: bool) -> dict:
 
 def figures_timing(results_dir: Path = ROOT / "results") -> tuple[dict | None, str | None]:
     """``({"total_s", "notebooks_s"}, None)`` of the last complete ``make figures``, or
-    ``(None, note)``: only ``notebook_timings.json`` counts, which
-    ``scripts/run_notebooks.py`` writes for a successful run of every registered notebook
-    (a partial ``--only`` run writes ``notebook_timings_partial.json``, ignored here)."""
-    import importlib.util
+    ``(None, note)``: only ``notebook_timings.json`` counts, which :mod:`magnav.notebooks`
+    writes for a successful run of every registered notebook (a partial ``--only`` run writes
+    ``notebook_timings_partial.json``, ignored here)."""
+    from magnav.notebooks import read_full_timings
 
-    spec = importlib.util.spec_from_file_location("_magnav_run_notebooks",
-                                                  ROOT / "scripts" / "run_notebooks.py")
-    runner = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(runner)
-    return runner.read_full_timings(results_dir)
+    return read_full_timings(results_dir)
 
 
 def fit_exponent(xs, ys) -> float:

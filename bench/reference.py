@@ -1,6 +1,6 @@
 r"""Naive reference implementation of one closed-loop cycle (benchmark and test oracle).
 
-A direct transcription of the corrected equations (NOTES.md items 1-4) with Python loops over
+A direct transcription of the corrected equations (``docs/corrections.md``) with Python loops over
 particles, actions and hypotheses and scalar :mod:`math`: no numpy vectorisation except for
 drawing the random numbers, which are drawn with the same calls, in the same order and the
 same shapes as the fast code (:class:`magnav.filter.ParticleFilter`,
