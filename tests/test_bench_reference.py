@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from magnav._reference import fast_cycle, make_state, naive_boers_entropy, naive_cycle, naive_plan
+from bench.reference import fast_cycle, make_state, naive_boers_entropy, naive_cycle, naive_plan
 from magnav.kernels import boers_entropy_fast
 from magnav.maps import gaussian_peak_map
 

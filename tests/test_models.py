@@ -4,7 +4,6 @@ import numpy as np
 import pytest
 from scipy.stats import norm
 
-from magnav.angles import circular_mean, wrap_angle
 from magnav.maps import GridMap
 from magnav.models import MeasurementModel, MotionModel, unicycle_mean
 
@@ -22,11 +21,6 @@ def test_unicycle_mean_by_hand():
         unicycle_mean(np.zeros((4, 2)), 0.2, 0.0, 0.1)
 
 
-def test_wrap_angle_half_open_interval():
-    a = np.array([np.pi, -np.pi, 3 * np.pi, -3 * np.pi, 0.1, 2 * np.pi + 0.1])
-    np.testing.assert_allclose(wrap_angle(a), [np.pi, np.pi, np.pi, np.pi, 0.1, 0.1],
-                               atol=1e-12)
-    assert circular_mean([np.pi - 0.1, -np.pi + 0.1]) == pytest.approx(np.pi)
 
 
 def test_sample_noise_statistics_and_reproducibility():

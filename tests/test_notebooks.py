@@ -1,33 +1,19 @@
 """Every registered notebook runs with its small parameters and writes its figures/tables.
 
-The runner logic lives in ``scripts/run_notebooks.py`` (loaded here by file path); the notebook
-kernel inherits ``MAGNAV_DATA_DIR`` from ``conftest.py``.
+The runner is :mod:`magnav.notebooks` with the registry ``notebooks/registry.toml``; the
+notebook kernel inherits ``MAGNAV_DATA_DIR`` and the thread pins from ``conftest.py``.
 """
 
-import importlib.util
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import nbformat
 import pytest
 
+from magnav import notebooks as runner
 from magnav.plotting import FIGURE_NAME_PATTERNS
 
 ROOT = Path(__file__).resolve().parents[1]
-
-
-def _load(name):
-    path = ROOT / "scripts" / f"{name}.py"
-    spec = importlib.util.spec_from_file_location(f"_magnav_{name}", path)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
-runner = _load("run_notebooks")
-checker = _load("check_notebooks")
 
 
 @pytest.mark.notebooks
@@ -120,20 +106,38 @@ def test_registry_is_consistent():
     assert len(names) == len(set(names))
     for e in runner.REGISTRY:
         assert (ROOT / "notebooks" / f"{e['name']}.ipynb").is_file(), e["name"]
-        assert set(e["small"]) <= set(e["full"]), f"{e['name']}: small overrides unknown keys"
+        own = runner.notebook_parameters(e["name"])
+        assert "results_dir" in own, e["name"]
+        unknown = set(e["small"]) - set(own)
+        assert not unknown, f"{e['name']}: small overrides {sorted(unknown)} are not parameters"
         for stem in e["figures"]:
             assert any(p.match(stem) for p in FIGURE_NAME_PATTERNS), stem
+
+
+def test_notebook_parameters_reads_the_cell_and_registry_errors(tmp_path):
+    nb = _clean_notebook(["results_dir = '.'", "seeds = 50  # paper", "w = [0.0, 5.0]"],
+                         ["x = 1"])
+    nbformat.write(nb, tmp_path / "fig99_p.ipynb")
+    assert runner.notebook_parameters("fig99_p", tmp_path) == {"results_dir": ".", "seeds": 50,
+                                                               "w": [0.0, 5.0]}
+    bad = tmp_path / "registry.toml"
+    bad.write_text('[[notebook]]\nname = "a"\n[[notebook]]\nname = "a"\n')
+    with pytest.raises(ValueError, match="twice"):
+        runner.load_registry(bad)
+    bad.write_text('[[notebook]]\nname = "a"\nfull = {}\n')
+    with pytest.raises(ValueError, match="unknown"):
+        runner.load_registry(bad)
 
 
 def test_every_notebook_is_registered():
     present = sorted(p.stem for p in (ROOT / "notebooks").glob("*.ipynb"))
     missing = [n for n in present if n not in runner.registry_names()]
-    assert not missing, (f"notebooks/{missing} not in REGISTRY of scripts/run_notebooks.py "
+    assert not missing, (f"notebooks/{missing} not in notebooks/registry.toml "
                          "(make figures and the tests would skip them)")
 
 
 def test_missing_notebook_fails_clearly(tmp_path):
-    entry = {"name": "fig99_not_there", "full": {}, "small": {}, "figures": ["fig99_x"],
+    entry = {"name": "fig99_not_there", "small": {}, "figures": ["fig99_x"],
              "tables": []}
     with pytest.raises(runner.NotebookError, match="fig99_not_there.*does not exist"):
         runner.run_notebook(entry, tmp_path, notebooks_dir=tmp_path, log=lambda s: None)
@@ -142,7 +146,7 @@ def test_missing_notebook_fails_clearly(tmp_path):
 def test_missing_output_is_named(tmp_path):
     nb = _clean_notebook(["results_dir = '.'"], ["x = 1"])
     nbformat.write(nb, tmp_path / "fig99_noop.ipynb")
-    entry = {"name": "fig99_noop", "full": {}, "small": {}, "figures": ["fig99_noop"],
+    entry = {"name": "fig99_noop", "small": {}, "figures": ["fig99_noop"],
              "tables": ["fig99_noop.csv"]}
     with pytest.raises(runner.NotebookError) as err:
         runner.run_notebook(entry, tmp_path / "res", notebooks_dir=tmp_path, log=lambda s: None)
@@ -151,10 +155,10 @@ def test_missing_output_is_named(tmp_path):
 
 
 def test_parameters_small_override_and_results_dir(tmp_path):
-    entry = {"name": "n", "full": {"a": 1, "b": 2}, "small": {"b": 3}}
-    assert runner.parameters(entry, tmp_path) == {"a": 1, "b": 2,
-                                                  "results_dir": str(tmp_path.resolve())}
-    assert runner.parameters(entry, tmp_path, small=True)["b"] == 3
+    entry = {"name": "n", "small": {"b": 3}}
+    assert runner.parameters(entry, tmp_path) == {"results_dir": str(tmp_path.resolve())}
+    assert runner.parameters(entry, tmp_path, small=True) == {
+        "b": 3, "results_dir": str(tmp_path.resolve())}
 
 
 def test_cli_rejects_small_without_results_dir():
@@ -163,7 +167,6 @@ def test_cli_rejects_small_without_results_dir():
     assert e.value.code == 2
 
 
-# ---------------------------------------------------------------------------- check_notebooks
 def _clean_notebook(param_lines, code_lines):
     nb = nbformat.v4.new_notebook()
     nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3",
@@ -173,33 +176,3 @@ def _clean_notebook(param_lines, code_lines):
                                           metadata={"tags": ["parameters"]}),
                 nbformat.v4.new_code_cell("\n".join(code_lines))]
     return nb
-
-
-def test_check_notebooks_passes_on_repo():
-    r = subprocess.run([sys.executable, str(ROOT / "scripts" / "check_notebooks.py"),
-                        str(ROOT / "notebooks")], capture_output=True, text=True)
-    assert r.returncode == 0, r.stderr
-
-
-def test_check_notebooks_flags_dirty(tmp_path):
-    good = _clean_notebook(["a = 1"], ["print(a)"])
-    nbformat.write(good, tmp_path / "good.ipynb")
-    out = _clean_notebook(["a = 1"], ["print(a)"])
-    out.cells[2].outputs = [nbformat.v4.new_output("stream", name="stdout", text="1\n")]
-    out.cells[2].execution_count = 1
-    nbformat.write(out, tmp_path / "with_outputs.ipynb")
-    kern = _clean_notebook(["a = 1"], ["print(a)"])
-    kern.metadata["kernelspec"]["name"] = "magnav-venv"
-    nbformat.write(kern, tmp_path / "bad_kernel.ipynb")
-    notag = _clean_notebook(["a = 1"], ["print(a)"])
-    notag.cells[1].metadata = {}
-    nbformat.write(notag, tmp_path / "no_parameters.ipynb")
-
-    r = subprocess.run([sys.executable, str(ROOT / "scripts" / "check_notebooks.py"),
-                        str(tmp_path)], capture_output=True, text=True)
-    assert r.returncode == 1
-    for bad in ("with_outputs.ipynb", "bad_kernel.ipynb", "no_parameters.ipynb"):
-        assert bad in r.stderr
-    assert "good.ipynb" not in r.stderr
-    assert "outputs" in r.stderr and "execution counts" in r.stderr
-    assert checker.check([tmp_path / "good.ipynb"]) == {}

@@ -4,7 +4,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from magnav.outliers import iqr_bounds, iqr_filter
+from magnav.outliers import iqr_bounds, iqr_filter, iqr_outlier_table, iqr_outliers
 
 
 def test_global_matches_hand_computed_fences():
@@ -82,3 +82,27 @@ def test_bad_arguments():
         iqr_filter(np.ones(5), rolling=3, min_periods=5)
     with pytest.raises(ValueError, match="nan_policy"):
         iqr_filter(np.ones(5), nan_policy="drop")
+
+
+
+
+def test_iqr_outliers_timing_and_table():
+    e = np.array([1.0, 2.0, 3.0, 2.0, 30.0, 2.0, 1.0, 3.0, 2.0, -30.0, 2.0, np.inf, np.nan])
+    res = np.zeros(e.size, dtype=int)
+    res[[4, 8]] = 1  # resampled at the end of steps 4 and 8
+    df = pd.DataFrame({"entropy": np.ones(e.size), "entropy_printed": e, "resampled": res})
+    m = iqr_outliers(df, "entropy_printed")
+    assert np.flatnonzero(m.outlier).tolist() == [4, 9, 11]
+    assert np.flatnonzero(m.high).tolist() == [4, 11]
+    assert np.flatnonzero(m.at_resampling).tolist() == [4, 8]
+    assert np.flatnonzero(m.after_resampling).tolist() == [5, 9]
+    assert np.isnan(m.filtered[[4, 9, 11, 12]]).all() and not m.outlier[12]
+    assert m.attrs["fences"] == pytest.approx((0.0, 4.0))
+    table, marks = iqr_outlier_table({0.0: df, 5.0: df.drop(columns="entropy_printed")})
+    assert table.estimator.tolist() == ["corrected", "corrected", "printed"]
+    assert set(marks) == {("corrected", 0.0), ("corrected", 5.0), ("printed", 0.0)}
+    row = table[table.estimator == "printed"].iloc[0]
+    assert (row.n_points, row.n_outliers, row.n_outliers_at_resampling,
+            row.n_outliers_after_resampling, row.n_outliers_elsewhere,
+            row.n_resampled) == (12, 3, 1, 1, 1, 2)
+    assert table[table.estimator == "corrected"].n_outliers.tolist() == [0, 0]

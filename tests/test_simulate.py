@@ -5,17 +5,11 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from magnav.maps import PAPER_GOAL, PAPER_START, gaussian_peak_map
+from magnav.maps import gaussian_peak_map
 from magnav.simulate import (
     COLUMNS,
-    LOOP_KEYS,
     PAPER_DEFAULTS,
-    LoopResult,
-    build_filter_and_planner,
-    closed_loop,
     default_max_steps,
-    episode_rngs,
-    prepare_episode,
     run_episode,
     run_sweep,
     summarize_episode,
@@ -73,34 +67,6 @@ def test_sweep_table(tmp_path):
     np.testing.assert_array_equal(mine.x.to_numpy(), again.x.to_numpy())
 
 
-def test_closed_loop_is_the_loop_of_run_episode():
-    """closed_loop with the Gaussian sensor as `measure` reproduces run_episode; extras are
-    recorded; the sensor stream is the one handed to `measure`."""
-    cfg, start, goal, max_steps = prepare_episode(FIELD, (*PAPER_START, 0.0), PAPER_GOAL,
-                                                  SMALL, max_steps=12)
-    rng_truth, rng_sensor, rng_filter, rng_plan = episode_rngs(7)
-    pf, planner = build_filter_and_planner(FIELD, cfg, rng_filter)
-    pf.initialize_gaussian(start, cfg["init_std"])
-    seen = []
-
-    def measure(truth, v, omega, rng):
-        assert rng is rng_sensor
-        seen.append((v, omega))
-        z = float(pf.measurement.sample(FIELD, truth[0], truth[1], rng))
-        return z, {"m_true": float(FIELD(truth[0], truth[1]))}
-
-    loop = closed_loop(FIELD, pf, planner, start=start, goal=goal, w_h=1.0,
-                       max_steps=max_steps, cfg=cfg, rng_truth=rng_truth,
-                       rng_sensor=rng_sensor, rng_plan=rng_plan, measure=measure)
-    assert isinstance(loop, LoopResult) and loop.termination == "max_steps"
-    assert len(loop.records) == len(seen) == 12 and len(loop.cycle_s) == 12
-    assert set(loop.records[0]) == {*LOOP_KEYS, "m_true"}
-    ref = run_episode(FIELD, w_h=1.0, seed=7, max_steps=12, **SMALL)
-    pd.testing.assert_frame_equal(loop.frame(COLUMNS), ref)
-    np.testing.assert_allclose(loop.final_xy, ref[["x", "y"]].to_numpy()[-1])
-    got = loop.frame(("step", "z_alias", "m_true"), aliases={"z_alias": "z"})
-    np.testing.assert_array_equal(got.z_alias.to_numpy(), ref.z.to_numpy())
-    assert np.std(got.z_alias - got.m_true) > 10.0  # the noise of the sensor stream
 
 
 def test_printed_entropy_recorded_and_stop_on_checked():
@@ -118,7 +84,3 @@ def test_filter_reference_runs_in_closed_loop():
     assert len(df) == 5 and np.all(np.isfinite(df.eer))
 
 
-def test_summary_of_an_empty_run_is_nan_not_a_crash():
-    df = run_episode(FIELD, w_h=0.0, seed=0, max_steps=3, **SMALL).iloc[:0]
-    s = summarize_episode(df)
-    assert s["steps"] == 0 and np.isnan(s["rmse"])

@@ -1,0 +1,18 @@
+"""Angle wrapping and circular means (magnav.angles)."""
+
+import numpy as np
+import pytest
+
+from magnav.angles import circular_mean, wrap_angle
+from magnav.maps import GridMap
+
+PLANE = GridMap(np.linspace(0, 4, 9), np.linspace(0, 3, 7),
+                30000.0 + 100.0 * np.arange(9)[None, :] + 0.0 * np.arange(7)[:, None])
+
+
+
+def test_wrap_angle_half_open_interval():
+    a = np.array([np.pi, -np.pi, 3 * np.pi, -3 * np.pi, 0.1, 2 * np.pi + 0.1])
+    np.testing.assert_allclose(wrap_angle(a), [np.pi, np.pi, np.pi, np.pi, 0.1, 0.1],
+                               atol=1e-12)
+    assert circular_mean([np.pi - 0.1, -np.pi + 0.1]) == pytest.approx(np.pi)

@@ -1,0 +1,18 @@
+"""Run statistics of an episode frame (magnav.metrics)."""
+
+import numpy as np
+
+from magnav.maps import gaussian_peak_map
+from magnav.metrics import summarize_episode
+from magnav.simulate import run_episode
+
+FIELD = gaussian_peak_map()
+
+SMALL = {"n_particles": 100, "n_hypotheses": 10}
+
+
+
+def test_summary_of_an_empty_run_is_nan_not_a_crash():
+    df = run_episode(FIELD, w_h=0.0, seed=0, max_steps=3, **SMALL).iloc[:0]
+    s = summarize_episode(df)
+    assert s["steps"] == 0 and np.isnan(s["rmse"])
