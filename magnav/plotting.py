@@ -34,7 +34,7 @@ from magnav.maps import GridMap
 
 __all__ = ["FIGURE_NAME_PATTERNS", "save_figure", "format_params", "plot_map",
            "covariance_ellipse", "plot_trajectory", "plot_frames_schematic", "wh_colors",
-           "WH_PALETTE"]
+           "WH_PALETTE", "plot_information_map"]
 
 #: Allowed figure names: ``figNN[x]_<slug>`` (paper figures) or ``bench_<slug>``.
 FIGURE_NAME_PATTERNS = (re.compile(r"^fig\d\d[a-z]?_[a-z0-9_]+$"),
@@ -472,3 +472,80 @@ def wh_colors(values: Iterable[float]) -> dict[float, str]:
         fv = float(v)
         out[v] = WH_PALETTE.get(fv) or extra[fv]
     return out
+
+
+# ---------------------------------------------------------------------------- information
+#: Colour-bar labels (with units) of :func:`plot_information_map`.
+INFORMATION_LABELS = {
+    "crlb_std_min": r"CRLB std, best direction $1/\sqrt{\lambda_{\max}}$ [m]",
+    "trace": r"Fisher information trace $|\nabla m|^2/\sigma^2$ [1/m$^2$]",
+    "max_eig": r"Fisher information $\lambda_{\max}$ [1/m$^2$]",
+    "min_eig": r"Fisher information $\lambda_{\min}$ [1/m$^2$]",
+    "det": r"Fisher information det [1/m$^4$]",
+}
+
+
+def plot_information_map(ax: Axes, field: GridMap, sigma: float, *,
+                         quantity: str = "crlb_std_min", window: int = 1, log: bool = True,
+                         cmap: str = "magma", colorbar: bool = True, label: str | None = None,
+                         **kw: Any) -> QuadMesh:
+    """Draw where the map localises well: a summary of one reading's Fisher information.
+
+    The values are :func:`magnav.information.information_summary` ``(field, sigma,
+    window=window)[quantity]`` drawn like :func:`plot_map` (cells centred on the nodes, x, y in
+    m, equal aspect, inset colour bar). Nodes without information (+inf CRLB, or a zero
+    information value on a log scale) are left blank.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        Target axes.
+    field : GridMap
+        The map [nT].
+    sigma : float
+        Reading noise standard deviation [nT].
+    quantity : str
+        A key of :data:`magnav.information.SUMMARY_KEYS` (default ``"crlb_std_min"`` [m]).
+    window : int
+        Odd patch width in nodes (see ``information_summary``).
+    log : bool
+        Logarithmic colour scale (the CRLB spans orders of magnitude on a bump map).
+    cmap : str
+        Colour map.
+    colorbar : bool
+        Add a colour bar.
+    label : str, optional
+        Colour-bar label; default from :data:`INFORMATION_LABELS` (with units).
+    **kw
+        Passed to ``pcolormesh`` (e.g. ``vmin``, ``vmax``, ``alpha``).
+
+    Returns
+    -------
+    matplotlib.collections.QuadMesh
+    """
+    from magnav.information import SUMMARY_KEYS, information_summary  # appended section only
+
+    if quantity not in SUMMARY_KEYS:
+        raise ValueError(f"quantity must be one of {SUMMARY_KEYS}; got {quantity!r}")
+    vals = information_summary(field, sigma, window=window)[quantity]
+    good = np.isfinite(vals) & ((vals > 0) if log else True)
+    data = np.ma.masked_array(vals, mask=~good)
+    if log and good.any():
+        vmin, vmax = kw.pop("vmin", None), kw.pop("vmax", None)
+        kw["norm"] = mpl.colors.LogNorm(vmin=vmin if vmin is not None else vals[good].min(),
+                                        vmax=vmax if vmax is not None else vals[good].max())
+    m = ax.pcolormesh(field.x, field.y, data, cmap=cmap, shading="nearest", rasterized=True,
+                      **kw)
+    x0, x1, y0, y1 = field.extent
+    ax.set_xlim(x0 - 0.5 * field.dx, x1 + 0.5 * field.dx)
+    ax.set_ylim(y0 - 0.5 * field.dy, y1 + 0.5 * field.dy)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    if colorbar:
+        text = label if label is not None else INFORMATION_LABELS[quantity]
+        if window > 1:
+            text += f" ({window}x{window} nodes)"
+        cax = ax.inset_axes((1.03, 0.0, 0.04, 1.0))
+        ax.figure.colorbar(m, cax=cax, label=text)
+    return m
