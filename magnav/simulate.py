@@ -448,7 +448,8 @@ def run_sweep(field, grid: Mapping[str, Iterable], *, n_jobs: int = 2,
     keep_steps : bool
         Also return (and store) the per-step tidy table.
     progress : bool
-        tqdm progress bar (and, with a store, the line "N to run, M already stored").
+        tqdm progress bar. With a store, the line "N to run, M already stored" is always
+        printed.
     store : path or magnav.store.SweepStore, optional
         Resumable Parquet store (:mod:`magnav.store`): only the runs whose key is not yet
         stored are run, each written as it completes; a run that raises is stored as a
@@ -520,8 +521,7 @@ def run_sweep(field, grid: Mapping[str, Iterable], *, n_jobs: int = 2,
         done = st.stored_keys() - (st.failed_keys() if retry_failed else set())
         todo = {k: (kw, episode_kw, keep_steps) for k, kw in zip(rkeys, combos, strict=True)
                 if k not in done}
-        if progress:
-            print(f"{len(todo)} to run, {len(rkeys) - len(todo)} already stored")
+        print(f"{len(todo)} to run, {len(rkeys) - len(todo)} already stored")
         by_key = dict(zip(rkeys, combos, strict=True))
 
         def failed_row(kw: dict, error: str) -> dict:
