@@ -18,11 +18,15 @@ in :mod:`magnav.params`; their public names are importable from here too.
 
 from __future__ import annotations
 
+import hashlib
 from collections.abc import Iterable, Mapping
 from itertools import product
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
+from joblib import Parallel, delayed
+from tqdm.auto import tqdm
 
 from magnav.loop import (
     COLUMNS,
@@ -36,7 +40,9 @@ from magnav.loop import (
     prepare_episode,
 )
 from magnav.metrics import summarize_episode
+from magnav.parallel import resolve_backend, run_tasks
 from magnav.params import PAPER_DEFAULTS, PAPER_GOAL, PAPER_START
+from magnav.store import SweepStore, config_hash, normalize_values, run_key
 
 __all__ = ["run_episode", "run_sweep", "summarize_episode", "build_filter_and_planner",
            "closed_loop", "LoopResult", "LOOP_KEYS", "prepare_episode", "episode_rngs",
@@ -170,14 +176,6 @@ def run_sweep(field, grid: Mapping[str, Iterable], *, n_jobs: int = 2,
     -------
     (runs, steps) : DataFrame, DataFrame or None
     """
-    import hashlib
-
-    from joblib import Parallel, delayed
-    from tqdm.auto import tqdm
-
-    from magnav.parallel import resolve_backend, run_tasks
-    from magnav.store import SweepStore, config_hash, normalize_values, run_key
-
     keys = list(grid)
     if "w_h" not in keys or "seed" not in keys:
         raise ValueError("grid must contain 'w_h' and 'seed'")
