@@ -107,13 +107,17 @@ class ParticleFilter:
         What to do when every particle has zero likelihood: raise
         :class:`FilterDegeneracyError`, or skip the measurement (the weights stay as they were,
         ``last_update_skipped`` is set and the entropy takes the no-measurement form).
+    backend : {"numpy", "numba"}
+        "numpy" (the readable reference) or the compiled kernels of :mod:`magnav.compiled`
+        (same random draws, same numbers to rounding; bilinear maps only).
     """
 
     def __init__(self, field, *, n_particles: int = 250, motion: MotionModel | None = None,
                  measurement: MeasurementModel | None = None, resample_threshold: float = 0.5,
                  resampling: str = "systematic", rng: np.random.Generator,
                  compute_entropy: bool = True, on_degenerate: str = "raise",
-                 entropy_method: str = "exact", entropy_cutoff: float = 7.0) -> None:
+                 entropy_method: str = "exact", entropy_cutoff: float = 7.0,
+                 backend: str = "numpy") -> None:
         if not isinstance(rng, np.random.Generator):
             raise TypeError("rng must be a numpy.random.Generator (np.random.default_rng(seed))")
         if int(n_particles) != n_particles or n_particles < 2:
@@ -127,6 +131,16 @@ class ParticleFilter:
                              f"got {entropy_method!r}")
         if on_degenerate not in ("raise", "skip"):
             raise ValueError(f"on_degenerate must be 'raise' or 'skip'; got {on_degenerate!r}")
+        if backend not in ("numpy", "numba"):
+            raise ValueError(f"backend must be 'numpy' or 'numba'; got {backend!r}")
+        self._compiled = None
+        if backend == "numba":
+            from magnav import compiled
+
+            if not compiled.supports_map(field):
+                raise ValueError("backend='numba' needs a bilinear GridMap (method='linear')")
+            self._compiled = compiled
+        self.backend = backend
         self.field = field
         self.n = int(n_particles)
         self.motion = MotionModel() if motion is None else motion
@@ -203,7 +217,12 @@ class ParticleFilter:
         """Propagate the particles with control (v [m/s], omega [rad/s]) and motion noise."""
         self._require()
         self._prev = (self.particles, self.log_weights, float(v), float(omega))
-        self.particles = self.motion.sample(self.particles, v, omega, self.rng)
+        if self._compiled is not None:
+            noise = self.rng.standard_normal(self.particles.shape)
+            self.particles = self._compiled.propagate(self.particles, noise, v, omega,
+                                                      self.motion)
+        else:
+            self.particles = self.motion.sample(self.particles, v, omega, self.rng)
         self.last_resampled = False
         self.entropy = float("nan")  # set by update(), or by no_measurement_entropy()
 
@@ -219,7 +238,12 @@ class ParticleFilter:
             self.entropy_printed = float("nan")
             return float("nan")
         x_old, lw_old, v, omega = self._prev
-        if self.entropy_method == "exact":
+        if self._compiled is not None:
+            log_pred = self._compiled.log_predictive(self.particles, x_old, lw_old,
+                                                     motion=self.motion, v=v, omega=omega,
+                                                     method=self.entropy_method,
+                                                     cutoff_sigma=self.entropy_cutoff)
+        elif self.entropy_method == "exact":
             lt = self.motion.log_transition(self.particles, x_old, v, omega)
             log_pred = logsumexp(lt + lw_old[None, :], axis=-1)
         else:
@@ -245,10 +269,14 @@ class ParticleFilter:
             Every particle has zero likelihood and ``on_degenerate="raise"``.
         """
         self._require()
-        ll = self.measurement.log_likelihood(z, self.field, self.particles[:, 0],
-                                             self.particles[:, 1])
-        a = self.log_weights + ll
-        total = logsumexp(a)
+        if self._compiled is not None:
+            ll, a, total = self._compiled.update_terms(self.particles, self.log_weights, z,
+                                                       self.field, self.measurement)
+        else:
+            ll = self.measurement.log_likelihood(z, self.field, self.particles[:, 0],
+                                                 self.particles[:, 1])
+            a = self.log_weights + ll
+            total = logsumexp(a)
         self.last_update_skipped = False
         if not np.isfinite(total):
             if self.on_degenerate == "raise":

@@ -339,11 +339,20 @@ def log_predictive_kdtree(x_new: ArrayLike, x_old: ArrayLike, log_w_prev: ArrayL
 
 def log_predictive(x_new: ArrayLike, x_old: ArrayLike, log_w_prev: ArrayLike, *,
                    motion: MotionModel, v: float, omega: float, method: str = "auto",
-                   cutoff_sigma: float = 7.0) -> NDArray:
+                   cutoff_sigma: float = 7.0, backend: str = "numpy") -> NDArray:
     """:math:`\\ell_i` by ``method`` in :data:`ENTROPY_METHODS` ("auto": the exact dense
-    kernel up to :data:`DENSE_MAX_N` particles, the sorted-window kernel above)."""
+    kernel up to :data:`DENSE_MAX_N` particles, the sorted-window kernel above);
+    ``backend="numba"``: :func:`magnav.compiled.log_predictive` (cell list for the truncated
+    methods)."""
     if method not in ENTROPY_METHODS:
         raise ValueError(f"method must be one of {ENTROPY_METHODS}; got {method!r}")
+    if backend not in ("numpy", "numba"):
+        raise ValueError(f"backend must be 'numpy' or 'numba'; got {backend!r}")
+    if backend == "numba":
+        from magnav import compiled
+
+        return compiled.log_predictive(x_new, x_old, log_w_prev, motion=motion, v=v,
+                                       omega=omega, method=method, cutoff_sigma=cutoff_sigma)
     n = np.shape(x_new)[0]
     if method == "auto":
         method = "dense" if n <= DENSE_MAX_N else "sweep"

@@ -125,6 +125,9 @@ class EERPlanner:
         Add measurement noise to the hypothesised readings.
     motion, measurement : MotionModel, MeasurementModel
         Models used for the prediction (the paper's defaults).
+    backend : {"numpy", "numba"}
+        :meth:`plan` computes EER with numpy, or with the compiled kernel of
+        :mod:`magnav.compiled_eer` (same draws and result; numpy for the options it lacks).
     """
 
     def __init__(self, field, *, v: float = 0.2,
@@ -133,7 +136,10 @@ class EERPlanner:
                  distance_unit: str = "mm", update: str = "horizon_end",
                  weighting: str = "corrected", reference: str = "predicted",
                  hypothesis_noise: bool = False, motion: MotionModel | None = None,
-                 measurement: MeasurementModel | None = None) -> None:
+                 measurement: MeasurementModel | None = None, backend: str = "numpy") -> None:
+        if backend not in ("numpy", "numba"):
+            raise ValueError(f"backend must be 'numpy' or 'numba'; got {backend!r}")
+        self.backend = backend
         if distance_unit not in DISTANCE_UNITS:
             raise ValueError(f"distance_unit must be one of {sorted(DISTANCE_UNITS)}; "
                              f"got {distance_unit!r}")
@@ -365,7 +371,13 @@ class EERPlanner:
         if not np.isfinite(w_h) or w_h < 0:
             raise ValueError(f"w_h must be a non-negative number; got {w_h}")
         eer_fn = self.expected_entropy_reduction_fast if fast else self.expected_entropy_reduction
-        eer = eer_fn(particles, weights, rng, filter_entropy)
+        if self.backend == "numba":
+            from magnav import compiled_eer
+
+            eer = compiled_eer.expected_entropy_reduction(self, particles, weights, rng,
+                                                          filter_entropy)
+        else:
+            eer = eer_fn(particles, weights, rng, filter_entropy)
         d = self.expected_distance(particles, weights, goal)
         cost = w_h * self.alpha ** eer + self.w_d * d
         j = int(np.argmin(cost))

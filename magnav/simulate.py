@@ -68,6 +68,7 @@ PAPER_DEFAULTS: dict = {
     "hypothesis_noise": False,
     "stop_on": "estimate",
     "entropy_method": "auto",
+    "backend": "numpy",
 }
 
 #: Columns of the frame returned by :func:`run_episode`.
@@ -284,7 +285,8 @@ def run_episode(field, *, start=(*PAPER_START, 0.0), goal=PAPER_GOAL, w_h: float
         ``resample_threshold`` (0.5), ``resampling``, ``goal_tolerance`` (0.15 m),
         ``eer_update``, ``eer_weighting``, ``eer_reference``, ``hypothesis_noise``,
         ``stop_on`` ("estimate" or "truth"), ``entropy_method`` (the filter's Boers kernel,
-        "auto": exact dense product up to 500 particles, bounded truncation above).
+        "auto": exact dense product up to 500 particles, bounded truncation above),
+        ``backend`` ("numpy" or the compiled "numba" kernels, same results).
 
     Returns
     -------
@@ -343,14 +345,14 @@ def build_filter_and_planner(field, cfg: Mapping, rng_filter: np.random.Generato
     pf = ParticleFilter(field, n_particles=cfg["n_particles"], motion=motion,
                         measurement=sensor, resample_threshold=cfg["resample_threshold"],
                         resampling=cfg["resampling"], rng=rng_filter, on_degenerate="skip",
-                        entropy_method=cfg["entropy_method"])
+                        entropy_method=cfg["entropy_method"], backend=cfg["backend"])
     planner = EERPlanner(field, v=cfg["v"], omegas_deg=cfg["omegas_deg"],
                          n_hypotheses=cfg["n_hypotheses"], horizon=cfg["horizon"],
                          alpha=cfg["alpha"], w_d=cfg["w_d"], distance_unit=cfg["distance_unit"],
                          update=cfg["eer_update"], weighting=cfg["eer_weighting"],
                          reference=cfg["eer_reference"],
                          hypothesis_noise=cfg["hypothesis_noise"], motion=motion,
-                         measurement=sensor)
+                         measurement=sensor, backend=cfg["backend"])
     return pf, planner
 
 

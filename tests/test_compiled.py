@@ -1,0 +1,158 @@
+"""Compiled (numba) kernels against the numpy reference and the exact N x N sums.
+
+The first run in a fresh numba cache compiles every kernel (about 30 s on the 2-core machine;
+``magnav.compiled.warmup()`` reports it); later runs load the cache.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from magnav import compiled, kernels
+from magnav.filter import ParticleFilter
+from magnav.maps import gaussian_peak_map
+from magnav.models import MeasurementModel, MotionModel
+from magnav.planner import EERPlanner
+from magnav.simulate import run_episode
+
+FIELD = gaussian_peak_map()
+MOTION = MotionModel()
+
+
+def _cloud(n, seed=0, center=(0.5, 2.25, 0.0), std=(0.1, 0.1, 0.0873)):
+    rng = np.random.default_rng(seed)
+    x_old = np.asarray(center) + rng.standard_normal((n, 3)) * std
+    x_old[:, 2] = np.pi - np.mod(np.pi - x_old[:, 2], 2 * np.pi)
+    x_new = MOTION.sample(x_old, 0.2, math.radians(5.0), rng)
+    lw = np.log(rng.dirichlet(np.full(n, 2.0)))
+    ll = MeasurementModel().log_likelihood(25000.0 + 150.0 * rng.standard_normal(), FIELD,
+                                           x_new[:, 0], x_new[:, 1])
+    return x_new, x_old, lw, ll
+
+
+def test_fast_exp_matches_numpy():
+    x = np.concatenate([np.linspace(-700.0, 0.0, 20001), -np.logspace(-12, 2.8, 500), [0.0]])
+    rel = np.abs(compiled.fast_exp(x) / np.exp(x) - 1.0)
+    assert rel.max() < 1e-15
+
+
+def test_backend_is_validated():
+    with pytest.raises(ValueError, match="backend"):
+        ParticleFilter(FIELD, rng=np.random.default_rng(0), backend="cuda")
+    with pytest.raises(ValueError, match="backend"):
+        EERPlanner(FIELD, backend="jax")
+
+
+@pytest.mark.parametrize("center", [(0.5, 2.25, 0.0), (3.0, 1.0, np.pi - 0.01)])
+def test_entropy_against_exact_sum(center):
+    kw = {"motion": MOTION, "v": 0.2, "omega": math.radians(5.0)}
+    for n, seed in ((300, 1), (800, 2)):
+        x_new, x_old, lw, ll = _cloud(n, seed, center)
+        exact = kernels.boers_entropy_exact(x_new, x_old, lw, ll, **kw)
+        lp_all = compiled.log_predictive_all(x_new, x_old, lw, **kw)
+        assert abs(kernels.boers_from_log_predictive(lp_all, lw, ll) - exact) < 1e-9
+        lp_dense = kernels.log_predictive_dense(x_new, x_old, lw, **kw)
+        assert np.abs(lp_all - lp_dense).max() < 1e-9
+        lp, delta, info = compiled.log_predictive_cells(x_new, x_old, lw, **kw)
+        h = kernels.boers_from_log_predictive(lp, lw, ll)
+        w_post = np.exp(ll + lw - kernels.logsumexp(ll + lw))
+        bound = float(np.dot(w_post, delta))
+        assert abs(h - exact) < 1e-9
+        assert -1e-12 <= h - exact <= bound + 1e-12  # truncation only adds entropy
+        lp_ref = kernels.log_predictive_exact(x_new, x_old, lw, **kw)
+        assert np.all(lp <= lp_ref + 1e-12) and np.all(lp_ref - lp <= delta + 1e-12)
+        assert info["pairs"] < n * n / 5  # the cell list skips most pairs of this cloud
+
+
+def test_cells_recompute_rows_beyond_tolerance():
+    """A tiny cutoff leaves large per-row bounds: those rows must be summed exactly."""
+    kw = {"motion": MOTION, "v": 0.2, "omega": 0.0}
+    x_new, x_old, lw, _ = _cloud(200, 3)
+    lp, delta, info = compiled.log_predictive_cells(x_new, x_old, lw, cutoff_sigma=1.0,
+                                                    row_tol=1e-6, **kw)
+    lp_ref = kernels.log_predictive_exact(x_new, x_old, lw, **kw)
+    assert info["exact_rows"] > 0 and np.all(delta <= 1e-6)
+    assert np.all(lp_ref - lp <= delta + 1e-12)
+
+
+def _pair(backend_filter_kw, n=200, seed=5):
+    out = []
+    for backend in ("numpy", "numba"):
+        pf = ParticleFilter(FIELD, n_particles=n, rng=np.random.default_rng(seed),
+                            on_degenerate="skip", backend=backend, **backend_filter_kw)
+        pf.initialize_gaussian((0.2, 0.3, 3.1), (0.1, 0.1, 0.1))  # near the corner, +-pi
+        out.append(pf)
+    return out
+
+
+def test_filter_step_matches_numpy():
+    a, b = _pair({"entropy_method": "auto"})
+    rng = np.random.default_rng(9)
+    for _ in range(25):
+        om = rng.choice([-0.3, 0.3])
+        z = 25000.0 + 300.0 * rng.standard_normal()
+        ra, rb = a.step(0.2, om, z), b.step(0.2, om, z)
+        assert np.abs(a.particles - b.particles).max() < 1e-12
+        assert np.array_equal(np.isfinite(a.log_weights), np.isfinite(b.log_weights))
+        fin = np.isfinite(a.log_weights)
+        assert np.abs(a.log_weights[fin] - b.log_weights[fin]).max() < 1e-12
+        assert ra["resampled"] == rb["resampled"]
+        assert abs(ra["ess"] - rb["ess"]) < 1e-9
+        assert abs(ra["entropy"] - rb["entropy"]) < 1e-9
+    assert (~np.isfinite(a.log_weights)).sum() + a.last_update_skipped >= 0
+
+
+def _planners(**kw):
+    return (EERPlanner(FIELD, backend="numpy", **kw), EERPlanner(FIELD, backend="numba", **kw))
+
+
+@pytest.mark.parametrize("kw", [{}, {"reference": "filter"}, {"n_hypotheses": 40}])
+def test_eer_matches_reference(kw):
+    ref, fast = _planners(**kw)
+    rng = np.random.default_rng(11)
+    same = 0
+    for k in range(40):
+        # interior beliefs, and beliefs driving off the x = 0 edge with headings straddling
+        # +-pi (about half of their hypotheses end off the map)
+        cx = (rng.uniform(0.5, 5.5), rng.uniform(0.2, 0.24), rng.uniform(0.2, 0.24))[k % 3]
+        th = (rng.uniform(-3, 3), np.pi - 0.005, -np.pi + 0.005)[k % 3]
+        p = np.array([cx, rng.uniform(0.05, 4.4), th]) + rng.standard_normal((150, 3)) * (
+            0.05, 0.05, 0.02)
+        w = rng.dirichlet(np.ones(150))
+        goal = rng.uniform(0, 4, 2)
+        seed = 100 + k
+        e_ref = ref.expected_entropy_reduction(p, w, np.random.default_rng(seed), 3.0)
+        e_fast = fast.plan(p, w, goal, w_h=rng.uniform(0.5, 3), rng=np.random.default_rng(seed),
+                           filter_entropy=3.0)
+        assert np.all(np.isfinite(e_ref))
+        assert np.abs(e_fast.eers - e_ref).max() < 1e-9
+        r = ref.plan(p, w, goal, w_h=0.0, rng=np.random.default_rng(seed), fast=False,
+                     filter_entropy=3.0)
+        assert np.array_equal(r.d, e_fast.d)
+        w_h = 2.0
+        c_ref = w_h * ref.alpha ** e_ref + ref.w_d * r.d
+        same += int(np.argmin(c_ref) == fast.plan(p, w, goal, w_h=w_h,
+                                                  rng=np.random.default_rng(seed),
+                                                  filter_entropy=3.0).index)
+    assert same == 40
+
+
+def test_eer_unsupported_options_fall_back():
+    ref, fast = _planners(weighting="paper", hypothesis_noise=True)
+    p = np.array([2.0, 2.0, 0.0]) + np.random.default_rng(0).standard_normal((100, 3)) * 0.05
+    w = np.full(100, 0.01)
+    a = ref.plan(p, w, (5.5, 2.25), w_h=1.0, rng=np.random.default_rng(1))
+    b = fast.plan(p, w, (5.5, 2.25), w_h=1.0, rng=np.random.default_rng(1))
+    assert np.array_equal(a.eers, b.eers)
+
+
+def test_episode_same_decisions():
+    kw = {"w_h": 2.0, "seed": 3, "max_steps": 40, "n_particles": 150}
+    a = run_episode(FIELD, backend="numpy", **kw)
+    b = run_episode(FIELD, backend="numba", **kw)
+    assert len(a) == len(b) and np.array_equal(a.omega.to_numpy(), b.omega.to_numpy())
+    assert np.abs(a.entropy.to_numpy() - b.entropy.to_numpy()).max() < 1e-9
+    assert np.array_equal(a.resampled.to_numpy(), b.resampled.to_numpy())
