@@ -1,0 +1,205 @@
+"""Benchmark of the compiled (numba) backend: ``python bench/compiled_bench.py OUT.json``.
+
+Single-threaded (thread variables set before numpy is imported); every figure is a median
+after a warm-up, wall time (``*_cpu`` entries: the process CPU time of the same calls, less
+sensitive to other load on a shared machine). Reports ``cycle_ms`` (N = 250, M = 30, 6
+actions, H = 10), ``cycle_ms_n10000`` (N = 10,000, M = 1,000), ``entropy_ms`` at N = 250 ..
+100,000 (cell list, with the pairs visited), ``plan_ms`` at M = 30 .. 3000, ``pf_step_us``
+(predict + update + resample check, no entropy, as ``scripts/bench.py``) and
+``jit_compile_s`` (every kernel compiled into a fresh cache, in a subprocess).
+"""
+
+from __future__ import annotations
+
+import os
+
+for _v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS"):
+    os.environ[_v] = "1"
+
+import argparse  # noqa: E402
+import json  # noqa: E402
+import math  # noqa: E402
+import subprocess  # noqa: E402
+import sys  # noqa: E402
+import tempfile  # noqa: E402
+import time  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+from magnav import compiled  # noqa: E402
+from magnav._reference import fast_cycle, make_state  # noqa: E402
+from magnav.filter import ParticleFilter  # noqa: E402
+from magnav.maps import gaussian_peak_map  # noqa: E402
+from magnav.models import MeasurementModel, MotionModel  # noqa: E402
+from magnav.planner import EERPlanner  # noqa: E402
+
+TARGETS = {"cycle_ms": 0.25, "cycle_ms_n10000": 20.0, "entropy_ms.10000": 5.0,
+           "pf_step_us": 72.0}
+
+
+def timeit(fn, reps: int, warmup: int = 2, setup=None) -> tuple[float, float]:
+    """Median wall and CPU time [s] of ``fn()`` over ``reps`` calls after ``warmup``."""
+    for _ in range(warmup):
+        if setup:
+            setup()
+        fn()
+    wall, cpu = [], []
+    for _ in range(reps):
+        if setup:
+            setup()
+        t0, c0 = time.perf_counter(), time.process_time()
+        fn()
+        wall.append(time.perf_counter() - t0)
+        cpu.append(time.process_time() - c0)
+    return float(np.median(wall)), float(np.median(cpu))
+
+
+def numba_state(field, n: int, m: int, seed: int):
+    """:func:`magnav._reference.make_state` with the filter and the planner on numba."""
+    st = make_state(field, naive=False, n_particles=n, n_hypotheses=m, seed=seed)
+    old = st.pf
+    pf = ParticleFilter(field, n_particles=n, motion=old.motion, measurement=old.measurement,
+                        rng=old.rng, on_degenerate="skip", entropy_method="auto",
+                        backend="numba")
+    pf.initialize(old.particles)
+    st.pf = pf
+    st.planner = EERPlanner(field, n_hypotheses=m, motion=old.motion,
+                            measurement=old.measurement, backend="numba")
+    return st
+
+
+def bench_cycle(field, n: int, m: int, reps: int, per_state: int) -> tuple[float, float]:
+    holder = {"k": per_state, "seed": 0}
+
+    def setup():
+        if holder["k"] >= per_state:
+            holder["st"] = numba_state(field, n, m, holder["seed"])
+            holder["seed"] += 1
+            holder["k"] = 0
+        holder["k"] += 1
+
+    return timeit(lambda: fast_cycle(holder["st"]), reps, warmup=3, setup=setup)
+
+
+def entropy_inputs(n: int, seed: int = 0):
+    """The filter's first cycle from the paper's initial belief (as scripts/bench.py)."""
+    motion = MotionModel()
+    rng = np.random.default_rng(seed)
+    x_old = np.array([0.5, 2.25, 0.0]) + rng.standard_normal((n, 3)) * (0.1, 0.1,
+                                                                         math.radians(5.0))
+    x_new = motion.sample(x_old, 0.2, math.radians(5.0), rng)
+    return x_new, x_old, np.full(n, -math.log(n)), {"motion": motion, "v": 0.2,
+                                                    "omega": math.radians(5.0)}
+
+
+def bench_entropy() -> dict:
+    out = {}
+    for n, reps in ((250, 200), (1000, 100), (10000, 15), (100000, 3)):
+        x_new, x_old, lw, kw = entropy_inputs(n)
+        wall, cpu = timeit(lambda a=(x_new, x_old, lw), k=kw: compiled.log_predictive_cells(
+            *a, **k), reps, warmup=1)
+        _, delta, info = compiled.log_predictive_cells(x_new, x_old, lw, **kw)
+        row = {"ms": wall * 1e3, "ms_cpu": cpu * 1e3, "pairs": info["pairs"],
+               "pairs_fraction": info["pairs"] / n**2, "exact_rows": info["exact_rows"],
+               "bound_nats": float(np.exp(lw) @ delta)}
+        if n <= 1000:
+            wall_all, _ = timeit(lambda a=(x_new, x_old, lw), k=kw: compiled.log_predictive_all(
+                *a, **k), reps, warmup=1)
+            row["all_pairs_ms"] = wall_all * 1e3
+        out[str(n)] = row
+    return out
+
+
+def bench_plan(field) -> dict:
+    rng = np.random.default_rng(1)
+    p = np.array([2.0, 1.8, 0.2]) + rng.standard_normal((250, 3)) * (0.05, 0.05, 0.03)
+    w = rng.random(250)
+    w /= w.sum()
+    goal = np.array([5.5, 2.25])
+    out = {}
+    for m, reps in ((30, 300), (100, 100), (1000, 7), (3000, 3)):
+        pl = EERPlanner(field, n_hypotheses=m, backend="numba")
+        r = np.random.default_rng(2)
+        wall, cpu = timeit(lambda pl=pl, r=r: pl.plan(p, w, goal, w_h=1.0, rng=r), reps)
+        out[str(m)] = {"ms": wall * 1e3, "ms_cpu": cpu * 1e3}
+    return out
+
+
+def bench_pf_step(field, n: int = 250, steps: int = 60) -> dict:
+    motion, sensor = MotionModel(), MeasurementModel()
+    rng = np.random.default_rng(0)
+    p0 = np.array([0.5, 2.25, 0.0]) + rng.standard_normal((n, 3)) * (0.1, 0.1, math.radians(5))
+    om = np.radians(rng.choice([-5.0, 5.0], steps))
+    truth, zs = np.array([0.5, 2.25, 0.0]), []
+    for k in range(steps):
+        truth = motion.sample(truth, 0.2, om[k], rng)
+        zs.append(float(sensor.sample(field, truth[0], truth[1], rng)))
+    out = {}
+    for backend in ("numba", "numpy"):
+        times = []
+        for rep in range(6):
+            pf = ParticleFilter(field, n_particles=n, rng=np.random.default_rng(rep),
+                                on_degenerate="skip", compute_entropy=False, backend=backend)
+            pf.initialize(p0)
+            for k, z in enumerate(zs):
+                t0 = time.perf_counter()
+                pf.predict(0.2, om[k])
+                pf.update(z)
+                pf.resample_if_needed()
+                if rep > 0 or k >= 5:
+                    times.append(time.perf_counter() - t0)
+        out[backend] = float(np.median(times) * 1e6)
+    return {"pf_step_us": out["numba"], "pf_step_us_numpy": out["numpy"]}
+
+
+def jit_compile_seconds() -> dict:
+    """Compile every kernel into a fresh cache in a subprocess, then load it in another."""
+    code = "from magnav import compiled; print(compiled.warmup())"
+    with tempfile.TemporaryDirectory() as tmp:
+        env = {**os.environ, "NUMBA_CACHE_DIR": tmp}
+        fresh = float(subprocess.run([sys.executable, "-c", code], env=env, check=True,
+                                     capture_output=True, text=True).stdout.split()[-1])
+        cached = float(subprocess.run([sys.executable, "-c", code], env=env, check=True,
+                                      capture_output=True, text=True).stdout.split()[-1])
+    return {"jit_compile_s": fresh, "jit_cached_load_s": cached}
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("out", help="path of the JSON file to write")
+    ap.add_argument("--skip-jit", action="store_true", help="skip the fresh-cache compile")
+    args = ap.parse_args()
+    field = gaussian_peak_map()
+    s: dict = {"numba": compiled.NUMBA_VERSION, "cache_dir": compiled.cache_dir(),
+               "warmup_s_this_process": compiled.warmup(), "loadavg": os.getloadavg()}
+    print("cycle ...", flush=True)
+    s["cycle_ms"], s["cycle_ms_cpu"] = (t * 1e3 for t in bench_cycle(field, 250, 30, 400, 40))
+    s["cycle_ms_n10000"], s["cycle_ms_n10000_cpu"] = (
+        t * 1e3 for t in bench_cycle(field, 10000, 1000, 15, 5))
+    print("entropy ...", flush=True)
+    s["entropy"] = bench_entropy()
+    s["entropy_ms"] = {k: v["ms"] for k, v in s["entropy"].items()}
+    print("plan ...", flush=True)
+    s["plan"] = bench_plan(field)
+    s["plan_ms"] = {k: v["ms"] for k, v in s["plan"].items()}
+    print("pf step ...", flush=True)
+    s.update(bench_pf_step(field))
+    if not args.skip_jit:
+        print("jit ...", flush=True)
+        s.update(jit_compile_seconds())
+    s["loadavg_end"] = os.getloadavg()
+    flat = {"cycle_ms": s["cycle_ms"], "cycle_ms_n10000": s["cycle_ms_n10000"],
+            "entropy_ms.10000": s["entropy_ms"]["10000"], "pf_step_us": s["pf_step_us"]}
+    s["targets"] = {k: {"target": f"<= {t}", "value": flat[k], "met": flat[k] <= t}
+                    for k, t in TARGETS.items()}
+    with open(args.out, "w") as fh:
+        json.dump(s, fh, indent=2)
+    print(json.dumps({k: s[k] for k in ("cycle_ms", "cycle_ms_n10000", "entropy_ms",
+                                        "plan_ms", "pf_step_us", "pf_step_us_numpy")},
+                     indent=1))
+    print(json.dumps(s["targets"], indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
