@@ -70,8 +70,10 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial import cKDTree
 
+from magnav import compiled
 from magnav.entropy import _xlogy_sum, boers_entropy_log, boers_from_log_predictive, logsumexp
 from magnav.models import MotionModel
+from magnav.params import DENSE_MAX_N
 
 __all__ = ["log_predictive", "log_predictive_dense", "log_predictive_kdtree",
            "log_predictive_exact", "log_predictive_sweep", "boers_from_log_predictive",
@@ -79,7 +81,6 @@ __all__ = ["log_predictive", "log_predictive_dense", "log_predictive_kdtree",
            "boers_entropy_sweep", "boers_entropy_exact", "DENSE_MAX_N", "ENTROPY_METHODS"]
 
 #: ``method="auto"`` uses the exact dense kernel up to this N, the kd-tree above.
-DENSE_MAX_N = 500
 ENTROPY_METHODS = ("exact", "dense", "sweep", "kdtree", "auto")
 _TINY = 1e-280  # a truncated/dense row sum below this is recomputed with log-sum-exp
 _BLOCK_ELEMS = 1 << 15  # elements per block of the dense kernel (256 kB: stays in cache)
@@ -339,11 +340,18 @@ def log_predictive_kdtree(x_new: ArrayLike, x_old: ArrayLike, log_w_prev: ArrayL
 
 def log_predictive(x_new: ArrayLike, x_old: ArrayLike, log_w_prev: ArrayLike, *,
                    motion: MotionModel, v: float, omega: float, method: str = "auto",
-                   cutoff_sigma: float = 7.0) -> NDArray:
+                   cutoff_sigma: float = 7.0, backend: str = "numpy") -> NDArray:
     """:math:`\\ell_i` by ``method`` in :data:`ENTROPY_METHODS` ("auto": the exact dense
-    kernel up to :data:`DENSE_MAX_N` particles, the sorted-window kernel above)."""
+    kernel up to :data:`DENSE_MAX_N` particles, the sorted-window kernel above);
+    ``backend="numba"``: :func:`magnav.compiled.log_predictive` (cell list for the truncated
+    methods)."""
     if method not in ENTROPY_METHODS:
         raise ValueError(f"method must be one of {ENTROPY_METHODS}; got {method!r}")
+    if backend not in ("numpy", "numba"):
+        raise ValueError(f"backend must be 'numpy' or 'numba'; got {backend!r}")
+    if backend == "numba":
+        return compiled.log_predictive(x_new, x_old, log_w_prev, motion=motion, v=v,
+                                       omega=omega, method=method, cutoff_sigma=cutoff_sigma)
     n = np.shape(x_new)[0]
     if method == "auto":
         method = "dense" if n <= DENSE_MAX_N else "sweep"

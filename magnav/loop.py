@@ -262,14 +262,14 @@ def build_filter_and_planner(field, cfg: Mapping, rng_filter: np.random.Generato
     pf = ParticleFilter(field, n_particles=cfg["n_particles"], motion=motion,
                         measurement=sensor, resample_threshold=cfg["resample_threshold"],
                         resampling=cfg["resampling"], rng=rng_filter, on_degenerate="skip",
-                        entropy_method=cfg["entropy_method"])
+                        entropy_method=cfg["entropy_method"], backend=cfg["backend"])
     planner = EERPlanner(field, v=cfg["v"], omegas_deg=cfg["omegas_deg"],
                          n_hypotheses=cfg["n_hypotheses"], horizon=cfg["horizon"],
                          alpha=cfg["alpha"], w_d=cfg["w_d"], distance_unit=cfg["distance_unit"],
                          update=cfg["eer_update"], weighting=cfg["eer_weighting"],
                          reference=cfg["eer_reference"],
                          hypothesis_noise=cfg["hypothesis_noise"], motion=motion,
-                         measurement=sensor)
+                         measurement=sensor, backend=cfg["backend"])
     return pf, planner
 
 

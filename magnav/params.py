@@ -20,7 +20,8 @@ from typing import Any
 __all__ = ["PAPER_START", "PAPER_GOAL", "PAPER_PEAK", "SYNTHETIC_BASE_NT",
            "SYNTHETIC_AMPLITUDE_NT", "SYNTHETIC_SIGMA_M", "SYNTHETIC_X_RANGE",
            "SYNTHETIC_Y_RANGE", "SYNTHETIC_RESOLUTION_M", "PAPER_OMEGAS_DEG", "PAPER_DT",
-           "PAPER_MOTION_STD", "PAPER_SIGMA_NT", "PAPER_DEFAULTS", "EPISODE_PROVENANCE",
+           "PAPER_MOTION_STD", "PAPER_SIGMA_NT", "DENSE_MAX_N", "PAPER_DEFAULTS",
+           "EPISODE_PROVENANCE",
            "LAB_HEADINGS_DEG", "LAB_EXTENT", "LAB_START", "LAB_GOAL", "LAB_WH",
            "LAB_PLANNER_DEFAULTS", "PAPER_W_D", "CALIBRATION_TERMS", "OWNSHIP_DEFAULTS",
            "PROVENANCE"]
@@ -54,6 +55,10 @@ PAPER_MOTION_STD = (0.01, 0.01, math.radians(0.15))
 #: Magnetometer noise standard deviation [nT].
 PAPER_SIGMA_NT = 150.0
 
+#: Largest particle count for which ``entropy_method="auto"`` sums every pair (the exact dense
+#: kernel); above it the error-bounded truncated kernel is used.
+DENSE_MAX_N = 500
+
 #: Defaults of every keyword parameter of :func:`magnav.simulate.run_episode` (the paper's
 #: values; the inferred ones are marked in :data:`EPISODE_PROVENANCE`).
 PAPER_DEFAULTS: dict[str, Any] = {
@@ -78,6 +83,7 @@ PAPER_DEFAULTS: dict[str, Any] = {
     "hypothesis_noise": False,
     "stop_on": "estimate",
     "entropy_method": "auto",
+    "backend": "numpy",
 }
 
 _CORR = "docs/corrections.md"
@@ -112,6 +118,8 @@ EPISODE_PROVENANCE: MappingProxyType = MappingProxyType({
                "not know the truth)",
     "entropy_method": "implementation choice: exact dense kernel up to 500 particles, bounded "
                       "truncation above (magnav.kernels)",
+    "backend": "implementation choice: 'numpy' (the readable reference) or the compiled "
+               "'numba' kernels (magnav.compiled), the same numbers to 1e-9",
 })
 
 # ---------------------------------------------------------------------------- UF lab
@@ -174,6 +182,8 @@ PROVENANCE: MappingProxyType = MappingProxyType({
     "PAPER_MOTION_STD": "paper, Sec. IV",
     "PAPER_SIGMA_NT": "paper, Sec. IV",
     "PAPER_DEFAULTS": "per key: EPISODE_PROVENANCE",
+    "DENSE_MAX_N": "inferred: below about 500 particles the exact dense kernel is the "
+                   "fastest (make bench)",
     "EPISODE_PROVENANCE": "this module",
     "LAB_HEADINGS_DEG": "paper data: the four UF lab surveys (uf_lab/<H>_map.csv)",
     "LAB_EXTENT": "paper data: the UF lab survey grid",

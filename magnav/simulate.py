@@ -77,7 +77,8 @@ def run_episode(field, *, start=(*PAPER_START, 0.0), goal=PAPER_GOAL, w_h: float
         ``resample_threshold`` (0.5), ``resampling``, ``goal_tolerance`` (0.15 m),
         ``eer_update``, ``eer_weighting``, ``eer_reference``, ``hypothesis_noise``,
         ``stop_on`` ("estimate" or "truth"), ``entropy_method`` (the filter's Boers kernel,
-        "auto": exact dense product up to 500 particles, bounded truncation above).
+        "auto": exact dense product up to 500 particles, bounded truncation above),
+        ``backend`` ("numpy" or the compiled "numba" kernels, same results).
 
     Returns
     -------
