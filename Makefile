@@ -13,7 +13,7 @@ export MKL_NUM_THREADS ?= 1
 export PYDEVD_DISABLE_FILE_VALIDATION := 1
 
 .DEFAULT_GOAL := help
-.PHONY: help test lint check-notebooks figures lab bench clean venv
+.PHONY: help test test-browser lint check-notebooks figures lab lab-settings bench clean venv
 
 help: ## list the targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | sed 's/:.*## /\t/' | expand -t 18
@@ -47,9 +47,25 @@ figures: $(STAMP) ## run every notebook with the paper's parameters into results
 bench: $(STAMP) ## benchmarks into results/bench/ (see README, Performance)
 	$(PY) scripts/bench.py
 
-lab: $(STAMP) ## JupyterLab on 127.0.0.1 with the venv's python3 kernel
-	$(BIN)/jupyter lab --ip=127.0.0.1 --no-browser --allow-root --notebook-dir=.
+# JupyterLab's defaults for this venv: no 'get notified about Jupyter news?' prompt and no update
+# check (they would fetch from the web). A user's own setting in ~/.jupyter still wins.
+LAB_OVERRIDES := $(VENV)/share/jupyter/lab/settings/overrides.json
+$(LAB_OVERRIDES): etc/jupyterlab-overrides.json $(STAMP)
+	install -D -m 644 $< $@
+
+lab-settings: $(LAB_OVERRIDES)
+
+# The kernel inherits the environment of `jupyter lab`: without MPLBACKEND, ipykernel picks the
+# inline backend and figures show in the notebook (the exported Agg is only for scripts/tests).
+LAB_DIR ?= .
+LAB_ARGS ?=
+lab: $(STAMP) $(LAB_OVERRIDES) ## JupyterLab on 127.0.0.1 with the venv's python3 kernel, inline figures
+	env -u MPLBACKEND $(BIN)/jupyter lab --ip=127.0.0.1 --no-browser --allow-root \
+		--ServerApp.root_dir=$(LAB_DIR) $(LAB_ARGS)
+
+test-browser: $(STAMP) $(LAB_OVERRIDES) ## `make lab` driven by Chromium (Playwright): notebooks run, figures/widgets render
+	$(PY) tests/browser/lab_browser.py --screenshots results/browser
 
 clean: ## remove the venv, caches and generated (uncommitted) results
-	rm -rf $(VENV) .venv-bench .pytest_cache .ruff_cache .hypothesis results/notebooks results/bench results/sweeps results/logs results/test-run results/notebook_timings*.json
+	rm -rf $(VENV) .venv-bench .pytest_cache .ruff_cache .hypothesis results/notebooks results/bench results/sweeps results/logs results/test-run results/browser results/notebook_timings*.json
 	find . -name __pycache__ -type d -prune -exec rm -rf {} +
