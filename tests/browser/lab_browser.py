@@ -331,6 +331,8 @@ def _drive(page: Page, name: str, port: int, token: str, shots: Path, expect: Ex
         page.wait_for_timeout(1500)  # late toasts and widget views
         page.screenshot(path=str(shots / "run_all.png"))
         check_outputs(page, expect)
+        for i in range(min(images(page).count(), 6)):  # each figure as the user sees it
+            images(page).nth(i).screenshot(path=str(shots / f"figure_{i}.png"))
         for check in expect.checks:
             check(page, shots)
     except Exception:
