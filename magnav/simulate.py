@@ -46,7 +46,7 @@ from magnav.store import SweepStore, config_hash, normalize_values, run_key
 
 __all__ = ["run_episode", "run_sweep", "summarize_episode", "build_filter_and_planner",
            "closed_loop", "LoopResult", "LOOP_KEYS", "prepare_episode", "episode_rngs",
-           "default_max_steps", "PAPER_DEFAULTS", "COLUMNS"]
+           "default_max_steps", "PAPER_DEFAULTS", "COLUMNS", "split_runs"]
 
 
 def run_episode(field, *, start=(*PAPER_START, 0.0), goal=PAPER_GOAL, w_h: float, seed: int,
@@ -123,6 +123,18 @@ def _run_one(field, kw: dict, episode_kw: dict, keep_steps: bool):
         steps = df.assign(**{k: v for k, v in kw.items()
                              if not isinstance(v, (list, tuple))})
     return summary, steps
+
+
+def split_runs(steps: pd.DataFrame, key: str = "w_h", **attrs) -> dict:
+    """The per-step table of :func:`run_sweep` (``keep_steps=True``) split into one frame per
+    value of ``key`` (index reset), each with ``attrs`` (e.g. ``start``, ``goal`` for the
+    plots' markers)."""
+    out = {}
+    for value in steps[key].unique():
+        df = steps[steps[key] == value].reset_index(drop=True)
+        df.attrs = dict(attrs)
+        out[value] = df
+    return out
 
 
 def run_sweep(field, grid: Mapping[str, Iterable], *, n_jobs: int = 2,

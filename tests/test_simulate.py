@@ -12,6 +12,7 @@ from magnav.simulate import (
     default_max_steps,
     run_episode,
     run_sweep,
+    split_runs,
     summarize_episode,
 )
 
@@ -84,3 +85,11 @@ def test_filter_reference_runs_in_closed_loop():
     assert len(df) == 5 and np.all(np.isfinite(df.eer))
 
 
+
+
+def test_split_runs_gives_one_frame_per_value_with_attrs():
+    steps = pd.DataFrame({"w_h": [0.0, 0.0, 5.0], "x": [1.0, 2.0, 3.0]})
+    parts = split_runs(steps, "w_h", start=[0.5, 2.25, 0.0], goal=[5.5, 2.25])
+    assert sorted(parts) == [0.0, 5.0]
+    assert parts[0.0].x.tolist() == [1.0, 2.0] and parts[5.0].index.tolist() == [0]
+    assert parts[5.0].attrs == {"start": [0.5, 2.25, 0.0], "goal": [5.5, 2.25]}
