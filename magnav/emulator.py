@@ -22,21 +22,11 @@ R_y(\text{pitch}) R_x(\text{roll})`.
   :math:`D\mathbf b` of the platform (body frame), a bias and a motor term proportional to the
   speed (the paper's :math:`\epsilon_{19}, \epsilon_{20}`). The default :math:`\mathbf p` and
   :math:`D` are chosen so that the heading effect has the size the four UF heading surveys show
-  (first harmonic about 480 nT, second about 80 nT; see :func:`fit_heading_model`).
+  (first harmonic about 480 nT, second about 80 nT; see :func:`magnav.heading.fit_heading_model`).
 
-Calibration (:func:`emulate_calibration_run`, :func:`calibrate_tl`): the robot drives the lab's
-figure-8 path (checked against the map extent and rescaled only if it does not fit) at a varying
-speed; :class:`~magnav.tolles_lawson.TollesLawson` is fitted in reference mode, target
-:math:`b_t - B_e(x_{mocap}, y_{mocap})` (the paper's eq. 9 with the reference field;
-``docs/corrections.md#tolles-lawson``), with the ground-robot term set ``("permanent",
-"induced5", "bias", "velocity")``.
-
-Closed loop (:func:`run_lab_episode`): the loop of :func:`magnav.simulate.closed_loop` (the EER
-planner and the particle filter of :mod:`magnav.simulate`), but the filter's measurement is the
-TL-compensated scalar reading :math:`b_t - A c` instead of the map value plus Gaussian noise.
-The robot starts facing +y as in the paper. Start (-1.5, -1.0), goal (2.5, 1.0) are inferred:
-the strong peak near (0, 0.7) and the trough near (-1.3, 0.5) lie beside the straight start-goal
-line, so the entropy weight has something to bend the path towards.
+Drives (:func:`drive_path`, :func:`emulate_calibration_run`): the lab's figure-8 path (checked
+against the map extent and rescaled only if it does not fit) at a varying speed, with the
+emulated sensors; the TL fit and the closed loop on top of them are :mod:`magnav.lab`.
 """
 
 from __future__ import annotations

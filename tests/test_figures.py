@@ -3,35 +3,24 @@
 import hashlib
 
 import matplotlib.pyplot as plt
-import numpy as np
-import pandas as pd
 import pytest
 
 from magnav.figures import format_params, save_figure
 from magnav.maps import gaussian_peak_map
 from magnav.plotting import plot_frames_schematic, plot_map, plot_trajectory, wh_colors
-
-
-def _episode(n=40):
-    t = np.linspace(0.0, 1.0, n)
-    df = pd.DataFrame({"t": t, "x": 0.5 + 5 * t, "y": 2.25 - np.sin(np.pi * t),
-                       "x_est": 0.52 + 5 * t, "y_est": 2.2 - np.sin(np.pi * t),
-                       "cov_xx": 0.02 + 0 * t, "cov_xy": 0.004 + 0 * t, "cov_yy": 0.01 + 0 * t})
-    df.attrs.update(start=(0.5, 2.25), goal=(5.5, 2.25), seed=0)
-    return df
+from tests.helpers import fake_episode
 
 
 def _figure():
     fig, (a, b) = plt.subplots(1, 2, figsize=(8, 3), layout="constrained")
     plot_frames_schematic(a)
     plot_map(b, gaussian_peak_map(resolution=0.1))
-    plot_trajectory(b, _episode(), label="w_h=5", color=wh_colors([5])[5], ellipses_every=10)
+    plot_trajectory(b, fake_episode(), label="w_h=5", color=wh_colors([5])[5], ellipses_every=10)
     return fig
 
 
 def _sha(p):
     return hashlib.sha256(p.read_bytes()).hexdigest()
-
 
 
 def test_save_figure_is_byte_reproducible(tmp_path):
@@ -77,7 +66,7 @@ def test_good_names_accepted(tmp_path, name):
     assert paths == [tmp_path / "figures" / f"{name}.png"]
 
 
-def test_format_params():
+def test_formatmagnavjl_tl_params():
     s = format_params({"seed": 0, "sigma": 1.0, "dt": 0.1, "start": (0.5, 2.25),
                        "results_dir": "/tmp", "ok": True})
     assert s == "seed=0, sigma=1, dt=0.1, start=(0.5, 2.25), ok=True"

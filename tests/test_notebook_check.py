@@ -7,19 +7,9 @@ from pathlib import Path
 import nbformat
 
 from magnav import notebook_check as checker
+from tests.helpers import clean_notebook
 
 ROOT = Path(__file__).resolve().parents[1]
-
-
-def _clean_notebook(param_lines, code_lines):
-    nb = nbformat.v4.new_notebook()
-    nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3",
-                                 "language": "python"}
-    nb.cells = [nbformat.v4.new_markdown_cell("# t"),
-                nbformat.v4.new_code_cell("\n".join(param_lines),
-                                          metadata={"tags": ["parameters"]}),
-                nbformat.v4.new_code_cell("\n".join(code_lines))]
-    return nb
 
 
 def test_check_notebooks_passes_on_repo():
@@ -29,16 +19,16 @@ def test_check_notebooks_passes_on_repo():
 
 
 def test_check_notebooks_flags_dirty(tmp_path):
-    good = _clean_notebook(["a = 1"], ["print(a)"])
+    good = clean_notebook(["a = 1"], ["print(a)"])
     nbformat.write(good, tmp_path / "good.ipynb")
-    out = _clean_notebook(["a = 1"], ["print(a)"])
+    out = clean_notebook(["a = 1"], ["print(a)"])
     out.cells[2].outputs = [nbformat.v4.new_output("stream", name="stdout", text="1\n")]
     out.cells[2].execution_count = 1
     nbformat.write(out, tmp_path / "with_outputs.ipynb")
-    kern = _clean_notebook(["a = 1"], ["print(a)"])
+    kern = clean_notebook(["a = 1"], ["print(a)"])
     kern.metadata["kernelspec"]["name"] = "magnav-venv"
     nbformat.write(kern, tmp_path / "bad_kernel.ipynb")
-    notag = _clean_notebook(["a = 1"], ["print(a)"])
+    notag = clean_notebook(["a = 1"], ["print(a)"])
     notag.cells[1].metadata = {}
     nbformat.write(notag, tmp_path / "no_parameters.ipynb")
 

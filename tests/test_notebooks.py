@@ -12,6 +12,7 @@ import pytest
 
 from magnav import notebooks as runner
 from magnav.plotting import FIGURE_NAME_PATTERNS
+from tests.helpers import clean_notebook
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -115,7 +116,7 @@ def test_registry_is_consistent():
 
 
 def test_notebook_parameters_reads_the_cell_and_registry_errors(tmp_path):
-    nb = _clean_notebook(["results_dir = '.'", "seeds = 50  # paper", "w = [0.0, 5.0]"],
+    nb = clean_notebook(["results_dir = '.'", "seeds = 50  # paper", "w = [0.0, 5.0]"],
                          ["x = 1"])
     nbformat.write(nb, tmp_path / "fig99_p.ipynb")
     assert runner.notebook_parameters("fig99_p", tmp_path) == {"results_dir": ".", "seeds": 50,
@@ -144,7 +145,7 @@ def test_missing_notebook_fails_clearly(tmp_path):
 
 
 def test_missing_output_is_named(tmp_path):
-    nb = _clean_notebook(["results_dir = '.'"], ["x = 1"])
+    nb = clean_notebook(["results_dir = '.'"], ["x = 1"])
     nbformat.write(nb, tmp_path / "fig99_noop.ipynb")
     entry = {"name": "fig99_noop", "small": {}, "figures": ["fig99_noop"],
              "tables": ["fig99_noop.csv"]}
@@ -167,12 +168,3 @@ def test_cli_rejects_small_without_results_dir():
     assert e.value.code == 2
 
 
-def _clean_notebook(param_lines, code_lines):
-    nb = nbformat.v4.new_notebook()
-    nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3",
-                                 "language": "python"}
-    nb.cells = [nbformat.v4.new_markdown_cell("# t"),
-                nbformat.v4.new_code_cell("\n".join(param_lines),
-                                          metadata={"tags": ["parameters"]}),
-                nbformat.v4.new_code_cell("\n".join(code_lines))]
-    return nb

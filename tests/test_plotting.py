@@ -1,52 +1,19 @@
 """Tests for magnav.plotting: reproducible saving, name rule, ellipses, trajectories."""
 
-import hashlib
 
 import matplotlib.pyplot as plt
 import numpy as np
-import pandas as pd
 import pytest
 
 from magnav.maps import gaussian_peak_map
 from magnav.plotting import (
     WH_PALETTE,
     covariance_ellipse,
-    plot_frames_schematic,
     plot_map,
     plot_trajectory,
     wh_colors,
 )
-
-
-def _episode(n=40):
-    t = np.linspace(0.0, 1.0, n)
-    df = pd.DataFrame({"t": t, "x": 0.5 + 5 * t, "y": 2.25 - np.sin(np.pi * t),
-                       "x_est": 0.52 + 5 * t, "y_est": 2.2 - np.sin(np.pi * t),
-                       "cov_xx": 0.02 + 0 * t, "cov_xy": 0.004 + 0 * t, "cov_yy": 0.01 + 0 * t})
-    df.attrs.update(start=(0.5, 2.25), goal=(5.5, 2.25), seed=0)
-    return df
-
-
-def _figure():
-    fig, (a, b) = plt.subplots(1, 2, figsize=(8, 3), layout="constrained")
-    plot_frames_schematic(a)
-    plot_map(b, gaussian_peak_map(resolution=0.1))
-    plot_trajectory(b, _episode(), label="w_h=5", color=wh_colors([5])[5], ellipses_every=10)
-    return fig
-
-
-def _sha(p):
-    return hashlib.sha256(p.read_bytes()).hexdigest()
-
-
-
-
-
-
-
-
-
-
+from tests.helpers import fake_episode
 
 
 def test_covariance_ellipse_axes_and_angle():
@@ -66,11 +33,11 @@ def test_covariance_ellipse_axes_and_angle():
 
 def test_plot_trajectory_artists():
     fig, ax = plt.subplots()
-    out = plot_trajectory(ax, _episode(41), label="a", ellipses_every=10)
+    out = plot_trajectory(ax, fake_episode(41), label="a", ellipses_every=10)
     assert out["truth"].get_linestyle() == "-" and out["estimate"].get_linestyle() == "--"
     assert len(out["ellipses"]) == 5  # rows 0, 10, 20, 30, 40
     assert len(out["markers"]) == 2
-    bare = plot_trajectory(ax, _episode(41), estimate=False, ellipses_every=20, lw=1.6,
+    bare = plot_trajectory(ax, fake_episode(41), estimate=False, ellipses_every=20, lw=1.6,
                            markers=False, ellipse_kw={"edgecolor": "red", "lw": 1.0})
     assert bare["markers"] == [] and bare["estimate"] is None
     assert bare["truth"].get_linewidth() == 1.6

@@ -1,12 +1,9 @@
 """The Tolles-Lawson design matrix against MagNav.jl (magnav.tl_design)."""
 
-from functools import cache
 
 import numpy as np
 import pytest
-import scipy.io
 
-from magnav.datasets import fetch
 from magnav.tolles_lawson import (
     TERM_COLUMNS,
     column_names,
@@ -14,27 +11,12 @@ from magnav.tolles_lawson import (
     fdm,
     fit,
 )
-
-
-@cache
-def _mat(name, key):
-    return scipy.io.loadmat(fetch(name), squeeze_me=True, struct_as_record=False)[key]
-
-
-def _tl():
-    return _mat("magnavjl/test_data_TL.mat", "TL_data")
-
-
-def _params():
-    p = _mat("magnavjl/test_data_params.mat", "params").TL
-    return {"band": (float(p.pass1), float(p.pass2)), "trim": int(round(float(p.trim))),
-            "ridge": float(p.__dict__["lambda"]), "bt_scale": float(p.Bt_scale)}
+from tests.helpers import magnavjl_tl, magnavjl_tl_params
 
 
 def _vec(n=50):
     t = np.linspace(0, 2 * np.pi, n)
     return 20000 * np.cos(t), 20000 * np.sin(t), np.full(n, 40000.0)
-
 
 
 # --------------------------------------------------------------------------------------------
@@ -56,9 +38,8 @@ TRUE_COEF = np.array([400.0, -250.0, 150.0,                     # permanent [nT]
                       300.0])                                   # velocity [nT s/m]
 
 
-
 def test_design_matrix_matches_magnav():
-    T, p = _tl(), _params()
+    T, p = magnavjl_tl(), magnavjl_tl_params()
     A = design_matrix(T.flux_a_x, T.flux_a_y, T.flux_a_z, bt_scale=p["bt_scale"])
     assert A.shape == T.A_a.shape == (1000, 18)
     assert np.max(np.abs(A - T.A_a)) < 1e-10
@@ -68,7 +49,7 @@ def test_design_matrix_matches_magnav():
 def test_fdm_and_bias_column():
     np.testing.assert_allclose(fdm([1.0, 2.0, 4.0, 8.0]), [1.0, 1.5, 3.0, 4.0])
     np.testing.assert_allclose(fdm([3.0, 5.0]), [2.0, 2.0])
-    T = _tl()
+    T = magnavjl_tl()
     A = design_matrix(T.flux_a_x, T.flux_a_y, T.flux_a_z,
                       terms=("bias", "eddy8", "induced5", "permanent"))
     assert A.shape == (1000, 3 + 5 + 8 + 1)

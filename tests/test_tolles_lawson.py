@@ -1,14 +1,13 @@
 """Tolles-Lawson: MagNav.jl reference data, a synthetic ground-robot calibration, bad input."""
 
 import warnings
-from functools import cache
 
 import numpy as np
 import pytest
 import scipy.io
 import scipy.signal
 
-from magnav.datasets import fetch, lab_path
+from magnav.datasets import lab_path
 from magnav.lab import drive_path
 from magnav.tolles_lawson import (
     TLConditioningWarning,
@@ -18,36 +17,20 @@ from magnav.tolles_lawson import (
     fit,
     fit_details,
 )
+from tests.helpers import magnavjl_tl, magnavjl_tl_params
 
 # --------------------------------------------------------------------------------------------
 # MagNav.jl reference data (test/test_data/test_data_TL.mat and test_data_params.mat)
 # --------------------------------------------------------------------------------------------
 
 
-@cache
-def _mat(name, key):
-    return scipy.io.loadmat(fetch(name), squeeze_me=True, struct_as_record=False)[key]
-
-
-def _tl():
-    return _mat("magnavjl/test_data_TL.mat", "TL_data")
-
-
-def _params():
-    p = _mat("magnavjl/test_data_params.mat", "params").TL
-    return {"band": (float(p.pass1), float(p.pass2)), "trim": int(round(float(p.trim))),
-            "ridge": float(p.__dict__["lambda"]), "bt_scale": float(p.Bt_scale)}
-
-
 def test_params_file_values():
-    p = _params()
+    p = magnavjl_tl_params()
     assert p == {"band": (0.1, 0.9), "trim": 20, "ridge": 1e-3, "bt_scale": 50000.0}
 
 
-
-
 def test_ridge_fit_on_stored_filtered_arrays_reproduces_coefficients():
-    T, p = _tl(), _params()
+    T, p = magnavjl_tl(), magnavjl_tl_params()
     res = fit_details(T.A_a_f_t, T.mag_1_uc_f_t, ridge=p["ridge"], band=None, trim=0)
     print(f"\nTL_a_1 max rel diff {np.max(np.abs(res.coef / T.TL_a_1 - 1)):.2e}, "
           f"cond {res.cond:.4g}, cond with ridge {res.cond_ridge:.4g}")
@@ -61,7 +44,7 @@ def test_ridge_fit_on_stored_filtered_arrays_reproduces_coefficients():
 
 
 def test_full_pipeline_compensation_matches_magnav():
-    T, p = _tl(), _params()
+    T, p = magnavjl_tl(), magnavjl_tl_params()
     A = design_matrix(T.flux_a_x, T.flux_a_y, T.flux_a_z, bt_scale=p["bt_scale"])
     res = fit_details(A, T.mag_1_uc, ridge=p["ridge"], fs=float(T.fs), band=p["band"], order=4,
                       trim=p["trim"])
@@ -92,8 +75,6 @@ def test_full_pipeline_compensation_matches_magnav():
     np.testing.assert_allclose(out_mean, T.mag_1_uc - (ac - ac.mean()), atol=1e-8)
     assert tl.summary_["mode"] == "classic" and tl.summary_["n_used"] == 960
     assert tl.summary_["cond"] == pytest.approx(res.cond)
-
-
 
 
 # --------------------------------------------------------------------------------------------
@@ -226,8 +207,6 @@ def test_classic_mode_on_robot_data_runs_and_reduces_interference():
 def _vec(n=50):
     t = np.linspace(0, 2 * np.pi, n)
     return 20000 * np.cos(t), 20000 * np.sin(t), np.full(n, 40000.0)
-
-
 
 
 def test_bad_input_fit_and_estimator():
