@@ -11,6 +11,9 @@ export OMP_NUM_THREADS ?= 1
 export OPENBLAS_NUM_THREADS ?= 1
 export MKL_NUM_THREADS ?= 1
 export PYDEVD_DISABLE_FILE_VALIDATION := 1
+# numba's JIT cache goes with the venv (rebuilt with it): compiled once, shared by the tests,
+# make bench and the notebooks' kernels (magnav.numba_base.cache_dir)
+export NUMBA_CACHE_DIR ?= $(CURDIR)/$(VENV)/numba-cache
 
 .DEFAULT_GOAL := help
 .PHONY: help test test-browser lint check-notebooks figures lab lab-settings bench clean venv

@@ -67,6 +67,20 @@ def test_entropy_against_exact_sum(center):
         assert info["pairs"] < n * n / 5  # the cell list skips most pairs of this cloud
 
 
+@pytest.mark.parametrize(("std", "side"), [((0.01, 0.01, 0.004), 1.0),  # converged: big columns
+                                          ((3.0, 3.0, 3.0), 0.5),  # wide: capped column grid
+                                          ((0.1, 0.1, 0.0873), 0.34)])
+def test_cells_any_layout_within_bound(std, side):
+    """Whatever the column side or cloud shape, the truncated sum sits in [exact - delta, exact]
+    (a bug in the windows, the seam or the sort loses or double-counts terms: turns this red)."""
+    kw = {"motion": MOTION, "v": 0.2, "omega": 0.1}
+    x_new, x_old, lw, _ = _cloud(700, 4, (2.0, 2.0, -np.pi + 0.002), std)
+    lp, delta, info = compiled.log_predictive_cells(x_new, x_old, lw, side=side, **kw)
+    lp_ref = kernels.log_predictive_exact(x_new, x_old, lw, **kw)
+    assert np.all(lp <= lp_ref + 1e-12) and np.all(lp_ref - lp <= delta + 1e-12)
+    assert info["pairs"] <= 700 * 700
+
+
 def test_cells_recompute_rows_beyond_tolerance():
     """A tiny cutoff leaves large per-row bounds: those rows must be summed exactly."""
     kw = {"motion": MOTION, "v": 0.2, "omega": 0.0}
