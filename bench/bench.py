@@ -6,6 +6,12 @@ each figure is the median of many repetitions after a warm-up, and every compari
 this one process (the peers in a subprocess of the benchmark venv, on the same inputs).
 Writes ``results/bench/summary.json`` and ``results/figures/bench_scaling.png``; prints a table.
 
+Keys: the closed loop's kernels run on the compiled backend (``backend="numba"``,
+:mod:`bench.compiled_bench`): ``cycle_ms`` (N = 250, M = 30), ``cycle_ms_n10000`` (N = 10,000,
+M = 1,000), ``pf_step_us``, ``entropy_ms`` (N = 250 .. 100,000), ``plan_ms`` (M = 30 .. 3,000),
+``episodes_per_s`` (run_sweep on every core), ``jit_compile_s``; the numpy reference of the same
+quantity is ``<key>_numpy`` (``entropy_detail`` has every numpy entropy method).
+
 Options: ``--quick`` (fewer repetitions), ``--no-peers`` (skip the peer venv),
 ``--bench-venv PATH`` (default ``.venv-bench``; created with ``bench/requirements-peers.txt``
 and ``particles==0.4 --no-deps`` when missing).
@@ -15,7 +21,7 @@ from __future__ import annotations
 
 import os
 
-for _v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+for _v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS"):
     os.environ[_v] = "1"
 
 import argparse  # noqa: E402
@@ -32,8 +38,9 @@ import numpy as np  # noqa: E402
 import scipy  # noqa: E402
 import threadpoolctl  # noqa: E402
 
+from bench import compiled_bench as cb  # noqa: E402
 from bench.reference import fast_cycle, make_state, naive_cycle  # noqa: E402
-from magnav import kernels  # noqa: E402
+from magnav import compiled, jit, kernels  # noqa: E402
 from magnav.filter import ParticleFilter  # noqa: E402
 from magnav.maps import gaussian_peak_map  # noqa: E402
 from magnav.models import MeasurementModel, MotionModel  # noqa: E402
@@ -93,7 +100,7 @@ def bench_entropy(quick: bool) -> dict:
         auto = "dense" if n <= kernels.DENSE_MAX_N else "sweep"
         out[str(n)] = row[auto]
         detail[str(n)] = {"auto": auto, **row}
-    return {"entropy_ms": out, "entropy_detail": detail}
+    return {"entropy_ms_numpy": out, "entropy_detail": detail}
 
 
 def bench_plan(quick: bool) -> dict:
@@ -112,7 +119,7 @@ def bench_plan(quick: bool) -> dict:
                              reps, warmup=2) * 1e3
         ref[str(m)] = timeit(lambda pl=pl, r=r: pl.plan(p, w, goal, w_h=1.0, rng=r, fast=False),
                              max(2, reps // 3), warmup=1) * 1e3
-    return {"plan_ms": out, "plan_ms_reference_plan": ref}
+    return {"plan_ms_numpy": out, "plan_ms_reference_plan": ref}
 
 
 def bench_cycle(quick: bool) -> dict:
@@ -136,7 +143,7 @@ def bench_cycle(quick: bool) -> dict:
         nst["k"] += 1
 
     naive = timeit(lambda: naive_cycle(nst["st"]), 2 if quick else 6, warmup=1, setup=nsetup)
-    return {"cycle_ms": cycle * 1e3, "naive_cycle_ms": naive * 1e3,
+    return {"cycle_ms_numpy": cycle * 1e3, "naive_cycle_ms": naive * 1e3,
             "naive_speedup": naive / cycle}
 
 
@@ -161,8 +168,8 @@ def peer_inputs(path: Path, n: int = 250, steps: int = 60, seed: int = 0) -> dic
 def bench_pf_step(d: dict, quick: bool) -> dict:
     field = gaussian_peak_map()
     out = {}
-    for label, kw in (("pf_step_us", {"compute_entropy": False}),
-                      ("pf_step_with_entropy_us", {"entropy_method": "auto"})):
+    for label, kw in (("pf_step_us_numpy", {"compute_entropy": False}),
+                      ("pf_step_with_entropy_us_numpy", {"entropy_method": "auto"})):
         times = []
         for rep in range(2 if quick else 6):
             pf = ParticleFilter(field, n_particles=d["particles"].shape[0],
@@ -249,12 +256,25 @@ def plot(summary: dict, path: Path) -> None:
         if len(pts) >= 2:
             xs, ys = zip(*pts, strict=True)
             axes[0].loglog(xs, ys, mk, label=f"{meth} (slope {fit_exponent(xs, ys):.2f})")
-    axes[0].axhline(20.0, color="grey", lw=0.8, ls=":", label="target 20 ms at N = 10,000")
+    ent = {int(k): v for k, v in summary["entropy_ms"].items()}
+    xs = sorted(ent)
+    big = [n for n in xs if n >= 1000]
+    axes[0].loglog(xs, [ent[n] for n in xs], "D-", color="k",
+                   label=f"numba cell list (slope {fit_exponent(big, [ent[n] for n in big]):.2f}"
+                         " for N >= 1000)")
+    c = ent[big[0]] / (big[0] * math.log(big[0]))
+    axes[0].loglog(big, [c * n * math.log(n) for n in big], ":", color="k", lw=0.8,
+                   label="N log N through N = 1000")
+    axes[0].axhline(5.0, color="grey", lw=0.8, ls=":", label="target 5 ms at N = 10,000")
     axes[0].set(xlabel="particles N", ylabel="Boers entropy [ms]", title="filter entropy")
     axes[0].legend(fontsize=7)
     ms = [int(k) for k in summary["plan_ms"]]
     ys = [summary["plan_ms"][str(m)] for m in ms]
-    axes[1].loglog(ms, ys, "o-", label=f"plan, fast path (slope {fit_exponent(ms, ys):.2f})")
+    axes[1].loglog(ms, ys, "D-", color="k",
+                   label=f"plan, numba (slope {fit_exponent(ms, ys):.2f})")
+    ms = [int(k) for k in summary["plan_ms_numpy"]]
+    ys = [summary["plan_ms_numpy"][str(m)] for m in ms]
+    axes[1].loglog(ms, ys, "o-", label=f"plan, numpy fast path (slope {fit_exponent(ms, ys):.2f})")
     yr = [summary["plan_ms_reference_plan"][str(m)] for m in ms]
     axes[1].loglog(ms, yr, "x--",
                    label=f"plan, reference EER (slope {fit_exponent(ms, yr):.2f})")
@@ -273,26 +293,81 @@ def plot(summary: dict, path: Path) -> None:
     plt.close(fig)
 
 
+def bench_compiled(quick: bool, skip_jit: bool = False) -> dict:
+    """The compiled backend's keys; the numpy values measured above move to ``*_numpy``."""
+    field = gaussian_peak_map()
+    out: dict = {}
+    print("compiled: cycle ...", flush=True)
+    out["cycle_ms"], out["cycle_ms_cpu"] = (
+        t * 1e3 for t in cb.bench_cycle(field, 250, 30, 60 if quick else 400, 40))
+    out["cycle_ms_n10000"], out["cycle_ms_n10000_cpu"] = (
+        t * 1e3 for t in cb.bench_cycle(field, 10000, 1000, 5 if quick else 15, 5))
+    print("compiled: filter step, entropy, planner ...", flush=True)
+    out.update(cb.bench_pf_step(field))
+    sizes = ((250, 40), (1000, 20), (10000, 5), (100000, 2)) if quick else \
+        ((250, 200), (1000, 100), (3000, 30), (10000, 15), (30000, 5), (100000, 3))
+    out["entropy_numba"] = cb.bench_entropy(sizes)
+    out["entropy_ms"] = {k: v["ms"] for k, v in out["entropy_numba"].items()}
+    psizes = ((30, 60), (100, 20), (1000, 3), (3000, 2)) if quick else \
+        ((30, 300), (100, 100), (300, 30), (1000, 7), (3000, 3))
+    out["plan_numba"] = cb.bench_plan(field, psizes)
+    out["plan_ms"] = {k: v["ms"] for k, v in out["plan_numba"].items()}
+    print("compiled: episodes through run_sweep ...", flush=True)
+    out.update(cb.episodes_per_s(field, n_episodes=4 if quick else 16))
+    if not skip_jit:
+        print("compiled: JIT compile into a fresh cache ...", flush=True)
+        out.update(cb.jit_compile_seconds())
+    return out
+
+
+def scaling_fits(s: dict) -> dict:
+    """Fitted exponents t ~ N^a (entropy, N >= 1000) and t ~ M^b (planner), and t / (N log N)
+    at the largest over the smallest N of the fit (1 for exact N log N scaling)."""
+    ent = {int(k): v for k, v in s["entropy_ms"].items() if int(k) >= 1000}
+    ns = sorted(ent)
+    nlogn = (ent[ns[-1]] / (ns[-1] * math.log(ns[-1]))) / (ent[ns[0]] / (ns[0] * math.log(ns[0])))
+    pairs = [s["entropy_numba"][str(n)]["pairs"] for n in ns]
+    return {"entropy_fit_exponent": {
+                **{m: fit_exponent([int(k) for k in s["entropy_detail"]],
+                                   [v[m] for v in s["entropy_detail"].values()])
+                   for m in ("dense", "sweep", "kdtree")},
+                "numba": fit_exponent(ns, [ent[n] for n in ns])},
+            "entropy_pairs_fit_exponent": fit_exponent(ns, pairs),
+            "entropy_nlogn_ratio": nlogn,
+            "plan_fit_exponent": fit_exponent([int(k) for k in s["plan_ms"]],
+                                              list(s["plan_ms"].values())),
+            "plan_fit_exponent_numpy": fit_exponent([int(k) for k in s["plan_ms_numpy"]],
+                                                    list(s["plan_ms_numpy"].values()))}
+
+
 def check_targets(s: dict) -> dict:
+    """Issue 12's targets (one thread unless stated) and whether this run met them."""
     peers = {k: v for k, v in s["peers_pf_step_us"].items() if v is not None}
-    return {
-        "cycle_ms": {"target": "<= 1 ms", "met": s["cycle_ms"] <= 1.0},
-        "naive_cycle_ms": {"target": "fast cycle >= 20x faster",
-                           "met": s["naive_speedup"] >= 20.0},
-        "pf_step_us": {"target": "faster than each peer",
-                       "met": bool(peers) and all(s["pf_step_us"] < v for v in peers.values())},
-        "entropy_ms": {"target": "N = 10,000 in <= 20 ms",
-                       "met": s["entropy_ms"]["10000"] <= 20.0},
-        "plan_ms": {"target": "M = 1000 in <= 100 ms", "met": s["plan_ms"]["1000"] <= 100.0},
-        "figures_s": {"target": "reported (wall time of make figures)",
-                      "met": s["figures_s"] is not None},
+    half = 0.5 * min(peers.values()) if peers else None
+    rows = {
+        "cycle_ms": ("<= 0.25 ms", s["cycle_ms"], s["cycle_ms"] <= 0.25),
+        "cycle_ms_n10000": ("<= 20 ms", s["cycle_ms_n10000"], s["cycle_ms_n10000"] <= 20.0),
+        "entropy_ms.10000": ("<= 5 ms", s["entropy_ms"]["10000"],
+                             s["entropy_ms"]["10000"] <= 5.0),
+        "pf_step_us": ("<= half the fastest peer's" + ("" if half is None else f" ({half:.1f})"),
+                       s["pf_step_us"], half is not None and s["pf_step_us"] <= half),
+        "episodes_per_s": (f">= 10 on {s['episodes_n_jobs']} cores", s["episodes_per_s"],
+                           s["episodes_per_s"] >= 10.0),
+        "naive_cycle_ms": ("numpy cycle >= 20x faster", s["naive_speedup"],
+                           s["naive_speedup"] >= 20.0),
+        "plan_ms.1000": ("<= 100 ms", s["plan_ms"]["1000"], s["plan_ms"]["1000"] <= 100.0),
+        "jit_compile_s": ("reported", s.get("jit_compile_s"), s.get("jit_compile_s") is not None),
+        "figures_s": ("reported (wall time of make figures)", s["figures_s"],
+                      s["figures_s"] is not None),
     }
+    return {k: {"target": t, "value": v, "met": bool(m)} for k, (t, v, m) in rows.items()}
 
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--no-peers", action="store_true")
+    ap.add_argument("--skip-jit", action="store_true", help="skip the fresh-cache compile")
     ap.add_argument("--bench-venv", default=str(ROOT / ".venv-bench"))
     ap.add_argument("--out", default=str(ROOT / "results" / "bench"))
     args = ap.parse_args()
@@ -302,7 +377,9 @@ def main() -> int:
     if any(p.get("num_threads", 1) != 1 for p in pools):
         print(f"warning: thread pools not single-threaded: {pools}", flush=True)
     t_start = time.perf_counter()
-    s: dict = {}
+    s: dict = {"loadavg_start": os.getloadavg(), "numba": compiled.NUMBA_VERSION,
+               "numba_cache_dir": compiled.cache_dir(),
+               "warmup_s_this_process": jit.warmup()}
     print("cycle ...", flush=True)
     s.update(bench_cycle(args.quick))
     npz = Path(tempfile.mkdtemp()) / "peer_inputs.npz"
@@ -319,6 +396,7 @@ def main() -> int:
     else:
         print("peers (benchmark venv) ...", flush=True)
         s.update(bench_peers(npz, Path(args.bench_venv), args.quick))
+    s.update(bench_compiled(args.quick, skip_jit=args.skip_jit))
     figs, note = figures_timing()
     s["figures_s"] = None if figs is None else figs["total_s"]
     s["figures_notebooks_s"] = None if figs is None else figs["notebooks_s"]
@@ -328,15 +406,15 @@ def main() -> int:
         m: fit_exponent([int(k) for k in s["entropy_detail"]],
                         [v[m] for v in s["entropy_detail"].values()])
         for m in ("dense", "sweep", "kdtree")}
-    s["plan_fit_exponent"] = fit_exponent([int(k) for k in s["plan_ms"]],
-                                          list(s["plan_ms"].values()))
+    s.update(scaling_fits(s))
     s["targets"] = check_targets(s)
     s["machine"] = {"platform": platform.platform(), "processor": platform.processor(),
                     "cpu_count": os.cpu_count(), "python": platform.python_version(),
                     "numpy": np.__version__, "scipy": scipy.__version__,
                     "threadpools": [{k: p.get(k) for k in ("internal_api", "num_threads",
                                                            "architecture")} for p in pools],
-                    "loadavg_at_start": os.getloadavg(), "quick": args.quick}
+                    "loadavg_at_start": s["loadavg_start"], "loadavg_at_end": os.getloadavg(),
+                    "quick": args.quick}
     s["bench_wall_s"] = time.perf_counter() - t_start
     (out_dir / "summary.json").write_text(json.dumps(s, indent=2, default=float))
     plot(s, ROOT / "results" / "figures" / "bench_scaling.png")
@@ -345,26 +423,32 @@ def main() -> int:
 
 
 def print_table(s: dict) -> None:
-    rows = [("cycle_ms (N=250, M=30, 6 actions, H=10)", f"{s['cycle_ms']:.3f}"),
+    rows = [("cycle_ms (N=250, M=30, 6 actions, H=10; numba / numpy)",
+             f"{s['cycle_ms']:.3f} / {s['cycle_ms_numpy']:.3f}"),
+            ("cycle_ms_n10000 (N=10,000, M=1,000)", f"{s['cycle_ms_n10000']:.1f}"),
             ("naive_cycle_ms", f"{s['naive_cycle_ms']:.1f} ({s['naive_speedup']:.0f}x)"),
-            ("pf_step_us (N=250)", f"{s['pf_step_us']:.1f}")]
+            ("pf_step_us (N=250; numba / numpy)",
+             f"{s['pf_step_us']:.1f} / {s['pf_step_us_numpy']:.1f}")]
     for k, v in s["peers_pf_step_us"].items():
         rows.append((f"  peer {k}", "n/a" if v is None else f"{v:.1f}"))
     for k, v in s["entropy_ms"].items():
-        rows.append((f"entropy_ms N={k} ({s['entropy_detail'][k]['auto']})", f"{v:.3f}"))
+        rows.append((f"entropy_ms N={k} (numba)", f"{v:.3f}"))
     for k, v in s["plan_ms"].items():
-        rows.append((f"plan_ms M={k}", f"{v:.3f}"))
+        rows.append((f"plan_ms M={k} (numba)", f"{v:.3f}"))
+    rows.append(("episodes_per_s", f"{s['episodes_per_s']:.2f}"))
+    rows.append(("jit_compile_s", "n/a" if s.get("jit_compile_s") is None
+                 else f"{s['jit_compile_s']:.1f}"))
     rows.append(("figures_s (make figures)",
                  "n/a" if s["figures_s"] is None else f"{s['figures_s']:.1f}"))
-    for k, v in (s.get("figures_notebooks_s") or {}).items():
-        rows.append((f"  {k}", f"{v:.1f}"))
     w = max(len(r[0]) for r in rows)
     print()
     for k, v in rows:
         print(f"{k:<{w}}  {v}")
     print()
     for k, t in s["targets"].items():
-        print(f"{k:<16} {t['target']:<40} {'met' if t['met'] else 'NOT met'}")
+        v = t["value"]
+        print(f"{k:<18} {t['target']:<40} {'n/a' if v is None else f'{v:.3g}':>10}  "
+              f"{'met' if t['met'] else 'NOT met'}")
     if s.get("figures_note"):
         print(f"note: {s['figures_note']}")
 

@@ -1,4 +1,6 @@
-"""Benchmark of the compiled (numba) backend: ``python bench/compiled_bench.py OUT.json``.
+"""Benchmark of the compiled (numba) backend; :mod:`bench.bench` (``make bench``) calls it.
+
+Standalone: ``python -m bench.compiled_bench OUT.json``.
 
 Single-threaded (thread variables set before numpy is imported); every figure is a median
 after a warm-up, wall time (``*_cpu`` entries: the process CPU time of the same calls, less
@@ -6,7 +8,9 @@ sensitive to other load on a shared machine). Reports ``cycle_ms`` (N = 250, M =
 actions, H = 10), ``cycle_ms_n10000`` (N = 10,000, M = 1,000), ``entropy_ms`` at N = 250 ..
 100,000 (cell list, with the pairs visited), ``plan_ms`` at M = 30 .. 3000, ``pf_step_us``
 (predict + update + resample check, no entropy, as ``scripts/bench.py``) and
-``jit_compile_s`` (every kernel compiled into a fresh cache, in a subprocess).
+``jit_compile_s`` (every kernel compiled into a fresh cache, in a subprocess) and
+``episodes_per_s`` (paper-size episodes at w_h = 5 through :func:`magnav.simulate.run_sweep`
+on every core).
 """
 
 from __future__ import annotations
@@ -92,16 +96,29 @@ def entropy_inputs(n: int, seed: int = 0):
                                                     "omega": math.radians(5.0)}
 
 
-def bench_entropy() -> dict:
+def pairs_within(x_new, x_old, motion, v, omega, r: float = 7.0) -> int:
+    """Number of (particle, mean) pairs with noise-scaled distance <= r (a kd-tree count):
+    the fewest terms any exact-to-the-bound truncated sum must evaluate."""
+    from scipy.spatial import cKDTree
+
+    mu = compiled._means_scaled(x_old, v, omega, motion.dt, motion.std)
+    y = x_new / motion.std
+    return int(cKDTree(mu).count_neighbors(cKDTree(y), r))  # the seam is far from this cloud
+
+
+def bench_entropy(sizes=((250, 200), (1000, 100), (3000, 30), (10000, 15), (30000, 5),
+                         (100000, 3))) -> dict:
     out = {}
-    for n, reps in ((250, 200), (1000, 100), (10000, 15), (100000, 3)):
+    for n, reps in sizes:
         x_new, x_old, lw, kw = entropy_inputs(n)
         wall, cpu = timeit(lambda a=(x_new, x_old, lw), k=kw: compiled.log_predictive_cells(
             *a, **k), reps, warmup=1)
         _, delta, info = compiled.log_predictive_cells(x_new, x_old, lw, **kw)
         row = {"ms": wall * 1e3, "ms_cpu": cpu * 1e3, "pairs": info["pairs"],
                "pairs_fraction": info["pairs"] / n**2, "exact_rows": info["exact_rows"],
-               "bound_nats": float(np.exp(lw) @ delta)}
+               "bound_nats": float(np.exp(lw) @ delta),
+               "pairs_within_r": pairs_within(x_new, x_old, **kw)}
+        row["ns_per_pair_cpu"] = cpu * 1e9 / info["pairs"]
         if n <= 1000:
             wall_all, _ = timeit(lambda a=(x_new, x_old, lw), k=kw: compiled.log_predictive_all(
                 *a, **k), reps, warmup=1)
@@ -110,14 +127,14 @@ def bench_entropy() -> dict:
     return out
 
 
-def bench_plan(field) -> dict:
+def bench_plan(field, sizes=((30, 300), (100, 100), (300, 30), (1000, 7), (3000, 3))) -> dict:
     rng = np.random.default_rng(1)
     p = np.array([2.0, 1.8, 0.2]) + rng.standard_normal((250, 3)) * (0.05, 0.05, 0.03)
     w = rng.random(250)
     w /= w.sum()
     goal = np.array([5.5, 2.25])
     out = {}
-    for m, reps in ((30, 300), (100, 100), (1000, 7), (3000, 3)):
+    for m, reps in sizes:
         pl = EERPlanner(field, n_hypotheses=m, backend="numba")
         r = np.random.default_rng(2)
         wall, cpu = timeit(lambda pl=pl, r=r: pl.plan(p, w, goal, w_h=1.0, rng=r), reps)
@@ -150,6 +167,26 @@ def bench_pf_step(field, n: int = 250, steps: int = 60) -> dict:
                     times.append(time.perf_counter() - t0)
         out[backend] = float(np.median(times) * 1e6)
     return {"pf_step_us": out["numba"], "pf_step_us_numpy": out["numpy"]}
+
+
+def episodes_per_s(field, n_episodes: int = 16, n_jobs: int | None = None) -> dict:
+    """Paper-size episodes (w_h = 5, numba kernels) through run_sweep on ``n_jobs`` cores
+    (default all); the workers' first episodes load the JIT cache (a warm-up sweep first)."""
+    from magnav.simulate import run_sweep
+
+    n_jobs = n_jobs or os.cpu_count() or 1
+    grid = {"w_h": [5.0], "seed": list(range(n_jobs)), "backend": ["numba"]}
+    run_sweep(field, grid, n_jobs=n_jobs, progress=False)  # start workers, load the cache
+    grid["seed"] = list(range(100, 100 + n_episodes))
+    t0 = time.perf_counter()
+    runs, _ = run_sweep(field, grid, n_jobs=n_jobs, progress=False)
+    wall = time.perf_counter() - t0
+    out = {"episodes_per_s": n_episodes / wall, "episodes_n": n_episodes,
+           "episodes_n_jobs": n_jobs}
+    for col in ("n_steps", "steps"):
+        if col in runs:
+            out["episode_steps_mean"] = float(runs[col].mean())
+    return out
 
 
 def jit_compile_seconds() -> dict:
