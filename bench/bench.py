@@ -41,6 +41,7 @@ import threadpoolctl  # noqa: E402
 from bench import compiled_bench as cb  # noqa: E402
 from bench.reference import fast_cycle, make_state, naive_cycle  # noqa: E402
 from magnav import compiled, jit, kernels  # noqa: E402
+from magnav.cli import time_sweep  # noqa: E402
 from magnav.filter import ParticleFilter  # noqa: E402
 from magnav.maps import gaussian_peak_map  # noqa: E402
 from magnav.models import MeasurementModel, MotionModel  # noqa: E402
@@ -320,6 +321,16 @@ def bench_compiled(quick: bool, skip_jit: bool = False) -> dict:
     return out
 
 
+def bench_sweep_backends(quick: bool) -> dict:
+    """``sweep_episodes_per_s`` of ``python -m magnav sweep data/sweeps/bench.toml`` with
+    ``--n-jobs 2`` and ``--local-cluster 2`` (fresh stores, worker start-up included)."""
+    config = ROOT / "data" / "sweeps" / ("tiny.toml" if quick else "bench.toml")
+    runs = {"n_jobs_2": time_sweep(config, backend="joblib", n_jobs=2),
+            "local_cluster_2": time_sweep(config, backend="local-cluster", n_jobs=2)}
+    return {"sweep_episodes_per_s": {k: v["sweep_episodes_per_s"] for k, v in runs.items()},
+            "sweep_detail": {**runs, "config": str(config.relative_to(ROOT))}}
+
+
 def scaling_fits(s: dict) -> dict:
     """Fitted exponents t ~ N^a (entropy, N >= 1000) and t ~ M^b (planner), and t / (N log N)
     at the largest over the smallest N of the fit (1 for exact N log N scaling)."""
@@ -397,6 +408,8 @@ def main() -> int:
         print("peers (benchmark venv) ...", flush=True)
         s.update(bench_peers(npz, Path(args.bench_venv), args.quick))
     s.update(bench_compiled(args.quick, skip_jit=args.skip_jit))
+    print("sweep backends (joblib vs LocalCluster) ...", flush=True)
+    s.update(bench_sweep_backends(args.quick))
     figs, note = figures_timing()
     s["figures_s"] = None if figs is None else figs["total_s"]
     s["figures_notebooks_s"] = None if figs is None else figs["notebooks_s"]
@@ -436,6 +449,8 @@ def print_table(s: dict) -> None:
     for k, v in s["plan_ms"].items():
         rows.append((f"plan_ms M={k} (numba)", f"{v:.3f}"))
     rows.append(("episodes_per_s", f"{s['episodes_per_s']:.2f}"))
+    for k, v in s.get("sweep_episodes_per_s", {}).items():
+        rows.append((f"sweep_episodes_per_s ({k})", f"{v:.2f}"))
     rows.append(("jit_compile_s", "n/a" if s.get("jit_compile_s") is None
                  else f"{s['jit_compile_s']:.1f}"))
     rows.append(("figures_s (make figures)",
