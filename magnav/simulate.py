@@ -43,6 +43,7 @@ from magnav.metrics import summarize_episode
 from magnav.parallel import resolve_backend, run_tasks
 from magnav.params import PAPER_DEFAULTS, PAPER_GOAL, PAPER_START
 from magnav.store import SweepStore, config_hash, normalize_values, run_key
+from magnav.validate import check_episode_inputs
 
 __all__ = ["run_episode", "run_sweep", "summarize_episode", "build_filter_and_planner",
            "closed_loop", "LoopResult", "LOOP_KEYS", "prepare_episode", "episode_rngs",
@@ -184,6 +185,10 @@ def run_sweep(field, grid: Mapping[str, Iterable], *, n_jobs: int = 2,
     if store is None and (retry_failed or config is not None):
         raise ValueError("retry_failed and config need a store; got store=None")
     values = {k: list(grid[k]) if store is None else normalize_values(grid[k]) for k in keys}
+    # in this (parent) process: a bad start/goal fails once here, not in every worker
+    check_episode_inputs(field, episode_kw.get("start", (*PAPER_START, 0.0)),
+                         episode_kw.get("goal", PAPER_GOAL),
+                         max_steps=episode_kw.get("max_steps"), grid=values)
     combos = [dict(zip(keys, vals, strict=True)) for vals in product(*values.values())]
     if store is None and backend == "joblib":  # the original path, exceptions propagate
         jobs = (delayed(_run_one)(field, kw, episode_kw, keep_steps) for kw in combos)
