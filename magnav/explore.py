@@ -55,7 +55,7 @@ except ImportError:  # pragma: no cover - depends on the branch
 
 __all__ = ["PLANNER_NAMES", "MAP_CHOICES", "CSV_CHOICE", "EXPLORE_DEFAULTS", "Decision",
            "Exploration", "RecordingPlanner", "explore", "load_map", "draw_run",
-           "draw_decision", "summary_frame", "decisions_frame"]
+           "draw_decision", "summary_frame", "decisions_frame", "w_h_options"]
 
 #: Planner names offered by the explorer ("eer" first).
 PLANNER_NAMES: tuple[str, ...] = tuple(["eer"] + [p for p in _PLANNERS if p != "eer"])
@@ -65,6 +65,18 @@ MAP_CHOICES: tuple[str, ...] = (*FIELD_SPECS, CSV_CHOICE)
 #: Small defaults: a run on the synthetic map answers within a few seconds.
 EXPLORE_DEFAULTS: dict[str, Any] = {"n_particles": 150, "n_hypotheses": 20, "horizon": 10,
                                     "max_steps": 250}
+
+
+def w_h_options(value: float | None = None, decades: tuple[int, int] = (-2, 2)
+                ) -> tuple[float, ...]:
+    """Choices of the explorer's ``w_h`` slider: 0, then the 1-2-5 series from
+    ``10**decades[0]`` to ``10**decades[1]`` (a log scale that holds the paper's 0.5, 1, 5, 10),
+    plus ``value`` if it is not among them (so the default is exact)."""
+    series = {round(m * 10.0**e, 12) for e in range(decades[0], decades[1]) for m in (1, 2, 5)}
+    series |= {0.0, float(10.0 ** decades[1])}
+    if value is not None:
+        series.add(float(value))
+    return tuple(sorted(series))
 
 
 @dataclass(frozen=True)
@@ -362,7 +374,7 @@ def draw_decision(exp: Exploration, step: int, *,
         axb.set_title(title, fontsize=9)
         axb.set_xlabel("ω [deg/s]", fontsize=8)
         axb.tick_params(labelsize=7)
-        axb.ticklabel_format(axis="y", useOffset=False, style="sci", scilimits=(-3, 4))
+        axb.ticklabel_format(axis="y", useOffset=False, style="plain")
         axb.axhline(0.0, color="black", lw=0.6)
         top = float(np.max(vals)) or 1.0
         axb.set_ylim(min(0.0, float(np.min(vals)) * 1.1), top * 1.18)

@@ -154,3 +154,13 @@ def test_load_map_choices(tmp_path):
     with pytest.raises(ValueError, match="map must be one of"):
         ex.load_map("moon")
     assert ex.load_map("synthetic").contains(3.0, 2.0)
+
+
+def test_w_h_options_log_scale_with_zero_and_the_default():
+    opts = ex.w_h_options(5.0)
+    assert opts[0] == 0.0 and {0.5, 1.0, 5.0, 10.0} <= set(opts)
+    pos = np.array(opts[1:])
+    assert pos[0] == 0.01 and pos[-1] == 100.0 and np.all(np.diff(pos) > 0)
+    ratios = pos[1:] / pos[:-1]  # 1-2-5: ratios 2, 2.5, 2
+    assert set(np.round(ratios, 9)) == {2.0, 2.5}
+    assert 0.3 in ex.w_h_options(0.3) and len(ex.w_h_options(0.3)) == len(opts) + 1

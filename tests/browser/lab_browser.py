@@ -193,7 +193,7 @@ def check_outputs(page: Page, expect: Expect) -> None:
 
 def find_slider(page: Page, description: str) -> Locator:
     """The ipywidgets slider (``.widget-slider``) whose description label is ``description``."""
-    sliders = page.locator(".jupyter-widgets.widget-slider").filter(
+    sliders = page.locator(".widget-slider").filter(
         has=page.locator(f'.widget-label:text-is("{description}")'))
     assert sliders.count() == 1, f"{sliders.count()} sliders described {description!r}"
     return sliders.first
@@ -249,17 +249,21 @@ def settled_image(page: Page, img_index: int, timeout_s: float = 30.0,
     raise AssertionError(f"figure {img_index} did not settle within {timeout_s} s")
 
 
-def slider_moves_figure(description: str, steps: int, expect_readout: str,
+def slider_moves_figure(description: str, steps: int, expect_readout: str | None,
                         img_index: int = 0) -> Check:
     """Check: moving slider ``description`` by ``steps`` changes figure ``img_index``, and
-    moving it back restores the very same bytes (the figure is a function of the slider)."""
+    moving it back restores the very same bytes (the figure is a function of the slider).
+    ``expect_readout=None``: the readout must only differ from the start."""
 
     def check(page: Page, shots: Path) -> None:
         before = settled_image(page, img_index)
         start = slider_value(find_slider(page, description))
         readout = move_slider(page, description, steps)
-        assert readout == expect_readout, (f"{description} reads {readout!r}, "
-                                           f"expected {expect_readout!r}")
+        if expect_readout is None:
+            assert readout != start, f"{description} still reads {start!r}"
+        else:
+            assert readout == expect_readout, (f"{description} reads {readout!r}, "
+                                               f"expected {expect_readout!r}")
         after = settled_image(page, img_index)
         page.screenshot(path=str(shots / f"slider_{description}_moved.png"))
         assert after != before, f"figure {img_index} unchanged after {description} -> {readout}"
@@ -283,6 +287,74 @@ def slider_leaves_figure(description: str, steps: int, img_index: int = 0) -> Ch
         page.wait_for_timeout(2000)
         after = settled_image(page, img_index)
         assert after == before, f"figure {img_index} changed when {description!r} moved"
+
+    return check
+
+
+def click_button(page: Page, text: str) -> None:
+    """Click the one ipywidgets button whose text is ``text``."""
+    btn = page.locator(".jupyter-widgets.widget-button").filter(has_text=text)
+    assert btn.count() == 1, f"{btn.count()} buttons labelled {text!r}"
+    btn.first.click()
+
+
+def new_image(page: Page, img_index: int, old: bytes, timeout_s: float = 90.0) -> bytes:
+    """Bytes of image ``img_index`` once they differ from ``old`` and have settled."""
+    t0 = time.perf_counter()
+    while time.perf_counter() - t0 < timeout_s:
+        imgs = images(page)
+        if imgs.count() > img_index and image_bytes(imgs.nth(img_index)) != old:
+            return settled_image(page, img_index, timeout_s)
+        page.wait_for_timeout(200)
+    raise AssertionError(f"figure {img_index} did not change within {timeout_s} s")
+
+
+def slider_then_button_moves_figure(description: str, steps: int, button: str,
+                                    img_index: int = 0) -> Check:
+    """Check: move slider ``description`` by ``steps``, click ``button``: figure ``img_index``
+    changes; move it back, click again: the very same bytes as before (a seeded rerun)."""
+
+    def check(page: Page, shots: Path) -> None:
+        before = settled_image(page, img_index)
+        start = slider_value(find_slider(page, description))
+        readout = move_slider(page, description, steps)
+        assert readout != start, f"{description} still reads {start!r}"
+        page.wait_for_timeout(500)
+        assert settled_image(page, img_index) == before, \
+            f"figure {img_index} changed before {button!r} was clicked"
+        t0 = time.perf_counter()
+        click_button(page, button)
+        after = new_image(page, img_index, before)
+        log(f"{description} {start} -> {readout}, {button!r}: new figure after "
+            f"{time.perf_counter() - t0:.1f} s")
+        page.screenshot(path=str(shots / f"slider_{description}_moved.png"))
+        back = move_slider(page, description, -steps)
+        assert back == start, f"{description} reads {back!r} after moving back, not {start!r}"
+        click_button(page, button)
+        again = new_image(page, img_index, after)
+        if again != before:
+            for tag, b in (("before", before), ("after", after), ("again", again)):
+                (shots / f"figure_{img_index}_{tag}.png").write_bytes(b)
+        assert again == before, f"figure {img_index} differs after {description} returned " \
+                                f"to {start} and {button!r} (see figure_{img_index}_*.png)"
+        log(f"{description} back to {back}: figure {img_index} identical to the first run")
+
+    return check
+
+
+def screenshot_output(button: str, file_name: str) -> Check:
+    """Save a screenshot of the outputs of the code cell that shows the button ``button``
+    (the explorer: ``docs/explore.png`` is a copy of it)."""
+
+    def check(page: Page, shots: Path) -> None:
+        cell = page.locator(".jp-Notebook .jp-CodeCell").filter(
+            has=page.locator(".jupyter-widgets.widget-button", has_text=button))
+        assert cell.count() == 1, f"{cell.count()} cells show a button {button!r}"
+        out = cell.first.locator(".jp-Cell-outputArea")
+        out.scroll_into_view_if_needed()
+        page.wait_for_timeout(500)
+        out.screenshot(path=str(shots / file_name))
+        log(f"screenshot {shots / file_name}")
 
     return check
 
@@ -372,8 +444,13 @@ def registry() -> dict[str, Expect]:
             slider_leaves_figure("other", 3),
             slider_moves_figure("w_h", 4, expect_readout="3.00"),
         ]),
-        # the explorer notebook (to come): add its slider_moves_figure("w_h", ...) check here
-        "explore": Expect(min_images=1, progress_bar=False),
+        # figure 0: the run (changes only with a new run), figure 1: the decision at "step"
+        "explore": Expect(min_images=2, progress_bar=False, checks=[
+            slider_then_button_moves_figure("w_h", 2, "Run episode", img_index=0),
+            slider_leaves_figure("step", -3, img_index=0),
+            slider_moves_figure("step", -5, expect_readout=None, img_index=1),
+            screenshot_output("Run episode", "explorer.png"),
+        ]),
         "fig05_07_weight_sweep": Expect(min_images=3, progress_bar=True),
     }
 
