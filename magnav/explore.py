@@ -376,8 +376,9 @@ def draw_decision(exp: Exploration, step: int, *,
         axb.tick_params(labelsize=7)
         axb.ticklabel_format(axis="y", useOffset=False, style="plain")
         axb.axhline(0.0, color="black", lw=0.6)
-        top = float(np.max(vals)) or 1.0
-        axb.set_ylim(min(0.0, float(np.min(vals)) * 1.1), top * 1.18)
+        lo, hi = min(0.0, float(np.min(vals))), max(0.0, float(np.max(vals)))
+        span = (hi - lo) or 1.0
+        axb.set_ylim(lo - (0.05 * span if lo < 0 else 0.0), hi + 0.2 * span)
         axb.annotate("chosen", (pl.index, max(float(vals[pl.index]), 0.0)),
                      xytext=(0, 10), textcoords="offset points", ha="center", fontsize=7,
                      color="tab:red", arrowprops={"arrowstyle": "->", "color": "tab:red"})

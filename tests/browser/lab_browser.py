@@ -267,7 +267,11 @@ def slider_moves_figure(description: str, steps: int, expect_readout: str | None
         after = settled_image(page, img_index)
         page.screenshot(path=str(shots / f"slider_{description}_moved.png"))
         assert after != before, f"figure {img_index} unchanged after {description} -> {readout}"
-        back = move_slider(page, description, -steps)
+        # one key press at a time: fast presses can leave the kernel one value behind the
+        # readout (seen with ipywidgets 8.1.9 when nothing observes the slider)
+        for _ in range(abs(steps)):
+            back = move_slider(page, description, -1 if steps > 0 else 1)
+            page.wait_for_timeout(400)
         assert back == start, f"{description} reads {back!r} after moving back, not {start!r}"
         again = settled_image(page, img_index)
         assert again == before, f"figure {img_index} differs after {description} returned " \
@@ -317,9 +321,11 @@ def slider_then_button_moves_figure(description: str, steps: int, button: str,
     def check(page: Page, shots: Path) -> None:
         before = settled_image(page, img_index)
         start = slider_value(find_slider(page, description))
-        readout = move_slider(page, description, steps)
+        for _ in range(abs(steps)):
+            readout = move_slider(page, description, 1 if steps > 0 else -1)
+            page.wait_for_timeout(400)
         assert readout != start, f"{description} still reads {start!r}"
-        page.wait_for_timeout(500)
+        page.wait_for_timeout(1500)  # the slider's state reaches the kernel (see below)
         assert settled_image(page, img_index) == before, \
             f"figure {img_index} changed before {button!r} was clicked"
         t0 = time.perf_counter()
@@ -328,8 +334,16 @@ def slider_then_button_moves_figure(description: str, steps: int, button: str,
         log(f"{description} {start} -> {readout}, {button!r}: new figure after "
             f"{time.perf_counter() - t0:.1f} s")
         page.screenshot(path=str(shots / f"slider_{description}_moved.png"))
-        back = move_slider(page, description, -steps)
+        # one key press at a time: fast presses can leave the kernel one value behind the
+        # readout (seen with ipywidgets 8.1.9 when nothing observes the slider)
+        for _ in range(abs(steps)):
+            back = move_slider(page, description, -1 if steps > 0 else 1)
+            page.wait_for_timeout(400)
         assert back == start, f"{description} reads {back!r} after moving back, not {start!r}"
+        # ipywidgets holds back a state update while one is unacknowledged, but sends a button
+        # click at once: let the slider's last value reach the kernel before clicking
+        page.wait_for_timeout(1500)
+        kernel_idle(page)
         click_button(page, button)
         again = new_image(page, img_index, after)
         if again != before:
@@ -446,10 +460,10 @@ def registry() -> dict[str, Expect]:
         ]),
         # figure 0: the run (changes only with a new run), figure 1: the decision at "step"
         "explore": Expect(min_images=2, progress_bar=False, checks=[
+            screenshot_output("Run episode", "explorer.png"),  # the default run
             slider_then_button_moves_figure("w_h", 2, "Run episode", img_index=0),
             slider_leaves_figure("step", -3, img_index=0),
             slider_moves_figure("step", -5, expect_readout=None, img_index=1),
-            screenshot_output("Run episode", "explorer.png"),
         ]),
         "fig05_07_weight_sweep": Expect(min_images=3, progress_bar=True),
     }
