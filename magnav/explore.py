@@ -285,9 +285,10 @@ def draw_run(exp: Exploration, *, figsize: tuple[float, float] = (12.0, 4.4)) ->
     plot_map(ax, exp.field, cmap="viridis", label="B [nT]")
     a = df.attrs
     if len(df):
-        plot_trajectory(ax, df, label="truth", color="white", lw=1.8, nsigma=2.0,
-                        ellipses_every=_ellipse_every(len(df)), markers=False,
-                        ellipse_kw={"edgecolor": "tab:red", "lw": 1.0, "alpha": 0.9})
+        lines = plot_trajectory(ax, df, label="truth", color="white", lw=1.8, nsigma=2.0,
+                                ellipses_every=_ellipse_every(len(df)), markers=False,
+                                ellipse_kw={"edgecolor": "tab:red", "lw": 1.0, "alpha": 0.9})
+        lines["estimate"].set_label("estimate")
         ax.plot([], [], color="tab:red", lw=1.0, label="2σ covariance")
     ax.plot(*a["start"][:2], "o", ms=8, mfc="white", mec="black", label="start")
     ax.plot(*a["goal"][:2], "*", ms=14, mfc="gold", mec="black", label="goal")

@@ -176,6 +176,7 @@ SCHEMA: dict[str, Callable[[str, Any], Any]] = {
     "compare": numbers_list(2, low=0.0), "amplitude": real(), "sigma": real(0.0, strict=True),
     "resolution": real(0.0, strict=True), "iqr_k": real(0.0, strict=True),
     "ridge": real(0.0), "show_heading_differences": boolean(),
+    "store_dir": optional(text()), "backend": optional(text()), "scheduler": optional(text()),
 }
 
 
