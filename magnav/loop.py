@@ -35,6 +35,7 @@ from magnav.filter import ParticleFilter
 from magnav.models import MeasurementModel, MotionModel
 from magnav.params import PAPER_DEFAULTS
 from magnav.planner import EERPlanner
+from magnav.planners import make_planner
 
 __all__ = ["closed_loop", "LoopResult", "LOOP_KEYS", "COLUMNS", "prepare_episode",
            "episode_rngs", "default_max_steps", "build_filter_and_planner", "episode_attrs"]
@@ -255,7 +256,8 @@ def build_filter_and_planner(field, cfg: Mapping, rng_filter: np.random.Generato
 
     ``cfg`` holds every key of :data:`PAPER_DEFAULTS`; the filter draws from ``rng_filter``
     and skips (rather than raises on) a measurement that every particle finds impossible,
-    recording it in ``update_skipped``.
+    recording it in ``update_skipped``. The planner is ``cfg["planner"]``: a name of
+    :data:`magnav.planners.PLANNERS` or a planner object (:func:`magnav.planners.make_planner`).
     """
     motion = MotionModel(dt=cfg["dt"], noise_std=tuple(cfg["motion_std"]))
     sensor = MeasurementModel(sigma=cfg["sigma"])
@@ -263,13 +265,7 @@ def build_filter_and_planner(field, cfg: Mapping, rng_filter: np.random.Generato
                         measurement=sensor, resample_threshold=cfg["resample_threshold"],
                         resampling=cfg["resampling"], rng=rng_filter, on_degenerate="skip",
                         entropy_method=cfg["entropy_method"], backend=cfg["backend"])
-    planner = EERPlanner(field, v=cfg["v"], omegas_deg=cfg["omegas_deg"],
-                         n_hypotheses=cfg["n_hypotheses"], horizon=cfg["horizon"],
-                         alpha=cfg["alpha"], w_d=cfg["w_d"], distance_unit=cfg["distance_unit"],
-                         update=cfg["eer_update"], weighting=cfg["eer_weighting"],
-                         reference=cfg["eer_reference"],
-                         hypothesis_noise=cfg["hypothesis_noise"], motion=motion,
-                         measurement=sensor, backend=cfg["backend"])
+    planner = make_planner(cfg.get("planner", "eer"), field, cfg)
     return pf, planner
 
 

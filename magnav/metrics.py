@@ -101,15 +101,24 @@ def summarize_episode(df: pd.DataFrame) -> dict:
     ``w_h``, ``seed``, ``steps``, ``reached_goal`` (the true final distance to the goal <
     ``goal_tolerance``; runs stop on the *estimate*, see :func:`magnav.simulate.run_episode`),
     ``termination``, ``cycle_ms_median``, the keys of :func:`trajectory_metrics`, and
-    ``n_resampled``, ``n_skipped``. A run with no step (the robot left the map at once) gives
-    NaN statistics.
+    ``n_resampled``, ``n_skipped``, ``planner`` (``"eer"`` when the attrs do not say) and
+    ``mse_pcrb_ratio`` (mean squared position error over the mean trace of the bound, the
+    frame's ``pcrb_trace``: at least 1 within Monte Carlo error when the true start is drawn
+    from the prior; NaN for a frame without that column). A run with no step (the robot left
+    the map at once) gives NaN statistics.
     """
     a = df.attrs
-    row = {"w_h": a["w_h"], "seed": a["seed"], "steps": len(df),
+    row = {"planner": a.get("planner", "eer"), "w_h": a["w_h"], "seed": a["seed"],
+           "steps": len(df),
            "reached_goal": a["reached_goal"], "termination": a["termination"],
            "cycle_ms_median": a["cycle_ms_median"]}
     if len(df) == 0:
         return {**row, **dict.fromkeys(TRAJECTORY_KEYS, float("nan")), "n_resampled": 0,
-                "n_skipped": 0}
+                "n_skipped": 0, "mse_pcrb_ratio": float("nan")}
+    ratio = float("nan")
+    if "pcrb_trace" in df:
+        ratio = float(np.mean(df.err.to_numpy(dtype=float) ** 2)
+                      / np.mean(df.pcrb_trace.to_numpy(dtype=float)))
     return {**row, **trajectory_metrics(df, a["start"], a["goal"]),
-            "n_resampled": int(df.resampled.sum()), "n_skipped": int(df.update_skipped.sum())}
+            "n_resampled": int(df.resampled.sum()), "n_skipped": int(df.update_skipped.sum()),
+            "mse_pcrb_ratio": ratio}

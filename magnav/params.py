@@ -84,6 +84,8 @@ PAPER_DEFAULTS: dict[str, Any] = {
     "stop_on": "estimate",
     "entropy_method": "auto",
     "backend": "numpy",
+    "planner": "eer",
+    "planner_weight": None,
 }
 
 _CORR = "docs/corrections.md"
@@ -120,6 +122,11 @@ EPISODE_PROVENANCE: MappingProxyType = MappingProxyType({
                       "truncation above (magnav.kernels)",
     "backend": "implementation choice: 'numpy' (the readable reference) or the compiled "
                "'numba' kernels (magnav.compiled), the same numbers to 1e-9",
+    "planner": "paper, Sec. III-C/D (the greedy EER planner); 'straight', 'roadmap', 'receding' "
+               "or a planner object: magnav.planners",
+    "planner_weight": "implementation choice: None = each planner's own default trade-off "
+                      "weight (roadmap and receding lam = 0.05); 'eer' uses w_h, 'straight' "
+                      "has none",
 })
 
 # ---------------------------------------------------------------------------- UF lab

@@ -39,9 +39,11 @@ from magnav.loop import (
     episode_rngs,
     prepare_episode,
 )
+from magnav.information import episode_pcrb, position_det
 from magnav.metrics import summarize_episode
 from magnav.parallel import resolve_backend, run_tasks
 from magnav.params import PAPER_DEFAULTS, PAPER_GOAL, PAPER_START
+from magnav.planners import planner_name, planner_params
 from magnav.store import SweepStore, config_hash, normalize_values, run_key
 
 __all__ = ["run_episode", "run_sweep", "summarize_episode", "build_filter_and_planner",
@@ -78,7 +80,10 @@ def run_episode(field, *, start=(*PAPER_START, 0.0), goal=PAPER_GOAL, w_h: float
         ``eer_update``, ``eer_weighting``, ``eer_reference``, ``hypothesis_noise``,
         ``stop_on`` ("estimate" or "truth"), ``entropy_method`` (the filter's Boers kernel,
         "auto": exact dense product up to 500 particles, bounded truncation above),
-        ``backend`` ("numpy" or the compiled "numba" kernels, same results).
+        ``backend`` ("numpy" or the compiled "numba" kernels, same results), ``planner``
+        ("eer", "straight", "roadmap", "receding" or a planner object,
+        :mod:`magnav.planners`; all but "eer" ignore ``w_h``), ``planner_weight`` (their
+        trade-off weight; None for the default).
 
     Returns
     -------
@@ -90,8 +95,12 @@ def run_episode(field, *, start=(*PAPER_START, 0.0), goal=PAPER_GOAL, w_h: float
         printed, uncorrected estimate of the same step, bits; ablation only);
         ``entropy_gauss`` (Gaussian moment entropy of the 3-D covariance, bits); ``omega``
         (chosen, rad/s), ``v`` [m/s]; ``z`` [nT]; ``eer`` of the chosen action [bits];
-        ``ess``; ``resampled``; ``update_skipped``; ``err`` (position error, m).
-        ``df.attrs`` holds every parameter, the seed, ``reached_goal``, ``termination`` and
+        ``ess``; ``resampled``; ``update_skipped``; ``err`` (position error, m); then
+        ``pcrb_det`` [m^4] and ``pcrb_trace`` [m^2], the determinant and trace of the position
+        block of the posterior Cramér-Rao bound along the true path
+        (:func:`magnav.information.episode_pcrb`; a bound on the MSE only when the true start
+        is drawn from the prior, see :func:`magnav.information.mse_bound_ratio`).
+        ``df.attrs`` holds every parameter, ``planner`` (its name) and ``planner_params``, the seed, ``reached_goal``, ``termination`` and
         timing.
     """
     cfg, start, goal, max_steps = prepare_episode(field, start, goal, params,
@@ -110,6 +119,11 @@ def run_episode(field, *, start=(*PAPER_START, 0.0), goal=PAPER_GOAL, w_h: float
     df = loop.frame(COLUMNS)
     df.attrs.update(episode_attrs(cfg, loop, w_h=w_h, seed=seed, start=start, goal=goal,
                                   max_steps=max_steps, init_mean=init_mean))
+    df.attrs["planner"] = planner_name(planner)
+    df.attrs["planner_params"] = planner_params(planner)
+    bound = episode_pcrb(field, df)
+    df["pcrb_det"] = position_det(bound)
+    df["pcrb_trace"] = bound[:, 0, 0] + bound[:, 1, 1]
     return df
 
 
