@@ -21,7 +21,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pooch
+import scipy.io
 
+from magnav.anomaly_maps import random_anomaly_map
 from magnav.heading import HeadingFit, fit_heading_model
 from magnav.maps import GridMap, gaussian_peak_map
 from magnav.params import LAB_HEADINGS_DEG
@@ -205,7 +207,8 @@ def lab_path(name: str) -> np.ndarray:
 
 
 #: Names accepted by :func:`load_field` besides a CSV path.
-FIELD_SPECS = ("synthetic", "synthetic_25000", "lab", "lab_heading_compensated")
+FIELD_SPECS = ("synthetic", "synthetic_25000", "lab", "lab_heading_compensated", "magnavjl",
+               "random:<seed>")
 __all__ += ["FIELD_SPECS", "load_field"]
 
 
@@ -222,7 +225,9 @@ def load_field(spec: str = "synthetic", *, method: str = "linear") -> GridMap:
         heading model removed, :func:`lab_heading_fit`), or the path of a CSV
         survey with columns ``x`` [m], ``y`` [m] and ``b`` (or ``scalar_mag``) [nT] (any order
         of rows, a full regular grid; see :meth:`GridMap.from_points`); the header may be a
-        commented first line (``# x,y,theta,scalar_mag``, the UF lab format).
+        commented first line (``# x,y,theta,scalar_mag``, the UF lab format);
+        ``"magnavjl"`` (:func:`magnavjl_map`, the real aeromagnetic test map of MagNav.jl);
+        ``"random:<seed>"`` (:func:`magnav.anomaly_maps.random_anomaly_map` with that seed).
     method : {"linear", "cubic"}
         Interpolation.
 
@@ -239,6 +244,14 @@ def load_field(spec: str = "synthetic", *, method: str = "linear") -> GridMap:
         return lab_map(0, method=method)
     if spec == "lab_heading_compensated":
         return lab_heading_fit(method=method).map
+    if spec == "magnavjl":
+        return magnavjl_map(method=method)
+    if spec.startswith("random:"):
+        seed = spec.split(":", 1)[1]
+        if not seed.isdigit():
+            raise ValueError(f"map spec {spec!r}: the seed after 'random:' must be a "
+                             "non-negative integer")
+        return random_anomaly_map(int(seed), method=method)
     path = Path(spec).expanduser()
     if path.suffix.lower() != ".csv" or not path.is_file():
         raise ValueError(f"map spec {spec!r} is neither one of {FIELD_SPECS} nor an existing "
@@ -251,3 +264,27 @@ def load_field(spec: str = "synthetic", *, method: str = "linear") -> GridMap:
         raise ValueError(f"{path}: missing column(s) {missing}; a survey CSV needs x [m], y [m], "
                          f"b [nT] (found {list(df.columns)})")
     return GridMap.from_points(df["x"], df["y"], df["b"], method=method)
+
+
+__all__ += ["magnavjl_map"]
+
+
+def magnavjl_map(*, method: str = "linear", outside: str = "raise") -> GridMap:
+    """MagNav.jl's real aeromagnetic test map (``magnavjl/test_data_map.mat``) on a local grid.
+
+    The file's ``map_data.map`` (100 x 100 [nT], rows along latitude ``yy``, columns along
+    longitude ``xx``, 0.01 deg steps) is placed on x = east, y = north [m] from the map's
+    south-west node, with the file's own node spacings ``dx`` = 865.5 m and ``dy`` = 1114.7 m
+    (an equirectangular approximation: over 1 deg of latitude the east-west spacing changes by
+    about 1.4 %, ignored). Map altitude 305 m (``alt``).
+    """
+    raw = scipy.io.loadmat(fetch("magnavjl/test_data_map.mat"), squeeze_me=True,
+                           struct_as_record=False)["map_data"]
+    values = np.asarray(raw.map, dtype=float)
+    lon, lat = np.asarray(raw.xx, dtype=float), np.asarray(raw.yy, dtype=float)
+    if values.shape != (lat.size, lon.size):
+        raise ValueError(f"magnavjl/test_data_map.mat: map has shape {values.shape}, expected "
+                         f"(len(yy), len(xx)) = ({lat.size}, {lon.size})")
+    x = np.arange(lon.size) * float(raw.dx)
+    y = np.arange(lat.size) * float(raw.dy)
+    return GridMap(x, y, values, method=method, outside=outside)

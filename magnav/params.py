@@ -24,7 +24,7 @@ __all__ = ["PAPER_START", "PAPER_GOAL", "PAPER_PEAK", "SYNTHETIC_BASE_NT",
            "EPISODE_PROVENANCE",
            "LAB_HEADINGS_DEG", "LAB_EXTENT", "LAB_START", "LAB_GOAL", "LAB_WH",
            "LAB_PLANNER_DEFAULTS", "PAPER_W_D", "CALIBRATION_TERMS", "OWNSHIP_DEFAULTS",
-           "PROVENANCE"]
+           "SURVEY_PRESET", "SURVEY_PROVENANCE", "PROVENANCE"]
 
 # ---------------------------------------------------------------------------- synthetic map
 #: Start position (x, y) [m] of the paper's synthetic runs.
@@ -125,7 +125,7 @@ EPISODE_PROVENANCE: MappingProxyType = MappingProxyType({
     "planner": "paper, Sec. III-C/D (the greedy EER planner); 'straight', 'roadmap', 'receding' "
                "or a planner object: magnav.planners",
     "planner_weight": "implementation choice: None = each planner's own default trade-off "
-                      "weight (roadmap and receding lam = 0.05); 'eer' uses w_h, 'straight' "
+                      "weight (roadmap and receding lam = 0.25); 'eer' uses w_h, 'straight' "
                       "has none",
 })
 
@@ -168,6 +168,41 @@ OWNSHIP_DEFAULTS: MappingProxyType = MappingProxyType({
     "azimuth_deg": 0.0,
 })
 
+#: Parameters of the survey-scale scenario on MagNav.jl's aeromagnetic map (``load_field(
+#: "magnavjl")``, 86 km x 110 km): a small aircraft or fixed-wing drone crossing 40 km. Each
+#: value's reason is in :data:`SURVEY_PROVENANCE` and ``docs/survey_preset.md``.
+SURVEY_PRESET: dict[str, Any] = {
+    "v": 60.0,
+    "dt": 1.0,
+    "omegas_deg": (-3.0, -2.0, -1.0, 1.0, 2.0, 3.0),
+    "motion_std": (3.0, 3.0, math.radians(0.05)),
+    "sigma": 10.0,
+    "init_std": (300.0, 300.0, math.radians(2.0)),
+    "goal_tolerance": 500.0,
+    "w_d": 1.0 / 500.0,
+    "distance_unit": "m",
+}
+#: Start (x, y, theta) and goal (x, y) [m] of the survey scenario, in the map's local frame
+#: (x east from the map's west edge, y north from its south edge).
+SURVEY_START = (20000.0, 55000.0, 0.0)
+SURVEY_GOAL = (60000.0, 55000.0)
+__all__ += ["SURVEY_START", "SURVEY_GOAL"]
+SURVEY_PROVENANCE: MappingProxyType = MappingProxyType({
+    "v": "inferred: 60 m/s, the cruise speed of a light survey aircraft or a large fixed-wing "
+         "drone",
+    "dt": "inferred: 1 Hz updates (one reading per 60 m, about 1/15 of the map's 865 m grid)",
+    "omegas_deg": "inferred: up to the standard-rate turn of 3 deg/s (turn radius about 1.1 km)",
+    "motion_std": "inferred: 3 m per second of dead-reckoning (INS/air-data velocity error of "
+                  "about 3 m/s) and 0.05 deg of heading drift per second",
+    "sigma": "inferred: 10 nT, aeromagnetic map error plus a compensated magnetometer "
+             "(sensor noise alone is below 1 nT; the map's interpolation error dominates)",
+    "init_std": "inferred: 300 m and 2 deg, the position after some minutes without GNSS",
+    "goal_tolerance": "inferred: 500 m, below one map cell (865 m x 1115 m)",
+    "w_d": "paper's 1/500, but per metre (distance_unit 'm'): at survey scale millimetres would "
+           "make the distance term dominate",
+    "distance_unit": "inferred: see w_d",
+})
+
 #: Provenance of every constant of this module (``name -> "paper, ..."`` or
 #: ``"inferred: ..."``).
 PROVENANCE: MappingProxyType = MappingProxyType({
@@ -201,6 +236,10 @@ PROVENANCE: MappingProxyType = MappingProxyType({
     "LAB_PLANNER_DEFAULTS": "inferred: w_d = 0.1 per mm; with the paper's 1/500 every lab run "
                             "with w_h >= 0.5 leaves the map (see the comment above)",
     "PAPER_W_D": "paper, Sec. IV (w_d = 1/500)",
+    "SURVEY_PRESET": "per key: SURVEY_PROVENANCE",
+    "SURVEY_PROVENANCE": "this module",
+    "SURVEY_START": "inferred: 40 km west-east crossing through the middle of the MagNav.jl map",
+    "SURVEY_GOAL": "inferred: see SURVEY_START",
     "CALIBRATION_TERMS": "inferred: the paper's augmented TL model is collinear for a ground "
                          "robot; 3 permanent + 5 induced + bias + velocity is well conditioned "
                          f"({_CORR}#tolles-lawson)",

@@ -8,7 +8,8 @@ with motion noise :math:`Q = \operatorname{diag}(\mathrm{motion\_std}^2)` and th
 
 .. math::
     P^- = F P F^\top + Q,\qquad
-    P^+ = P^- - \frac{P^- H^\top H P^-}{H P^- H^\top + \sigma^2},\qquad
+    P^+ = (I - KH) P^- (I - KH)^\top + \sigma^2 K K^\top,\quad K = \frac{P^- H^\top}
+    {H P^- H^\top + \sigma^2},\qquad
     H = (m_x, m_y, 0)\ [\mathrm{nT/m}].
 
 * :func:`belief_moments`: mean and covariance of a weighted particle set (circular heading);
@@ -117,7 +118,11 @@ def propagate(P0: ArrayLike, thetas: ArrayLike, grads: ArrayLike, *, v: float, d
         Pn[:, 2, 2] += q[2]
         ph = Pn[:, :, 0] * g[:, t, 0, None] + Pn[:, :, 1] * g[:, t, 1, None]  # P H^T (B, 3)
         s = ph[:, 0] * g[:, t, 0] + ph[:, 1] * g[:, t, 1] + s2
-        P = Pn - ph[:, :, None] * ph[:, None, :] / s[:, None, None]
+        kg = ph / s[:, None]  # Kalman gain (B, 3); Joseph form, PSD under rounding
+        ikh = np.broadcast_to(np.eye(3), (b, 3, 3)).copy()
+        ikh[:, :, 0] -= kg * g[:, t, 0, None]
+        ikh[:, :, 1] -= kg * g[:, t, 1, None]
+        P = ikh @ Pn @ np.swapaxes(ikh, 1, 2) + s2 * kg[:, :, None] * kg[:, None, :]
         out[:, t] = pos_logdet(P)
     return out, P
 
@@ -132,7 +137,9 @@ def step_transfer(thetas: ArrayLike, grads: ArrayLike, *, v: float, dt: float,
     F = np.broadcast_to(np.eye(3), (*shape, 3, 3)).copy()
     F[..., 0, 2] = -v * dt * np.sin(th)
     F[..., 1, 2] = v * dt * np.cos(th)
-    Finv_t = np.swapaxes(np.linalg.inv(F), -1, -2)
+    Finv = F.copy()  # F = I + (a13, a23) in column 2, so F^-1 negates them
+    Finv[..., :2, 2] *= -1.0
+    Finv_t = np.swapaxes(Finv, -1, -2)
     Q = np.diag(np.square(np.asarray(motion_std, dtype=float)))
     H = np.zeros((*shape, 3))
     H[..., :2] = g
@@ -159,8 +166,33 @@ def apply_transfer(psi: NDArray, P: NDArray) -> NDArray:
     """Covariances (..., 3, 3) after transfers ``psi`` (..., 6, 6) from ``P`` (..., 3, 3)."""
     bc = psi[..., :, :3] @ P + psi[..., :, 3:]
     B, C = bc[..., :3, :], bc[..., 3:, :]
-    out = np.swapaxes(np.linalg.solve(np.swapaxes(C, -1, -2), np.swapaxes(B, -1, -2)), -1, -2)
-    return 0.5 * (out + np.swapaxes(out, -1, -2))
+    out = B @ _inv3(C)
+    out = 0.5 * (out + np.swapaxes(out, -1, -2))
+    # with very informative edges (UF lab gradients ~1e4 nT/m) B C^-1 can lose positive
+    # definiteness by rounding: project those few onto the PD cone (eigenvalues >= 1e-14 m^2)
+    det2 = out[..., 0, 0] * out[..., 1, 1] - out[..., 0, 1] ** 2
+    bad = ~((out[..., 0, 0] > 0) & (det2 > 0) & (np.linalg.det(out) > 0))
+    if np.any(bad):
+        lam, vec = np.linalg.eigh(out[bad])
+        out[bad] = (vec * np.maximum(lam, 1e-14)[..., None, :]) @ np.swapaxes(vec, -1, -2)
+    return out
+
+
+def _inv3(a: NDArray) -> NDArray:
+    """Inverse of 3 x 3 matrices (..., 3, 3) by cofactors (no LAPACK call per batch)."""
+    c = np.empty_like(a)
+    c[..., 0, 0] = a[..., 1, 1] * a[..., 2, 2] - a[..., 1, 2] * a[..., 2, 1]
+    c[..., 0, 1] = a[..., 0, 2] * a[..., 2, 1] - a[..., 0, 1] * a[..., 2, 2]
+    c[..., 0, 2] = a[..., 0, 1] * a[..., 1, 2] - a[..., 0, 2] * a[..., 1, 1]
+    c[..., 1, 0] = a[..., 1, 2] * a[..., 2, 0] - a[..., 1, 0] * a[..., 2, 2]
+    c[..., 1, 1] = a[..., 0, 0] * a[..., 2, 2] - a[..., 0, 2] * a[..., 2, 0]
+    c[..., 1, 2] = a[..., 0, 2] * a[..., 1, 0] - a[..., 0, 0] * a[..., 1, 2]
+    c[..., 2, 0] = a[..., 1, 0] * a[..., 2, 1] - a[..., 1, 1] * a[..., 2, 0]
+    c[..., 2, 1] = a[..., 0, 1] * a[..., 2, 0] - a[..., 0, 0] * a[..., 2, 1]
+    c[..., 2, 2] = a[..., 0, 0] * a[..., 1, 1] - a[..., 0, 1] * a[..., 1, 0]
+    det = (a[..., 0, 0] * c[..., 0, 0] + a[..., 0, 1] * c[..., 1, 0]
+           + a[..., 0, 2] * c[..., 2, 0])
+    return c / det[..., None, None]
 
 
 def heading_errors(mean: ArrayLike, omegas: NDArray, dt: float, target: ArrayLike) -> NDArray:

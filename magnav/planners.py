@@ -98,8 +98,7 @@ def _weighted(cls) -> Callable:
         w = cfg.get("planner_weight")
         if w is not None:
             kw.setdefault("lam", float(w))
-        if cls is RoadmapPlanner:
-            kw.setdefault("goal_tolerance", cfg["goal_tolerance"])
+        kw.setdefault("goal_tolerance", cfg["goal_tolerance"])
         return cls(field, **_base_kw(cfg), **kw)
     return build
 

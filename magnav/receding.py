@@ -8,13 +8,14 @@ gradient at every step), and scored like the roadmap's objective, as a path leng
 plus ``lam`` times the time-integral of the log det above a floor:
 
 .. math::
-    J = v\,t^\star + \lambda \sum_{k \le k^\star} \Delta t\,(\ell_k - \ell_f)
-        + r\,\big(1 + \lambda(\ell_{k^\star} - \ell_f)/v\big),
+    J = v\,t^\star + \lambda v \sum_{k \le k^\star} \Delta t\,(\ell_k - \ell_f)
+        + r\,\big(1 + \lambda(\ell_{k^\star} - \ell_f)\big),
 
 with :math:`\ell_k = \log\det P_{xy,k}` [log m^4], :math:`k^\star` the first step within
 ``goal_tolerance`` of the goal (then :math:`r = 0`) or the horizon's end (then
 :math:`r = \lVert p_{k^\star} - g \rVert`, the rest driven straight at the last covariance),
-:math:`t^\star = k^\star\Delta t`. A sequence that leaves the map costs :data:`OFF_MAP_PENALTY` more. The first action of the best sequence is applied; the
+:math:`t^\star = k^\star\Delta t`. A sequence that leaves the map costs
+:data:`OFF_MAP_PENALTY` more. The first action of the best sequence is applied; the
 per-action cost is the best over the sequences that start with it.
 """
 
@@ -42,7 +43,7 @@ class RecedingPlanner(BeliefPlanner):
     field : GridMap
         The magnetic map [nT].
     lam : float
-        Weight of the log-det integral [m per (log m^4 s)] (0.05, as the roadmap).
+        Weight of the log-det integral (dimensionless, 0.25, as the roadmap's).
     segments : int
         Held actions per sequence (3).
     segment_steps : int
@@ -57,7 +58,7 @@ class RecedingPlanner(BeliefPlanner):
 
     name = "receding"
 
-    def __init__(self, field, *, lam: float = 0.05, segments: int = 3, segment_steps: int = 10,
+    def __init__(self, field, *, lam: float = 0.25, segments: int = 3, segment_steps: int = 10,
                  logdet_floor: float | None = None, goal_tolerance: float = 0.15,
                  **base) -> None:
         super().__init__(field, **base)
@@ -106,8 +107,9 @@ class RecedingPlanner(BeliefPlanner):
         rows = np.arange(s)
         upto = np.arange(k)[None, :] <= kstar[:, None]
         rest = np.where(arrived.any(axis=1), 0.0, dist[rows, kstar])
-        j = (self.v * self.dt * (kstar + 1) + self.lam * self.dt * (ex * upto).sum(axis=1)
-             + rest * (1.0 + self.lam * ex[rows, kstar] / self.v))
+        step = self.v * self.dt
+        j = (step * (kstar + 1) + self.lam * step * (ex * upto).sum(axis=1)
+             + rest * (1.0 + self.lam * ex[rows, kstar]))
         off = ~self.field.contains(px, py).all(axis=1)
         return j + OFF_MAP_PENALTY * off
 

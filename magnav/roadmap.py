@@ -3,7 +3,9 @@ r"""A global, information-aware planner: a belief roadmap on a lattice over the 
 After Prentice & Roy (2009, the belief roadmap) and Bry & Roy (2011): a graph over the map
 whose edges carry the predicted covariance, searched from the current belief.
 
-* **Graph.** Lattice nodes every ``spacing`` [m], at least ``margin`` [m] inside the map;
+* **Graph.** Lattice nodes every ``spacing`` [m], at least ``margin`` [m] inside the map
+  (lengths default to multiples of the step :math:`v\Delta t`, so the planner scales from the
+  6 m lab to a 100 km survey);
   edges to the 16 neighbours (8 adjacent, 8 "knight" moves, so that paths bend by 26.6 deg
   steps). An edge is driven straight at the paper's speed ``v``: :math:`K = \mathrm{round}
   (\ell / (v\Delta t))` steps at the edge's heading.
@@ -13,16 +15,19 @@ whose edges carry the predicted covariance, searched from the current belief.
 * **Objective** (``objective="integral"``, default): path length plus ``lam`` times the
   time-integral of the log det of the predicted position covariance above a floor,
 
-  .. math:: C = \ell + \lambda \int_0^T \big(\log\det P_{xy}(t) - \log\det P_{floor}\big)\,dt,
+  .. math:: C = \ell + \lambda v \int_0^T \big(\log\det P_{xy}(t) - \log\det P_{floor}\big)\,dt,
+
+  (``lam`` is dimensionless: metres of path per unit of log det held over a metre driven);
 
   the integral by Simpson's rule over each edge's start, middle and end; :math:`P_{floor}` is
   the one-step motion noise diag(motion_std_x^2, motion_std_y^2) by default, so that every
   edge's cost is positive (a robot that holds a constant speed would otherwise gain by driving
   longer through informative ground); the floor is the unit of the log det, and changing it
-  changes the weight of length (a floor lower by c adds :math:`\lambda c / v` per metre).
+  changes the weight of length (a floor lower by c adds :math:`\lambda c` per metre).
   ``objective="goal"``: the searches at lam x {0, 1/4, 1, 4} give candidate paths, and the one
   with the least :math:`\ell + \lambda_{goal}\log\det P_{xy}(T)` (``lam_goal``) is kept.
-* **Search.** A* with label setting (one covariance per node, that of its best arrival,
+* **Search.** A* with label setting, expanding the labels within a band of the best at once
+  (one covariance per node, that of its best arrival,
   as in the belief roadmap; exact for the length part, a heuristic for the covariance part),
   heuristic = straight-line distance to the goal node.
 * **Following.** Pure pursuit: the lookahead point ``lookahead`` [m] along the path beyond the
@@ -66,25 +71,28 @@ class RoadmapPlanner(BeliefPlanner):
     field : GridMap
         The magnetic map [nT].
     lam : float
-        Weight of the log-det integral [m per (log m^4 s)] (0.05).
-    spacing : float
-        Lattice spacing [m] (0.25).
-    margin : float
-        Distance of the lattice from the map border [m] (0.25).
+        Weight of the log-det integral (dimensionless, 0.25).
+    spacing : float, optional
+        Lattice spacing [m] (12.5 steps, 0.25 m at the paper's 0.02 m per step).
+    margin : float, optional
+        Distance of the lattice from the map border [m] (12.5 steps).
     objective : {"integral", "goal"}
         What is traded against length.
     lam_goal : float
         Weight of the goal's log det for ``objective="goal"`` [m per log m^4] (0.5).
     replan_every : int
         Steps between plans (20, 2 s).
-    corridor : float
-        Distance of the estimate from the path that forces a new plan [m] (0.3).
-    lookahead : float
-        Pursuit distance along the path [m] (0.4).
+    corridor : float, optional
+        Distance of the estimate from the path that forces a new plan [m] (15 steps, 0.3 m).
+    lookahead : float, optional
+        Pursuit distance along the path [m] (20 steps, 0.4 m).
     logdet_floor : float, optional
         :math:`\\log\\det P_{floor}` [log m^4]; default the one-step motion noise.
     goal_tolerance : float
         Within this distance of the goal [m] the target is the goal itself (0.15).
+    band : float
+        Labels within ``band`` x ``spacing`` of the best are expanded together, in one batch
+        (2.0; 0 is plain A*, one node at a time).
     **base
         ``v``, ``omegas_deg``, ``dt``, ``motion_std``, ``sigma``
         (:class:`magnav.plan_common.BeliefPlanner`).
@@ -99,12 +107,18 @@ class RoadmapPlanner(BeliefPlanner):
 
     name = "roadmap"
 
-    def __init__(self, field, *, lam: float = 0.05, spacing: float = 0.25, margin: float = 0.25,
-                 objective: str = "integral", lam_goal: float = 0.5, replan_every: int = 20,
-                 corridor: float = 0.3, lookahead: float = 0.4,
-                 logdet_floor: float | None = None, goal_tolerance: float = 0.15,
-                 **base) -> None:
+    def __init__(self, field, *, lam: float = 0.25, spacing: float | None = None,
+                 margin: float | None = None, objective: str = "integral", lam_goal: float = 0.5,
+                 replan_every: int = 20, corridor: float | None = None,
+                 lookahead: float | None = None, logdet_floor: float | None = None,
+                 goal_tolerance: float = 0.15, band: float = 2.0, **base) -> None:
         super().__init__(field, **base)
+        step = self.v * self.dt
+        spacing = 12.5 * step if spacing is None else spacing
+        margin = 12.5 * step if margin is None else margin
+        corridor = 15.0 * step if corridor is None else corridor
+        lookahead = 20.0 * step if lookahead is None else lookahead
+        self.band = float(band)
         if not (math.isfinite(lam) and lam >= 0):
             raise ValueError(f"lam must be a non-negative number; got {lam!r}")
         if objective not in ("integral", "goal"):
@@ -174,8 +188,8 @@ class RoadmapPlanner(BeliefPlanner):
         src, dst = [], []
         for di, dj in NEIGHBOURS:
             ok = (ii + di >= 0) & (ii + di < nx) & (jj + dj >= 0) & (jj + dj < ny)
-            src.append((ii[ok] * ny + jj[ok]))
-            dst.append(((ii[ok] + di) * ny + jj[ok] + dj))
+            src.append(ii[ok] * ny + jj[ok])
+            dst.append((ii[ok] + di) * ny + jj[ok] + dj)
         src, dst = np.concatenate(src), np.concatenate(dst)
         xy = np.column_stack([self.xs[ii.ravel()], self.ys[jj.ravel()]])
         psi, dur, length = self._edge_transfers(xy[src], xy[dst])
@@ -190,7 +204,7 @@ class RoadmapPlanner(BeliefPlanner):
               length: NDArray) -> NDArray:
         f = self.logdet_floor
         ex = [np.maximum(a - f, 0.0) for a in (l0, lm, l1)]
-        return length + self.lam * dur / 6.0 * (ex[0] + 4.0 * ex[1] + ex[2])
+        return length + self.lam * self.v * dur / 6.0 * (ex[0] + 4.0 * ex[1] + ex[2])
 
     def _search(self, start: NDArray, P0: NDArray, goal: NDArray, lam: float
                 ) -> tuple[NDArray, float, float]:
@@ -223,30 +237,42 @@ class RoadmapPlanner(BeliefPlanner):
                     cost[node], cov[node], parent[node] = c[i], p1[i], -2
                     heapq.heappush(heap, (c[i] + hdist[node], c[i], int(node)))
             done = np.zeros(n, dtype=bool)
+            band = self.band * self.spacing
             while heap:
-                _, cu, u = heapq.heappop(heap)
-                if done[u] or cu > cost[u]:
+                # pop a band of the best labels at once and relax all their edges in one batch
+                f0 = heap[0][0]
+                batch = []
+                while heap and heap[0][0] <= f0 + band:
+                    _, cu, u = heapq.heappop(heap)
+                    if not done[u] and cu <= cost[u]:
+                        done[u] = True
+                        batch.append(u)
+                if not batch:
                     continue
-                done[u] = True
-                if u == gnode:
+                if done[gnode]:
                     break
-                a, b = e["starts"][u], e["starts"][u + 1]
-                nb = e["dst"][a:b]
+                us = np.array(batch)
+                a, b = e["starts"][us], e["starts"][us + 1]
+                sl = np.concatenate([np.arange(i, j) for i, j in zip(a, b, strict=True)])
+                src = np.repeat(us, b - a)
+                nb = e["dst"][sl]
                 keep = ~done[nb]
                 if not keep.any():
                     continue
-                sl = np.arange(a, b)[keep]
-                nb = nb[keep]
-                pu = np.broadcast_to(cov[u], (nb.size, 3, 3))
-                pm = apply_transfer(e["psi"][sl, 0], pu)
+                sl, src, nb = sl[keep], src[keep], nb[keep]
+                pm = apply_transfer(e["psi"][sl, 0], cov[src])
                 p1 = apply_transfer(e["psi"][sl, 1], pm)
-                lu = float(pos_logdet(cov[u]))
-                cn = cu + self._cost(np.full(nb.size, lu), pos_logdet(pm), pos_logdet(p1),
-                                     e["dur"][sl], e["len"][sl])
-                better = cn < cost[nb]
-                for node, cv, pv in zip(nb[better], cn[better], p1[better], strict=True):
-                    cost[node], cov[node], parent[node] = cv, pv, u
-                    heapq.heappush(heap, (cv + hdist[node], cv, int(node)))
+                cn = cost[src] + self._cost(pos_logdet(cov[src]), pos_logdet(pm),
+                                            pos_logdet(p1), e["dur"][sl], e["len"][sl])
+                order = np.lexsort((cn, nb))  # best label per target first
+                first = np.ones(order.size, dtype=bool)
+                first[1:] = nb[order][1:] != nb[order][:-1]
+                pick = order[first]
+                better = pick[cn[pick] < cost[nb[pick]]]
+                for i in better:
+                    node = int(nb[i])
+                    cost[node], cov[node], parent[node] = cn[i], p1[i], int(src[i])
+                    heapq.heappush(heap, (cn[i] + hdist[node], cn[i], node))
         finally:
             self.lam = saved_lam
         nodes = [gnode]

@@ -28,6 +28,7 @@ import pandas as pd
 from joblib import Parallel, delayed
 from tqdm.auto import tqdm
 
+from magnav.information import episode_pcrb, position_det
 from magnav.loop import (
     COLUMNS,
     LOOP_KEYS,
@@ -39,7 +40,6 @@ from magnav.loop import (
     episode_rngs,
     prepare_episode,
 )
-from magnav.information import episode_pcrb, position_det
 from magnav.metrics import summarize_episode
 from magnav.parallel import resolve_backend, run_tasks
 from magnav.params import PAPER_DEFAULTS, PAPER_GOAL, PAPER_START
@@ -100,7 +100,8 @@ def run_episode(field, *, start=(*PAPER_START, 0.0), goal=PAPER_GOAL, w_h: float
         block of the posterior Cramér-Rao bound along the true path
         (:func:`magnav.information.episode_pcrb`; a bound on the MSE only when the true start
         is drawn from the prior, see :func:`magnav.information.mse_bound_ratio`).
-        ``df.attrs`` holds every parameter, ``planner`` (its name) and ``planner_params``, the seed, ``reached_goal``, ``termination`` and
+        ``df.attrs`` holds every parameter, ``planner`` (its name) and ``planner_params``,
+        the seed, ``reached_goal``, ``termination`` and
         timing.
     """
     cfg, start, goal, max_steps = prepare_episode(field, start, goal, params,
