@@ -26,7 +26,7 @@ whose edges carry the predicted covariance, searched from the current belief.
   changes the weight of length (a floor lower by c adds :math:`\lambda c` per metre).
   ``objective="goal"``: the searches at lam x {0, 1/4, 1, 4} give candidate paths, and the one
   with the least :math:`\ell + \lambda_{goal}\log\det P_{xy}(T)` (``lam_goal``) is kept.
-* **Search.** A* with label setting, expanding the labels within a band of the best at once
+* **Search.** A* (label correcting), expanding the labels within a band of the best at once
   (one covariance per node, that of its best arrival,
   as in the belief roadmap; exact for the length part, a heuristic for the covariance part),
   heuristic = straight-line distance to the goal node.
@@ -236,30 +236,24 @@ class RoadmapPlanner(BeliefPlanner):
                 if c[i] < cost[node]:
                     cost[node], cov[node], parent[node] = c[i], p1[i], -2
                     heapq.heappush(heap, (c[i] + hdist[node], c[i], int(node)))
-            done = np.zeros(n, dtype=bool)
             band = self.band * self.spacing
-            while heap:
-                # pop a band of the best labels at once and relax all their edges in one batch
+            # label correcting: pop a band of the best labels at once, relax all their edges in
+            # one batch, re-open a node whenever it gets a better label; stop once no open
+            # label can improve the goal's (the heuristic is a lower bound of the rest)
+            while heap and heap[0][0] < cost[gnode]:
                 f0 = heap[0][0]
                 batch = []
                 while heap and heap[0][0] <= f0 + band:
                     _, cu, u = heapq.heappop(heap)
-                    if not done[u] and cu <= cost[u]:
-                        done[u] = True
+                    if cu <= cost[u] and u != gnode:
                         batch.append(u)
                 if not batch:
                     continue
-                if done[gnode]:
-                    break
-                us = np.array(batch)
+                us = np.unique(batch)
                 a, b = e["starts"][us], e["starts"][us + 1]
                 sl = np.concatenate([np.arange(i, j) for i, j in zip(a, b, strict=True)])
                 src = np.repeat(us, b - a)
                 nb = e["dst"][sl]
-                keep = ~done[nb]
-                if not keep.any():
-                    continue
-                sl, src, nb = sl[keep], src[keep], nb[keep]
                 pm = apply_transfer(e["psi"][sl, 0], cov[src])
                 p1 = apply_transfer(e["psi"][sl, 1], pm)
                 cn = cost[src] + self._cost(pos_logdet(cov[src]), pos_logdet(pm),
