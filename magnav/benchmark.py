@@ -21,6 +21,7 @@ position covariance), ``path_length`` [m], ``time_s`` [s], ``mse_pcrb_ratio``,
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from functools import lru_cache
 
 import numpy as np
 import pandas as pd
@@ -50,16 +51,22 @@ METRICS = ("completion", "within_tol", "rmse_x", "rmse_y", "mae_x", "mae_y", "fi
 DEFAULT_WEIGHTS = {"eer": 5.0, "straight": None, "roadmap": 0.25, "receding": 0.25}
 
 
+@lru_cache(maxsize=32)
+def _field(spec: str):
+    return load_field(spec)
+
+
 def scenario(name: str) -> dict:
-    """``{"field", "start", "goal", "params"}`` of a benchmark map (module docstring)."""
+    """``{"field", "start", "goal", "params"}`` of a benchmark map (module docstring); the
+    maps are loaded once per process."""
     if name == "synthetic" or name.startswith("random:"):
-        return {"field": load_field(name.replace("synthetic", "synthetic")),
+        return {"field": _field(name),
                 "start": (*PAPER_START, 0.0), "goal": PAPER_GOAL, "params": {}}
     if name == "lab":
-        return {"field": load_field("lab_heading_compensated"), "start": LAB_START,
+        return {"field": _field("lab_heading_compensated"), "start": LAB_START,
                 "goal": LAB_GOAL, "params": dict(LAB_PLANNER_DEFAULTS)}
     if name == "magnavjl":
-        return {"field": load_field("magnavjl"), "start": SURVEY_START, "goal": SURVEY_GOAL,
+        return {"field": _field("magnavjl"), "start": SURVEY_START, "goal": SURVEY_GOAL,
                 "params": dict(SURVEY_PRESET)}
     raise ValueError(f"unknown benchmark map {name!r}; known: 'synthetic', 'lab', "
                      "'random:<seed>', 'magnavjl'")
@@ -131,13 +138,11 @@ def run_benchmark(planners: Sequence[str], maps: Sequence[str], seeds: Sequence[
             wcol = "w_h" if pl == "eer" else "planner_weight"
             if wcol not in runs:
                 runs[wcol] = np.nan
-            key = ["seed"] if wcol not in steps else ["seed", wcol]
             steps = steps.assign(_w=steps[wcol] if wcol in steps else 0.0)
             extra = pd.concat([run_metrics(grp).assign(_w=w) for w, grp in
                                steps.groupby("_w", sort=False)], ignore_index=True)
             runs = runs.assign(_w=runs[wcol].fillna(0.0) if wcol in steps else 0.0)
             runs = runs.merge(extra, on=["seed", "_w"], how="left")
-            del key
             runs = runs.assign(map=m, planner=pl, weight=runs[wcol],
                                completion=runs.termination.eq("goal").astype(float),
                                within_tol=runs.reached_goal.astype(float)).drop(columns="_w")
