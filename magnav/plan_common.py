@@ -8,8 +8,7 @@ with motion noise :math:`Q = \operatorname{diag}(\mathrm{motion\_std}^2)` and th
 
 .. math::
     P^- = F P F^\top + Q,\qquad
-    P^+ = (I - KH) P^- (I - KH)^\top + \sigma^2 K K^\top,\quad K = \frac{P^- H^\top}
-    {H P^- H^\top + \sigma^2},\qquad
+    P^+ = P^- - \frac{P^- H^\top H P^-}{H P^- H^\top + \sigma^2},\qquad
     H = (m_x, m_y, 0)\ [\mathrm{nT/m}].
 
 * :func:`belief_moments`: mean and covariance of a weighted particle set (circular heading);
@@ -97,33 +96,33 @@ def propagate(P0: ArrayLike, thetas: ArrayLike, grads: ArrayLike, *, v: float, d
     th = np.asarray(thetas, dtype=float)
     g = np.asarray(grads, dtype=float)
     b, k = th.shape
-    P = np.broadcast_to(np.asarray(P0, dtype=float), (b, 3, 3)).copy()
-    q = np.square(np.asarray(motion_std, dtype=float))
+    P = np.broadcast_to(np.asarray(P0, dtype=float), (b, 3, 3))
+    # the six entries of the symmetric P as (B,) arrays: cheaper than (B, 3, 3) products
+    xx, xy, xt = P[:, 0, 0].copy(), P[:, 0, 1].copy(), P[:, 0, 2].copy()
+    yy, yt, tt = P[:, 1, 1].copy(), P[:, 1, 2].copy(), P[:, 2, 2].copy()
+    qx, qy, qt = np.square(np.asarray(motion_std, dtype=float))
     a13, a23 = -v * dt * np.sin(th), v * dt * np.cos(th)
+    gx, gy = g[..., 0], g[..., 1]
     out = np.empty((b, k))
     s2 = float(sigma) ** 2
     for t in range(k):
-        # F P F^T with F = I + e_0 a13 e_2^T + e_1 a23 e_2^T, written out
-        c0 = P[:, :, 2] * a13[:, t, None]
-        c1 = P[:, :, 2] * a23[:, t, None]
-        Pn = P.copy()
-        Pn[:, :, 0] += c0
-        Pn[:, :, 1] += c1
-        r0 = Pn[:, 2, :] * a13[:, t, None]
-        r1 = Pn[:, 2, :] * a23[:, t, None]
-        Pn[:, 0, :] += r0
-        Pn[:, 1, :] += r1
-        Pn[:, 0, 0] += q[0]
-        Pn[:, 1, 1] += q[1]
-        Pn[:, 2, 2] += q[2]
-        ph = Pn[:, :, 0] * g[:, t, 0, None] + Pn[:, :, 1] * g[:, t, 1, None]  # P H^T (B, 3)
-        s = ph[:, 0] * g[:, t, 0] + ph[:, 1] * g[:, t, 1] + s2
-        kg = ph / s[:, None]  # Kalman gain (B, 3); Joseph form, PSD under rounding
-        ikh = np.broadcast_to(np.eye(3), (b, 3, 3)).copy()
-        ikh[:, :, 0] -= kg * g[:, t, 0, None]
-        ikh[:, :, 1] -= kg * g[:, t, 1, None]
-        P = ikh @ Pn @ np.swapaxes(ikh, 1, 2) + s2 * kg[:, :, None] * kg[:, None, :]
-        out[:, t] = pos_logdet(P)
+        a, c = a13[:, t], a23[:, t]
+        # prediction F P F^T + Q, F = I + a13 e_x e_theta^T + a23 e_y e_theta^T
+        xx = xx + 2.0 * a * xt + a * a * tt + qx
+        xy = xy + a * yt + c * xt + a * c * tt
+        yy = yy + 2.0 * c * yt + c * c * tt + qy
+        xt = xt + a * tt
+        yt = yt + c * tt
+        tt = tt + qt
+        # update P - P H^T H P / (H P H^T + sigma^2), H = (gx, gy, 0)
+        hx, hy = gx[:, t], gy[:, t]
+        u, w, z = xx * hx + xy * hy, xy * hx + yy * hy, xt * hx + yt * hy
+        inv_s = 1.0 / (u * hx + w * hy + s2)
+        xx, xy, xt = xx - u * u * inv_s, xy - u * w * inv_s, xt - u * z * inv_s
+        yy, yt, tt = yy - w * w * inv_s, yt - w * z * inv_s, tt - z * z * inv_s
+        out[:, t] = np.log(xx * yy - xy * xy)
+    P = np.stack([np.stack([xx, xy, xt], -1), np.stack([xy, yy, yt], -1),
+                  np.stack([xt, yt, tt], -1)], axis=1)
     return out, P
 
 
