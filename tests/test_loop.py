@@ -44,7 +44,7 @@ def test_closed_loop_is_the_loop_of_run_episode():
     assert len(loop.records) == len(seen) == 12 and len(loop.cycle_s) == 12
     assert set(loop.records[0]) == {*LOOP_KEYS, "m_true"}
     ref = run_episode(FIELD, w_h=1.0, seed=7, max_steps=12, **SMALL)
-    pd.testing.assert_frame_equal(loop.frame(COLUMNS), ref)
+    pd.testing.assert_frame_equal(loop.frame(COLUMNS), ref[list(COLUMNS)])
     np.testing.assert_allclose(loop.final_xy, ref[["x", "y"]].to_numpy()[-1])
     got = loop.frame(("step", "z_alias", "m_true"), aliases={"z_alias": "z"})
     np.testing.assert_array_equal(got.z_alias.to_numpy(), ref.z.to_numpy())

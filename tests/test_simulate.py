@@ -29,7 +29,7 @@ def test_same_seed_identical_frame():
 
 def test_schema_and_attrs():
     df = run_episode(FIELD, w_h=0.5, seed=0, max_steps=15, **SMALL)
-    assert tuple(df.columns) == COLUMNS and len(df) == 15
+    assert tuple(df.columns) == (*COLUMNS, "pcrb_det", "pcrb_trace") and len(df) == 15
     assert np.all(np.diff(df.t) > 0)
     for key in PAPER_DEFAULTS:
         assert key in df.attrs
