@@ -35,30 +35,21 @@ from matplotlib.figure import Figure
 
 from magnav.datasets import FIELD_SPECS, load_field
 from magnav.loop import (
-    COLUMNS,
-    build_filter_and_planner,
-    closed_loop,
-    episode_attrs,
-    episode_rngs,
     prepare_episode,
 )
 from magnav.metrics import summarize_episode
 from magnav.planner import PlanResult
+from magnav.planners import PLANNERS, make_planner, planner_name, planner_params
 from magnav.plotting import covariance_ellipse, plot_map, plot_trajectory
 from magnav.simulate import run_episode
 from magnav.validate import check_parameters, check_point, check_pose
-
-try:  # the planner registry (another branch); only the EER planner without it
-    from magnav.planners import PLANNERS as _PLANNERS
-except ImportError:  # pragma: no cover - depends on the branch
-    _PLANNERS = ("eer",)
 
 __all__ = ["PLANNER_NAMES", "MAP_CHOICES", "CSV_CHOICE", "EXPLORE_DEFAULTS", "Decision",
            "Exploration", "RecordingPlanner", "explore", "load_map", "draw_run",
            "draw_decision", "summary_frame", "decisions_frame", "w_h_options"]
 
 #: Planner names offered by the explorer ("eer" first).
-PLANNER_NAMES: tuple[str, ...] = tuple(["eer"] + [p for p in _PLANNERS if p != "eer"])
+PLANNER_NAMES: tuple[str, ...] = tuple(["eer"] + [p for p in PLANNERS if p != "eer"])
 #: Map choices: the names of :func:`magnav.datasets.load_field`, then a survey CSV path.
 CSV_CHOICE = "survey CSV path"
 MAP_CHOICES: tuple[str, ...] = (*FIELD_SPECS, CSV_CHOICE)
@@ -123,6 +114,15 @@ class RecordingPlanner:
                                        weights=np.array(weights, dtype=float), plan=res,
                                        rng_state=state))
         return res
+
+    @property
+    def name(self) -> str:
+        """The wrapped planner's name (what ``df.attrs["planner"]`` records)."""
+        return planner_name(self.inner)
+
+    def params(self) -> dict:
+        """The wrapped planner's parameters."""
+        return planner_params(self.inner)
 
     def __getattr__(self, name: str) -> Any:
         return getattr(self.inner, name)
@@ -225,26 +225,10 @@ def explore(field: Any, *, w_h: float, seed: int, start: Any, goal: Any, planner
         raise ValueError(f"planner must be one of {PLANNER_NAMES!r}; got {planner!r}")
     kw = {"n_particles": p["n_particles"], "n_hypotheses": p["n_hypotheses"],
           "horizon": p["horizon"], **params}
-    if planner != "eer":
-        df = run_episode(field, start=start, goal=goal, w_h=p["w_h"], seed=p["seed"],
-                         max_steps=p["max_steps"], planner=planner, **kw)
-        return Exploration(field, df, [], planner, dict(df.attrs))
-    cfg, start, goal, n_max = prepare_episode(field, start, goal, kw, max_steps=p["max_steps"])
-    rng_truth, rng_sensor, rng_filter, rng_plan = episode_rngs(p["seed"])
-    pf, inner = build_filter_and_planner(field, cfg, rng_filter)
-    rec = RecordingPlanner(inner)
-    sensor = pf.measurement
-    pf.initialize_gaussian(start, cfg["init_std"])
-
-    def measure(truth, v, omega, rng):
-        return float(sensor.sample(field, truth[0], truth[1], rng)), {}
-
-    loop = closed_loop(field, pf, rec, start=start, goal=goal, w_h=p["w_h"], max_steps=n_max,
-                       cfg=cfg, rng_truth=rng_truth, rng_sensor=rng_sensor,
-                       rng_plan=rng_plan, measure=measure)
-    df = loop.frame(COLUMNS)
-    df.attrs.update(episode_attrs(cfg, loop, w_h=p["w_h"], seed=p["seed"], start=start,
-                                  goal=goal, max_steps=n_max))
+    cfg = prepare_episode(field, start, goal, kw, max_steps=p["max_steps"])[0]
+    rec = RecordingPlanner(make_planner(planner, field, cfg))
+    df = run_episode(field, start=start, goal=goal, w_h=p["w_h"], seed=p["seed"],
+                     max_steps=p["max_steps"], **{**kw, "planner": rec})
     return Exploration(field, df, rec.decisions, planner, dict(cfg))
 
 

@@ -177,6 +177,8 @@ SCHEMA: dict[str, Callable[[str, Any], Any]] = {
     "resolution": real(0.0, strict=True), "iqr_k": real(0.0, strict=True),
     "ridge": real(0.0), "show_heading_differences": boolean(),
     "store_dir": optional(text()), "backend": optional(text()), "scheduler": optional(text()),
+    "maps": text_list(), "planners": text_list(), "pareto_maps": text_list(),
+    "n_seeds": integer(1), "pareto_seeds": integer(1),
 }
 
 

@@ -164,3 +164,13 @@ def test_w_h_options_log_scale_with_zero_and_the_default():
     ratios = pos[1:] / pos[:-1]  # 1-2-5: ratios 2, 2.5, 2
     assert set(np.round(ratios, 9)) == {2.0, 2.5}
     assert 0.3 in ex.w_h_options(0.3) and len(ex.w_h_options(0.3)) == len(opts) + 1
+
+
+@pytest.mark.parametrize("name", ["straight", "roadmap", "receding"])
+def test_every_planner_is_explored_with_its_decisions(name):
+    field = ex.load_map("synthetic")
+    exp = ex.explore(field, w_h=5.0, seed=0, start=[0.5, 2.25, 0.0], goal=[5.5, 2.25],
+                     planner=name, n_particles=60, n_hypotheses=8, max_steps=20)
+    assert exp.frame.attrs["planner"] == name and len(exp.decisions) == len(exp.frame)
+    chosen = [d.plan.omega for d in exp.decisions]
+    np.testing.assert_array_equal(chosen, exp.frame.omega.to_numpy())
