@@ -12,7 +12,7 @@ generator), then per action a, one pass:
    heading difference wrapped) [nats];
 3. hypothesis h reads :math:`z_h = m(x_H^h)`; with :math:`q_{hi} = ((z_h - m(x_H^i))/\sigma)^2`
    and :math:`e_{hi} = e^{-(q_{hi} - \min_i q_{hi})/2}` over the particles i that may carry
-   weight (``inside[a, i]``; every particle with ``off_map="clamp"``),
+   weight (``inside[a, i]``; every particle with ``off_map="clamp"``), with M read as |I|,
 
    .. math:: H^{(h)}_{post} = \log\frac{e^{c - \min_i q_{hi}/2}\, S_h}{M}
              - \frac{\sum_i e_{hi}(c - q_{hi}/2 + \ell_i)}{S_h},\quad S_h = \sum_i e_{hi},
@@ -22,7 +22,9 @@ generator), then per action a, one pass:
 4. :math:`\mathrm{EER}_a = (H_{ref} - \tfrac1M\sum_h H^{(h)}_{post}) / \ln 2` [bits], with
    :math:`H_{ref} = -\tfrac1M\sum_i \ell_i` ("predicted") or the filter's entropy.
 
-An action with no particle on the map gives NaN, as the reference. Supported: horizon-end
+Off-map particles are dropped as in the reference (prior, H_ref and posteriors over the inside
+set I, mean over the hypotheses in I); an action with no particle on the map is infeasible
+(EER 0, ``feasible`` False). Supported: horizon-end
 update, corrected weighting, both references, noise-free hypotheses, both ``off_map`` modes,
 bilinear maps; :func:`supported` says whether a planner qualifies (else the planner uses numpy).
 """
@@ -56,6 +58,7 @@ def eer_kernel(x0, noise, omegas, v, dt, std, log_norm, x_lo, x_hi, y_lo, y_hi, 
     inside = np.empty(m, np.bool_)
     lp = np.empty(m)
     eer = np.empty(n_a)
+    feasible = np.ones(n_a, np.bool_)
     for a in range(n_a):
         om = omegas[a]
         for h in range(m):
@@ -73,20 +76,27 @@ def eer_kernel(x0, noise, omegas, v, dt, std, log_norm, x_lo, x_hi, y_lo, y_hi, 
             val[h], inside[h] = _bilinear(px, py, x_lo, x_hi, y_lo, y_hi, dx, dy, nx, ny,
                                           vflat)
         if reject and not inside.any():
-            eer[a] = np.nan
+            eer[a] = 0.0
+            feasible[a] = False
             continue
+        if not reject:
+            inside[:] = True
         h_ref, h_post = _action_sums(y0, y1, y2, m0, m1, m2, val, inside, lp, period, c,
                                      log_norm, sigma, reject)
         eer[a] = ((h_filter if use_filter else h_ref) - h_post) / LN2
-    return eer
+    return eer, feasible
 
 
 @njit(cache=True, fastmath=FASTMATH)
 def _action_sums(y0, y1, y2, m0, m1, m2, val, inside, lp, period, c, log_norm, sigma, reject):
-    """(H_ref "predicted", mean_h H_post) [nats] of one action; fills lp (M,) with l_i."""
+    """(H_ref "predicted", mean_h H_post) [nats] of one action over the particles with
+    ``inside`` (prior 1/|I|); fills lp (M,) with l_i."""
     m = y0.size
     inv_p = 1.0 / period
-    log_m = math.log(m)
+    n_in = 0
+    for i in range(m):
+        n_in += 1 if inside[i] else 0
+    log_m = math.log(n_in)
     for i in range(m):
         acc = 0.0
         for j in range(m):
@@ -94,7 +104,8 @@ def _action_sums(y0, y1, y2, m0, m1, m2, val, inside, lp, period, c, log_norm, s
             d1 = y1[i] - m1[j]
             d2 = y2[i] - m2[j]
             d2 -= period * np.rint(d2 * inv_p)
-            acc += _exp(max(-0.5 * (d0 * d0 + d1 * d1 + d2 * d2), -700.0))
+            e = _exp(max(-0.5 * (d0 * d0 + d1 * d1 + d2 * d2), -700.0))
+            acc += e if inside[j] else 0.0
         if acc > 1e-280:
             lp[i] = math.log(acc) + log_norm - log_m
         else:  # far from every mean: max-shifted sum
@@ -103,22 +114,29 @@ def _action_sums(y0, y1, y2, m0, m1, m2, val, inside, lp, period, c, log_norm, s
                 d0, d1 = y0[i] - m0[j], y1[i] - m1[j]
                 d2 = y2[i] - m2[j]
                 d2 -= period * np.rint(d2 * inv_p)
-                best = max(best, -0.5 * (d0 * d0 + d1 * d1 + d2 * d2))
+                if inside[j]:
+                    best = max(best, -0.5 * (d0 * d0 + d1 * d1 + d2 * d2))
             acc = 0.0
             for j in range(m):
                 d0, d1 = y0[i] - m0[j], y1[i] - m1[j]
                 d2 = y2[i] - m2[j]
                 d2 -= period * np.rint(d2 * inv_p)
-                acc += math.exp(-0.5 * (d0 * d0 + d1 * d1 + d2 * d2) - best)
+                e = math.exp(-0.5 * (d0 * d0 + d1 * d1 + d2 * d2) - best)
+                acc += e if inside[j] else 0.0
             lp[i] = math.log(acc) + best + log_norm - log_m
-    h_ref = -lp.sum() / m
+    h_ref = 0.0
+    for i in range(m):
+        h_ref -= lp[i] if inside[i] else 0.0
+    h_ref /= n_in
     acc_h = 0.0
     for h in range(m):
+        if not inside[h]:  # off-map hypotheses carry no information: dropped from the mean
+            continue
         zh = val[h]
         qmin = np.inf
         for i in range(m):
             r = (zh - val[i]) / sigma
-            if inside[i] or not reject:
+            if inside[i]:
                 qmin = min(qmin, r * r)
         s = 0.0
         t_sum = 0.0
@@ -126,11 +144,11 @@ def _action_sums(y0, y1, y2, m0, m1, m2, val, inside, lp, period, c, log_norm, s
             r = (zh - val[i]) / sigma
             q = r * r
             e = _exp(max(-0.5 * (q - qmin), -700.0))
-            ok = inside[i] or not reject
+            ok = inside[i]
             s += e if ok else 0.0
             t_sum += e * (c - 0.5 * q + lp[i]) if ok else 0.0
         acc_h += (c - 0.5 * qmin + math.log(s) - log_m) - t_sum / s
-    return h_ref, acc_h / m
+    return h_ref, acc_h / n_in
 
 
 def supported(planner) -> bool:
@@ -141,12 +159,16 @@ def supported(planner) -> bool:
 
 def expected_entropy_reduction(planner, particles: ArrayLike, weights: ArrayLike,
                                rng: np.random.Generator,
-                               filter_entropy: float | None = None) -> NDArray:
+                               filter_entropy: float | None = None,
+                               return_feasible: bool = False
+                               ) -> NDArray | tuple[NDArray, NDArray]:
     """EER [bits] (n_actions,) as :meth:`magnav.planner.EERPlanner.expected_entropy_reduction`
-    (same draws from ``rng``); when :func:`supported` is False, the numpy
+    (same draws from ``rng``; with ``return_feasible`` also the feasibility mask); when
+    :func:`supported` is False, the numpy
     :meth:`~magnav.planner.EERPlanner.expected_entropy_reduction_fast`."""
     if not supported(planner):  # the numpy path that plan(fast=True) takes
-        return planner.expected_entropy_reduction_fast(particles, weights, rng, filter_entropy)
+        return planner.expected_entropy_reduction_fast(particles, weights, rng, filter_entropy,
+                                                       return_feasible)
     p = np.asarray(particles, dtype=float)
     w = np.asarray(weights, dtype=float)
     if p.ndim != 2 or p.shape[1] != 3 or w.shape != (p.shape[0],):
@@ -158,10 +180,12 @@ def expected_entropy_reduction(planner, particles: ArrayLike, weights: ArrayLike
     motion = planner.motion
     x0 = p[systematic_indexes(w, planner.m, rng)]
     noise = rng.standard_normal((planner.horizon, planner.m, 3)) * motion.std
-    return eer_kernel(x0, noise, planner.omegas, planner.v, motion.dt, motion.std,
-                      motion.log_norm, *map_args(planner.field), planner.measurement.sigma,
-                      planner.measurement.off_map == "reject",
-                      float(filter_entropy) if use_filter else 0.0, use_filter)
+    eer, feasible = eer_kernel(x0, noise, planner.omegas, planner.v, motion.dt, motion.std,
+                               motion.log_norm, *map_args(planner.field),
+                               planner.measurement.sigma,
+                               planner.measurement.off_map == "reject",
+                               float(filter_entropy) if use_filter else 0.0, use_filter)
+    return (eer, feasible) if return_feasible else eer
 
 
 def warm(field, motion, measurement) -> None:

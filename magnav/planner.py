@@ -32,6 +32,16 @@ horizon (each hypothesis' weights accumulate over the horizon); ``weighting="pap
 the hypotheses by the density :math:`p(z_h \mid x_h)` [1/nT] as printed, instead of 1/M
 (an ablation: with noise-free hypotheses every factor is :math:`1/(\sqrt{2\pi}\sigma)`).
 Everything is vectorised over actions x hypotheses x particles.
+
+Off the map (``off_map="reject"``): the map's edge carries no information. Per action, the
+hypothesis particles that end the horizon off the map (or leave it at any step of the
+sequential update) are dropped: the prior, :math:`H_{ref}` and every posterior are
+renormalised over the inside set :math:`I` (weights :math:`1/|I|`), and the mean over
+hypotheses runs over :math:`I`. So on a flat map EER = 0 exactly, and EER stays in
+:math:`[0, \log_2 |I|]` near an edge. An action with :math:`I = \emptyset` is infeasible:
+EER 0, cost :math:`+\infty`, never chosen while another is feasible; when none is,
+:meth:`EERPlanner.plan` falls back to the action whose expected position is nearest the map
+centre and sets :attr:`PlanResult.fallback`.
 """
 
 from __future__ import annotations
@@ -69,7 +79,13 @@ class PlanResult:
         EER of the chosen action [bits].
     omegas, eers, d, cost : ndarray (n_actions,)
         Every action's angular velocity [rad/s], EER [bits], distance d [distance unit] and
-        cost J.
+        cost J (``+inf`` for an infeasible action).
+    feasible : ndarray (n_actions,) of bool
+        Whether some hypothesis of the action stays on the map (an infeasible action has
+        EER 0 and is never chosen while a feasible one exists).
+    fallback : bool
+        No action was feasible: the chosen one is that whose expected position is nearest the
+        map centre.
     """
 
     index: int
@@ -80,6 +96,8 @@ class PlanResult:
     eers: NDArray = dc_field(repr=False)
     d: NDArray = dc_field(repr=False)
     cost: NDArray = dc_field(repr=False)
+    feasible: NDArray | None = dc_field(default=None, repr=False)
+    fallback: bool = False
 
     @property
     def table(self) -> pd.DataFrame:
@@ -87,6 +105,8 @@ class PlanResult:
         ``chosen`` (built on access, so the 10 Hz loop pays nothing for it)."""
         return pd.DataFrame({"omega": self.omegas, "omega_deg": np.rad2deg(self.omegas),
                              "eer": self.eers, "d": self.d, "J": self.cost,
+                             "feasible": (np.ones(self.cost.size, dtype=bool)
+                                          if self.feasible is None else self.feasible),
                              "chosen": np.arange(self.cost.size) == self.index})
 
 
@@ -179,7 +199,9 @@ class EERPlanner:
 
     def expected_entropy_reduction(self, particles: ArrayLike, weights: ArrayLike,
                                    rng: np.random.Generator,
-                                   filter_entropy: float | None = None) -> NDArray:
+                                   filter_entropy: float | None = None,
+                                   return_feasible: bool = False
+                                   ) -> NDArray | tuple[NDArray, NDArray]:
         """EER [bits] of every action, shape (n_actions,). See the module docstring.
 
         Parameters
@@ -192,6 +214,9 @@ class EERPlanner:
             Source of the hypothesis draws and noise (shared by all actions).
         filter_entropy : float, optional
             The filter's current entropy [nats]; required when ``reference="filter"``.
+        return_feasible : bool
+            Also return ``feasible`` (n_actions,) bool: whether any hypothesis stays on the
+            map (see "Off the map" in the module docstring; an infeasible action has EER 0).
         """
         p = np.asarray(particles, dtype=float)
         w = np.asarray(weights, dtype=float)
@@ -204,52 +229,73 @@ class EERPlanner:
 
         omega = self.omegas[:, None]  # (A, 1)
         x = np.broadcast_to(x, (n_a, m, 3))
-        log_w = np.full((n_a, m, m), -np.log(m))  # per hypothesis h (axis 1), particle i
+        steps = []  # (values, inside) of the steps 1 .. H-1 of the sequential update
         x_prev = x
         for t in range(hzn):
             x_prev = x
             x = self.motion.mean(x, self.v, omega) + noise[t]
             x[..., 2] = wrap_angle(x[..., 2])
             if self.update == "sequential" and t < hzn - 1:
-                values, inside = evaluate_clamped(self.field, x[..., 0], x[..., 1])
-                z = self._hypothesis_readings(values, eta)
-                log_w = log_w + self._loglik(z, values, inside)
-                log_w = log_w - logsumexp(log_w, axis=-1, keepdims=True)
-        return self._eer_tail(x, x_prev, log_w, eta, filter_entropy)
+                steps.append(evaluate_clamped(self.field, x[..., 0], x[..., 1]))
+        return self._eer_tail(x, x_prev, steps, eta, filter_entropy, return_feasible)
 
-    def _eer_tail(self, x: NDArray, x_prev: NDArray, log_w: NDArray, eta: NDArray | None,
-                  filter_entropy: float | None) -> NDArray:
-        """EER [bits] (A,) from the horizon-end particles ``x`` and the step before, (A, M, 3)."""
+    def _eer_tail(self, x: NDArray, x_prev: NDArray, steps: list, eta: NDArray | None,
+                  filter_entropy: float | None, return_feasible: bool = False
+                  ) -> NDArray | tuple[NDArray, NDArray]:
+        """EER [bits] (A,) from the horizon-end particles ``x`` and the step before, (A, M, 3);
+        ``steps`` holds ``(values, inside)`` of the earlier steps for the sequential update.
+
+        Particles off the map (at the horizon end, or at any step of the sequential update) are
+        dropped: the prior, the reference and every posterior are renormalised over the inside
+        set I, and the mean over hypotheses runs over I (``off_map="reject"``).
+        """
         n_a, m = self.omegas.size, self.m
         values, inside = evaluate_clamped(self.field, x[..., 0], x[..., 1])
+        if self.measurement.off_map != "reject":
+            inside = np.ones_like(inside)
+        for _, ins in steps:
+            inside = inside & ins
+        feasible = inside.any(axis=-1)  # (A,)
+        inside = inside | ~feasible[:, None]  # computed on every particle, reported as EER 0
+        n_in = inside.sum(axis=-1)
+        log_w0 = np.where(inside, -np.log(n_in)[:, None], -np.inf)  # (A, i) uniform over I
         z = self._hypothesis_readings(values, eta)
         ll = self._loglik(z, values, inside)  # (A, h, i)
         lt = self.motion.log_transition(x, x_prev, self.v, self.omegas)  # (A, i, j)
-
+        # (A, i), prior uniform over I (written so that I = all gives the 1/M arithmetic)
+        log_pred = logsumexp(np.where(inside[:, None, :], lt, -np.inf), axis=-1)
+        log_pred = log_pred - np.log(n_in)[:, None]
         if self.update == "horizon_end":
-            # uniform prior weights: sum_j p(x_i | x_j) w_j is shared by every hypothesis
-            log_pred = logsumexp(lt, axis=-1) - np.log(m)  # (A, i)
+            log_w = np.broadcast_to(log_w0[:, None, :], (n_a, m, m))
             log_pred_h = log_pred[:, None, :]
         else:
+            log_w = np.broadcast_to(log_w0[:, None, :], (n_a, m, m))
+            for vals, _ in steps:
+                log_w = log_w + self._loglik(self._hypothesis_readings(vals, eta), vals, inside)
+                log_w = log_w - logsumexp(log_w, axis=-1, keepdims=True)
             log_pred_h = logsumexp(lt[:, None, :, :] + log_w[:, :, None, :], axis=-1)
-            log_pred = logsumexp(lt, axis=-1) - np.log(m)
         h_post = boers_from_log_predictive(log_pred_h, log_w, ll)  # (A, h) nats
+        h_post = np.where(inside, h_post, 0.0)
         if self.reference == "predicted":
-            h_ref = -np.mean(log_pred, axis=-1)  # no-measurement Boers with w = 1/M
+            # no-measurement Boers with w = 1/|I|
+            h_ref = -np.sum(np.where(inside, log_pred, 0.0), axis=-1) / n_in
         else:
             if filter_entropy is None or not np.isfinite(filter_entropy):
                 raise ValueError("reference='filter' needs the filter's finite entropy")
             h_ref = np.full(n_a, float(filter_entropy))
         if self.weighting == "corrected":
-            expected = h_post.mean(axis=-1)
+            expected = h_post.sum(axis=-1) / n_in
         else:
             dens = np.exp(np.diagonal(ll, axis1=1, axis2=2))  # p(z_h | x_h) [1/nT]
             expected = np.sum(dens * h_post, axis=-1)
-        return (h_ref - expected) / LN2
+        eer = np.where(feasible, (h_ref - expected) / LN2, 0.0)
+        return (eer, feasible) if return_feasible else eer
 
     def expected_entropy_reduction_fast(self, particles: ArrayLike, weights: ArrayLike,
                                         rng: np.random.Generator,
-                                        filter_entropy: float | None = None) -> NDArray:
+                                        filter_entropy: float | None = None,
+                                        return_feasible: bool = False
+                                        ) -> NDArray | tuple[NDArray, NDArray]:
         """Same as :meth:`expected_entropy_reduction` (same random draws, same result to
         about 1e-12) with about 40 numpy calls instead of 200.
 
@@ -268,7 +314,7 @@ class EERPlanner:
         if p.ndim != 2 or p.shape[1] != 3 or w.shape != (p.shape[0],):
             raise ValueError(f"particles must be (N, 3) and weights (N,); got {p.shape}, {w.shape}")
         if self.update != "horizon_end":
-            return self.expected_entropy_reduction(p, w, rng, filter_entropy)
+            return self.expected_entropy_reduction(p, w, rng, filter_entropy, return_feasible)
         m, hzn, dt = self.m, self.horizon, self.motion.dt
         x0 = p[systematic_indexes(w, m, rng)]
         noise = rng.standard_normal((hzn, m, 3)) * self.motion.std
@@ -291,8 +337,7 @@ class EERPlanner:
             prev_x = px[:, -2] if hzn > 1 else np.broadcast_to(x0[:, 0], xh.shape)
             prev_y = py[:, -2] if hzn > 1 else np.broadcast_to(x0[:, 1], xh.shape)
             x_prev = np.stack([prev_x, prev_y, wrap_angle(th[:, -2])], axis=-1)
-            log_w = np.full((self.omegas.size, m, m), -np.log(m))
-            return self._eer_tail(x, x_prev, log_w, eta, filter_entropy)
+            return self._eer_tail(x, x_prev, [], eta, filter_entropy, return_feasible)
         n_a = self.omegas.size
         std = self.motion.std
         # -d^2/2 between x_H^i and the last-step means mu_j = x_H^j - n_j (noise-scaled), as one
@@ -349,7 +394,8 @@ class EERPlanner:
             expected = h_post.mean(axis=-1)
         else:
             expected = np.exp(c) * h_post.sum(axis=-1)  # p(z_h | x_h) = e^c for every h
-        return (h_ref - expected) / LN2
+        eer = (h_ref - expected) / LN2
+        return (eer, np.ones(n_a, dtype=bool)) if return_feasible else eer
 
     def plan(self, particles: ArrayLike, weights: ArrayLike, goal: ArrayLike, *, w_h: float,
              rng: np.random.Generator, filter_entropy: float | None = None,
@@ -364,15 +410,22 @@ class EERPlanner:
             raise ValueError(f"w_h must be a non-negative number; got {w_h}")
         eer_fn = self.expected_entropy_reduction_fast if fast else self.expected_entropy_reduction
         if self.backend == "numba":
-            eer = compiled_eer.expected_entropy_reduction(self, particles, weights, rng,
-                                                          filter_entropy)
+            eer, feasible = compiled_eer.expected_entropy_reduction(
+                self, particles, weights, rng, filter_entropy, return_feasible=True)
         else:
-            eer = eer_fn(particles, weights, rng, filter_entropy)
+            eer, feasible = eer_fn(particles, weights, rng, filter_entropy, return_feasible=True)
         d = self.expected_distance(particles, weights, goal)
-        cost = w_h * self.alpha ** eer + self.w_d * d
-        j = int(np.argmin(cost))
+        cost = np.where(feasible, w_h * self.alpha ** eer + self.w_d * d, np.inf)
+        fallback = not feasible.any()
+        if fallback:  # every action drives every hypothesis off the map: head for the centre
+            x0, x1, y0, y1 = self.field.extent
+            j = int(np.argmin(self.expected_distance(particles, weights,
+                                                     (0.5 * (x0 + x1), 0.5 * (y0 + y1)))))
+        else:
+            j = int(np.argmin(cost))
         return PlanResult(index=j, v=self.v, omega=float(self.omegas[j]), eer=float(eer[j]),
-                          omegas=self.omegas, eers=eer, d=d, cost=cost)
+                          omegas=self.omegas, eers=eer, d=d, cost=cost, feasible=feasible,
+                          fallback=fallback)
 
     def _hypothesis_readings(self, values: NDArray, eta: NDArray | None) -> NDArray:
         return values if eta is None else values + self.measurement.sigma * eta

@@ -99,7 +99,8 @@ def test_zero_weight_goes_to_goal_and_table_explains():
     p, w = belief((1.0, 1.0, 0.0))  # goal is up-right: turn left (positive omega)
     res = planner.plan(p, w, GOAL, w_h=0.0, rng=np.random.default_rng(0))
     assert res.omega == pytest.approx(np.deg2rad(25.0))
-    assert list(res.table.columns) == ["omega", "omega_deg", "eer", "d", "J", "chosen"]
+    assert list(res.table.columns) == ["omega", "omega_deg", "eer", "d", "J", "feasible",
+                                         "chosen"]
     assert res.table["chosen"].sum() == 1 and res.table["J"].idxmin() == res.index
     np.testing.assert_allclose(res.table["J"], planner.w_d * res.table["d"])
 
