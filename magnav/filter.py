@@ -19,6 +19,7 @@ heading deviation wrapped to (-pi, pi].
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -30,6 +31,7 @@ from magnav.entropy import logsumexp, printed_entropy_from_log_pred
 from magnav.kernels import ENTROPY_METHODS, boers_from_log_predictive, log_predictive
 from magnav.models import MeasurementModel, MotionModel
 from magnav.resampling import METHODS, effective_sample_size, resample
+from magnav.robust import EvidenceTracker, RobustOptions, gate_threshold, mixture_log_likelihood
 
 __all__ = ["ParticleFilter", "Estimate", "FilterDegeneracyError"]
 
@@ -111,6 +113,10 @@ class ParticleFilter:
     backend : {"numpy", "numba"}
         "numpy" (the readable reference) or the compiled kernels of :mod:`magnav.compiled`
         (same random draws, same numbers to rounding; bilinear maps only).
+    robust : RobustOptions, optional
+        Outlier mixture, evidence gate, missing readings and Augmented-MCL recovery
+        (:mod:`magnav.robust`); off by default. :attr:`last_status` is one of
+        :data:`magnav.robust.STATUSES` after every update.
     """
 
     def __init__(self, field, *, n_particles: int = 250, motion: MotionModel | None = None,
@@ -118,7 +124,7 @@ class ParticleFilter:
                  resampling: str = "systematic", rng: np.random.Generator,
                  compute_entropy: bool = True, on_degenerate: str = "raise",
                  entropy_method: str = "exact", entropy_cutoff: float = 7.0,
-                 backend: str = "numpy") -> None:
+                 backend: str = "numpy", robust: RobustOptions | None = None) -> None:
         if not isinstance(rng, np.random.Generator):
             raise TypeError("rng must be a numpy.random.Generator (np.random.default_rng(seed))")
         if int(n_particles) != n_particles or n_particles < 2:
@@ -159,6 +165,14 @@ class ParticleFilter:
         self.entropy_printed: float = float("nan")
         self.last_update_skipped = False
         self.last_resampled = False
+        self.robust = RobustOptions() if robust is None else robust
+        if not isinstance(self.robust, RobustOptions):
+            raise TypeError(f"robust must be a RobustOptions; got {robust!r}")
+        ra = self.robust.recovery_alphas
+        self._tracker = None if ra is None else EvidenceTracker(*ra)
+        self._inject_p = 0.0
+        #: "ok", "gated", "no_reading", "recovering" or "degenerate" (see magnav.robust).
+        self.last_status = "ok"
 
     # ------------------------------------------------------------------ set-up
     def initialize(self, particles: ArrayLike, weights: ArrayLike | None = None) -> None:
@@ -260,14 +274,23 @@ class ParticleFilter:
         The entropy is that of the posterior before any resampling (NaN before the first
         :meth:`predict`, or when ``compute_entropy`` is off).
 
+        With ``robust.on_missing="predict"`` a NaN (or None) reading is a prediction-only step;
+        a gated reading or a degenerate update (``on_degenerate="skip"``) too (see
+        :attr:`last_status`).
+
         Raises
         ------
         ValueError
-            ``z`` is NaN or infinite.
+            ``z`` is NaN (without ``on_missing="predict"``) or infinite.
         FilterDegeneracyError
             Every particle has zero likelihood and ``on_degenerate="raise"``.
         """
         self._require()
+        rob = self.robust
+        self.last_status = "ok"
+        self._inject_p = 0.0
+        if rob.on_missing == "predict" and (z is None or math.isnan(float(z))):
+            return self._skip("no_reading")
         if self._compiled is not None:
             ll, a, total = self._compiled.update_terms(self.particles, self.log_weights, z,
                                                        self.field, self.measurement)
@@ -277,6 +300,17 @@ class ParticleFilter:
             a = self.log_weights + ll
             total = logsumexp(a)
         self.last_update_skipped = False
+        if rob.active and np.isfinite(total):
+            if self._tracker is not None:
+                p = self._tracker.add(float(total))
+                self._inject_p = p if p > rob.recovery_min else 0.0
+            if rob.gate_sigma is not None and total < gate_threshold(self.measurement.sigma,
+                                                                     rob.gate_sigma):
+                return self._skip("gated")
+            if rob.outlier_prob > 0:
+                ll = mixture_log_likelihood(ll, rob.outlier_prob, rob.outlier_range)
+                a = self.log_weights + ll
+                total = logsumexp(a)
         if not np.isfinite(total):
             if self.on_degenerate == "raise":
                 best = np.nanmax(ll) if np.isfinite(ll).any() else -np.inf
@@ -284,13 +318,21 @@ class ParticleFilter:
                     f"every particle has zero likelihood for z = {z:.1f} nT (best log-likelihood "
                     f"{best}); the particles have left the map or the reading is far from every "
                     "predicted value. Re-initialise the filter or use on_degenerate='skip'.")
-            self.last_update_skipped = True
-            if self.compute_entropy:
-                self.entropy = self._entropy(None)
-            return self.entropy
+            if self._tracker is not None:
+                p = self._tracker.add(-np.inf)
+                self._inject_p = p if p > rob.recovery_min else 0.0
+            return self._skip("degenerate")
         self.log_weights = a - total
         if self.compute_entropy:
             self.entropy = self._entropy(ll)
+        return self.entropy
+
+    def _skip(self, status: str) -> float:
+        """A prediction-only step: weights unchanged, no-measurement entropy, ``status``."""
+        self.last_update_skipped = True
+        self.last_status = status
+        if self.compute_entropy:
+            self.entropy = self._entropy(None)
         return self.entropy
 
     def resample(self) -> None:
@@ -301,8 +343,31 @@ class ParticleFilter:
         self.log_weights = np.full(self.n, -np.log(self.n))
         self.last_resampled = True
 
+    def inject(self, p: float) -> int:
+        r"""Resample, then replace each particle with probability ``p`` by a draw from
+        :math:`\mathcal N(\hat x, \mathrm{diag}(s^2))` around the estimate (``s`` =
+        ``robust.recovery_std``); return how many were replaced."""
+        self._require()
+        mean = self.estimate().mean
+        self.resample()
+        mask = self.rng.random(self.n) < p
+        k = int(mask.sum())
+        std = np.asarray(self.robust.recovery_std, dtype=float)
+        new = mean + std * self.rng.standard_normal((k, 3))
+        new[:, 2] = wrap_angle(new[:, 2])
+        self.particles = self.particles.copy()
+        self.particles[mask] = new
+        return k
+
     def resample_if_needed(self) -> bool:
-        """Resample when ESS < threshold * N; return whether it did."""
+        """Resample when ESS < threshold * N (with Augmented-MCL injection when the recovery
+        rule fires: status ``"recovering"``); return whether it did."""
+        if self._inject_p > 0.0:
+            self.inject(self._inject_p)
+            self._inject_p = 0.0
+            if self.last_status != "degenerate":
+                self.last_status = "recovering"
+            return True
         if self.ess() < self.resample_threshold * self.n:
             self.resample()
             return True

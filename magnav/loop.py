@@ -31,10 +31,12 @@ import numpy as np
 import pandas as pd
 
 from magnav.entropy import LN2, gaussian_entropy
+from magnav.faults import check_faults, kidnap_offset, reading_fault
 from magnav.filter import ParticleFilter
 from magnav.models import MeasurementModel, MotionModel
 from magnav.params import PAPER_DEFAULTS
 from magnav.planner import EERPlanner
+from magnav.robust import robust_options
 
 __all__ = ["closed_loop", "LoopResult", "LOOP_KEYS", "COLUMNS", "prepare_episode",
            "episode_rngs", "default_max_steps", "build_filter_and_planner", "episode_attrs"]
@@ -44,7 +46,7 @@ __all__ = ["closed_loop", "LoopResult", "LOOP_KEYS", "COLUMNS", "prepare_episode
 COLUMNS = ("step", "t", "x", "y", "theta", "x_est", "y_est", "theta_est", "cov_xx", "cov_xy",
            "cov_yy", "cov_tt", "det_cov", "det_cov_full", "entropy", "entropy_printed",
            "entropy_gauss", "omega", "v", "z", "eer", "ess", "resampled", "update_skipped",
-           "err")
+           "err", "filter_status", "plan_fallback")
 LOOP_KEYS = COLUMNS
 
 
@@ -132,7 +134,7 @@ Measure = Callable[[np.ndarray, float, float, np.random.Generator], tuple[float,
 def closed_loop(field, pf: ParticleFilter, planner: EERPlanner, *, start, goal, w_h: float,
                 max_steps: int, cfg: Mapping, rng_truth: np.random.Generator,
                 rng_sensor: np.random.Generator, rng_plan: np.random.Generator,
-                measure: Measure) -> LoopResult:
+                measure: Measure, faults: Sequence = ()) -> LoopResult:
     r"""The 10 Hz closed loop shared by :func:`run_episode` and :func:`magnav.lab.run_lab_episode`.
 
     Per step k = 1 .. ``max_steps``: ``planner.plan`` from the current belief; the true pose
@@ -164,6 +166,9 @@ def closed_loop(field, pf: ParticleFilter, planner: EERPlanner, *, start, goal, 
         ``measure(truth, v, omega, rng_sensor) -> (z, extra)``: the filter's reading ``z``
         [nT] at the true pose ``truth`` (x, y, theta) after the commanded ``(v, omega)``, and a
         dict of further per-step values to record.
+    faults : sequence of magnav.faults faults
+        Applied at their steps: a :class:`~magnav.faults.Kidnap` moves the true pose after its
+        motion, the reading faults change ``z`` after ``measure`` (NaN for a dropout).
 
     Returns
     -------
@@ -172,8 +177,11 @@ def closed_loop(field, pf: ParticleFilter, planner: EERPlanner, *, start, goal, 
         and its covariance; ``det_cov`` (position) and ``det_cov_full``; ``entropy``,
         ``entropy_printed`` (bits, of the set propagated from step k-1, before resampling at
         step k), ``entropy_gauss`` (bits); ``omega, v``; ``z``; ``eer``; ``ess`` (before
-        resampling); ``resampled`` (at step k, after the entropy); ``update_skipped``; ``err``.
+        resampling); ``resampled`` (at step k, after the entropy); ``update_skipped``; ``err``;
+        ``filter_status`` (:data:`magnav.robust.STATUSES`); ``plan_fallback`` (no action was
+        feasible, :attr:`magnav.planner.PlanResult.fallback`).
     """
+    faults = check_faults(faults)
     motion = pf.motion
     truth = np.array(start, dtype=float)
     records: list[dict] = []
@@ -189,10 +197,15 @@ def closed_loop(field, pf: ParticleFilter, planner: EERPlanner, *, start, goal, 
         plan = planner.plan(pf.particles, pf.weights, goal, w_h=w_h, rng=rng_plan,
                             filter_entropy=pf.entropy if k > 1 else h_initial)
         truth = motion.sample(truth, plan.v, plan.omega, rng_truth)
+        if faults:
+            jump = kidnap_offset(faults, k)
+            truth = truth + np.array([jump[0], jump[1], 0.0])
         if not field.contains(truth[0], truth[1]):
             termination = "left_map"
             break
         z, extra = measure(truth, plan.v, plan.omega, rng_sensor)
+        if faults:
+            z = reading_fault(faults, k, z)
         pf.predict(plan.v, plan.omega)
         pf.update(z)
         est = pf.estimate()
@@ -209,7 +222,8 @@ def closed_loop(field, pf: ParticleFilter, planner: EERPlanner, *, start, goal, 
             "entropy_gauss": _gauss_bits(c), "omega": plan.omega, "v": plan.v, "z": z,
             "eer": plan.eer, "ess": ess, "resampled": resampled,
             "update_skipped": pf.last_update_skipped,
-            "err": math.hypot(truth[0] - est.mean[0], truth[1] - est.mean[1]), **extra})
+            "err": math.hypot(truth[0] - est.mean[0], truth[1] - est.mean[1]),
+            "filter_status": pf.last_status, "plan_fallback": plan.fallback, **extra})
         ref = truth[:2] if stop_on == "truth" else est.mean[:2]
         if math.hypot(ref[0] - goal[0], ref[1] - goal[1]) < tol:
             termination = "goal"
@@ -262,7 +276,8 @@ def build_filter_and_planner(field, cfg: Mapping, rng_filter: np.random.Generato
     pf = ParticleFilter(field, n_particles=cfg["n_particles"], motion=motion,
                         measurement=sensor, resample_threshold=cfg["resample_threshold"],
                         resampling=cfg["resampling"], rng=rng_filter, on_degenerate="skip",
-                        entropy_method=cfg["entropy_method"], backend=cfg["backend"])
+                        entropy_method=cfg["entropy_method"], backend=cfg["backend"],
+                        robust=robust_options(cfg))
     planner = EERPlanner(field, v=cfg["v"], omegas_deg=cfg["omegas_deg"],
                          n_hypotheses=cfg["n_hypotheses"], horizon=cfg["horizon"],
                          alpha=cfg["alpha"], w_d=cfg["w_d"], distance_unit=cfg["distance_unit"],

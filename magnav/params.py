@@ -21,7 +21,7 @@ __all__ = ["PAPER_START", "PAPER_GOAL", "PAPER_PEAK", "SYNTHETIC_BASE_NT",
            "SYNTHETIC_AMPLITUDE_NT", "SYNTHETIC_SIGMA_M", "SYNTHETIC_X_RANGE",
            "SYNTHETIC_Y_RANGE", "SYNTHETIC_RESOLUTION_M", "PAPER_OMEGAS_DEG", "PAPER_DT",
            "PAPER_MOTION_STD", "PAPER_SIGMA_NT", "DENSE_MAX_N", "PAPER_DEFAULTS",
-           "EPISODE_PROVENANCE",
+           "EPISODE_PROVENANCE", "ROBUST_DEFAULTS", "ROBUST_PROVENANCE",
            "LAB_HEADINGS_DEG", "LAB_EXTENT", "LAB_START", "LAB_GOAL", "LAB_WH",
            "LAB_PLANNER_DEFAULTS", "PAPER_W_D", "CALIBRATION_TERMS", "OWNSHIP_DEFAULTS",
            "PROVENANCE"]
@@ -84,7 +84,27 @@ PAPER_DEFAULTS: dict[str, Any] = {
     "stop_on": "estimate",
     "entropy_method": "auto",
     "backend": "numpy",
+    # the filter's robust options (magnav.robust), off: the paper's plain Gaussian filter
+    "outlier_prob": 0.0,
+    "outlier_range": 1.0e5,
+    "gate_sigma": None,
+    "on_missing": "raise",
+    "recovery_alphas": None,
+    "recovery_min": 0.5,
+    "recovery_std": (0.5, 0.5, math.radians(10.0)),
 }
+
+#: The robust filter preset: ``run_episode(..., **ROBUST_DEFAULTS)`` (and the lab pipeline for
+#: real logs). Provenance: :data:`ROBUST_PROVENANCE`.
+ROBUST_DEFAULTS: MappingProxyType = MappingProxyType({
+    "outlier_prob": 0.05,
+    "outlier_range": 1.0e5,
+    "gate_sigma": 6.0,
+    "on_missing": "predict",
+    "recovery_alphas": (0.01, 0.3),
+    "recovery_min": 0.5,
+    "recovery_std": (0.5, 0.5, math.radians(10.0)),
+})
 
 _CORR = "docs/corrections.md"
 #: Where every key of :data:`PAPER_DEFAULTS` comes from.
@@ -120,6 +140,30 @@ EPISODE_PROVENANCE: MappingProxyType = MappingProxyType({
                       "truncation above (magnav.kernels)",
     "backend": "implementation choice: 'numpy' (the readable reference) or the compiled "
                "'numba' kernels (magnav.compiled), the same numbers to 1e-9",
+    "outlier_prob": "implementation choice: 0, the paper's plain Gaussian likelihood "
+                    "(ROBUST_DEFAULTS for the robust filter)",
+    "outlier_range": "implementation choice: range R [nT] of the uniform wild-reading term "
+                     "(used only when outlier_prob > 0)",
+    "gate_sigma": "implementation choice: None, no evidence gate (the paper's filter)",
+    "on_missing": "implementation choice: 'raise' on a NaN reading (the paper's filter)",
+    "recovery_alphas": "implementation choice: None, no Augmented-MCL recovery",
+    "recovery_min": "implementation choice: inject only when 1 - w_fast/w_slow > 0.5",
+    "recovery_std": "implementation choice: injected particles within 0.5 m, 0.5 m, 10 deg "
+                    "of the estimate",
+})
+
+#: Where every value of :data:`ROBUST_DEFAULTS` comes from.
+ROBUST_PROVENANCE: MappingProxyType = MappingProxyType({
+    "outlier_prob": "inferred: 5 % wild readings, the order of Nav2 AMCL's z_rand = 0.05",
+    "outlier_range": "inferred: 100,000 nT, about the full scale of the Earth's field",
+    "gate_sigma": "inferred: a reading 6 sigma from every particle is implausible (a Gaussian "
+                  "gives one in 1e9)",
+    "on_missing": "inferred: a dropout is a prediction-only step",
+    "recovery_alphas": "inferred: Thrun et al. 2005, Table 8.3 (alpha_slow << alpha_fast), "
+                       "tuned on the fault notebook (notebooks/reliability_faults.ipynb)",
+    "recovery_min": "inferred: ignore short evidence dips (one wild reading)",
+    "recovery_std": "inferred: a local injection around the estimate (Thrun's uniform draw "
+                    "over the map does not scale to a 7 km survey)",
 })
 
 # ---------------------------------------------------------------------------- UF lab
@@ -182,6 +226,8 @@ PROVENANCE: MappingProxyType = MappingProxyType({
     "PAPER_MOTION_STD": "paper, Sec. IV",
     "PAPER_SIGMA_NT": "paper, Sec. IV",
     "PAPER_DEFAULTS": "per key: EPISODE_PROVENANCE",
+    "ROBUST_DEFAULTS": "per key: ROBUST_PROVENANCE",
+    "ROBUST_PROVENANCE": "this module",
     "DENSE_MAX_N": "inferred: below about 500 particles the exact dense kernel is the "
                    "fastest (make bench)",
     "EPISODE_PROVENANCE": "this module",

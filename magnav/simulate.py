@@ -19,6 +19,7 @@ in :mod:`magnav.params`; their public names are importable from here too.
 from __future__ import annotations
 
 import hashlib
+import warnings
 from collections.abc import Iterable, Mapping
 from itertools import product
 from pathlib import Path
@@ -41,16 +42,22 @@ from magnav.loop import (
 )
 from magnav.metrics import summarize_episode
 from magnav.parallel import resolve_backend, run_tasks
-from magnav.params import PAPER_DEFAULTS, PAPER_GOAL, PAPER_START
+from magnav.params import PAPER_DEFAULTS, PAPER_GOAL, PAPER_START, ROBUST_DEFAULTS
 from magnav.store import SweepStore, config_hash, normalize_values, run_key
 
 __all__ = ["run_episode", "run_sweep", "summarize_episode", "build_filter_and_planner",
            "closed_loop", "LoopResult", "LOOP_KEYS", "prepare_episode", "episode_rngs",
-           "default_max_steps", "PAPER_DEFAULTS", "COLUMNS"]
+           "default_max_steps", "PAPER_DEFAULTS", "COLUMNS", "ROBUST_DEFAULTS",
+           "StepCapWarning"]
+
+
+class StepCapWarning(UserWarning):
+    """A run with the default step cap ended there without reaching its goal."""
 
 
 def run_episode(field, *, start=(*PAPER_START, 0.0), goal=PAPER_GOAL, w_h: float, seed: int,
-                max_steps: int | None = None, init_mean=None, **params) -> pd.DataFrame:
+                max_steps: int | None = None, init_mean=None, faults=None,
+                **params) -> pd.DataFrame:
     """Run one closed-loop episode and return one row per 10 Hz step.
 
     Parameters
@@ -69,6 +76,10 @@ def run_episode(field, *, start=(*PAPER_START, 0.0), goal=PAPER_GOAL, w_h: float
         Step cap; default 3x the straight-line distance in steps, plus 50.
     init_mean : (x, y, theta), optional
         Mean of the initial belief; ``start`` by default.
+    faults : list of magnav.faults faults, optional
+        :class:`~magnav.faults.Outlier`, :class:`~magnav.faults.Bias`,
+        :class:`~magnav.faults.Dropout` (readings) and :class:`~magnav.faults.Kidnap` (the true
+        robot), applied at their steps. The robust filter is ``**ROBUST_DEFAULTS``.
     **params
         Any key of :data:`magnav.params.PAPER_DEFAULTS`: ``n_particles`` (N = 250), ``n_hypotheses``
         (M = 30), ``horizon`` (10), ``v`` (0.2 m/s), ``omegas_deg``, ``alpha`` (0.9), ``w_d``
@@ -78,7 +89,10 @@ def run_episode(field, *, start=(*PAPER_START, 0.0), goal=PAPER_GOAL, w_h: float
         ``eer_update``, ``eer_weighting``, ``eer_reference``, ``hypothesis_noise``,
         ``stop_on`` ("estimate" or "truth"), ``entropy_method`` (the filter's Boers kernel,
         "auto": exact dense product up to 500 particles, bounded truncation above),
-        ``backend`` ("numpy" or the compiled "numba" kernels, same results).
+        ``backend`` ("numpy" or the compiled "numba" kernels, same results); the filter's
+        robust options ``outlier_prob``, ``outlier_range``, ``gate_sigma``, ``on_missing``,
+        ``recovery_alphas``, ``recovery_min``, ``recovery_std`` (:mod:`magnav.robust`; off
+        by default, :data:`ROBUST_DEFAULTS` turns them on).
 
     Returns
     -------
@@ -90,10 +104,14 @@ def run_episode(field, *, start=(*PAPER_START, 0.0), goal=PAPER_GOAL, w_h: float
         printed, uncorrected estimate of the same step, bits; ablation only);
         ``entropy_gauss`` (Gaussian moment entropy of the 3-D covariance, bits); ``omega``
         (chosen, rad/s), ``v`` [m/s]; ``z`` [nT]; ``eer`` of the chosen action [bits];
-        ``ess``; ``resampled``; ``update_skipped``; ``err`` (position error, m).
+        ``ess``; ``resampled``; ``update_skipped``; ``err`` (position error, m);
+        ``filter_status`` ("ok", "gated", "no_reading", "recovering", "degenerate");
+        ``plan_fallback`` (no action kept a hypothesis on the map). A run with the default
+        step cap that ends there warns (:class:`StepCapWarning`).
         ``df.attrs`` holds every parameter, the seed, ``reached_goal``, ``termination`` and
         timing.
     """
+    cap_given = max_steps is not None
     cfg, start, goal, max_steps = prepare_episode(field, start, goal, params,
                                                   max_steps=max_steps)
     rng_truth, rng_sensor, rng_filter, rng_plan = episode_rngs(seed)
@@ -106,7 +124,12 @@ def run_episode(field, *, start=(*PAPER_START, 0.0), goal=PAPER_GOAL, w_h: float
 
     loop = closed_loop(field, pf, planner, start=start, goal=goal, w_h=w_h,
                        max_steps=max_steps, cfg=cfg, rng_truth=rng_truth,
-                       rng_sensor=rng_sensor, rng_plan=rng_plan, measure=measure)
+                       rng_sensor=rng_sensor, rng_plan=rng_plan, measure=measure,
+                       faults=() if faults is None else faults)
+    if loop.termination == "max_steps" and not cap_given:
+        warnings.warn(f"the run (seed={seed!r}, w_h={w_h!r}) ended at the default step cap "
+                      f"max_steps={max_steps} without reaching the goal", StepCapWarning,
+                      stacklevel=2)
     df = loop.frame(COLUMNS)
     df.attrs.update(episode_attrs(cfg, loop, w_h=w_h, seed=seed, start=start, goal=goal,
                                   max_steps=max_steps, init_mean=init_mean))

@@ -15,7 +15,7 @@ PKG = Path(__file__).resolve().parents[1] / "magnav"
 #: Pure maths: may import only other maths modules (and numpy, scipy, pandas, filterpy).
 MATHS = {"angles", "params", "maps", "models", "entropy", "kernels", "resampling", "filter",
          "planner", "information", "heading", "metrics", "compiled", "compiled_eer",
-         "planners", "roadmap", "receding", "faults", "anomaly_maps", "validate",
+         "planners", "roadmap", "receding", "faults", "anomaly_maps", "validate", "robust",
          "tolles_lawson", "tl_design", "outliers", "gridding", "jit"}
 #: Reading and writing files (external data, logs, stores, the notebook runner).
 IO = {"datasets", "logs", "notebooks", "notebook_check", "store"}
