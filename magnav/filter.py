@@ -318,9 +318,9 @@ class ParticleFilter:
                     f"every particle has zero likelihood for z = {z:.1f} nT (best log-likelihood "
                     f"{best}); the particles have left the map or the reading is far from every "
                     "predicted value. Re-initialise the filter or use on_degenerate='skip'.")
-            if self._tracker is not None:
-                p = self._tracker.add(-np.inf)
-                self._inject_p = p if p > rob.recovery_min else 0.0
+            if self._tracker is not None:  # every particle impossible: redraw them all
+                self._tracker.add(-np.inf)
+                self._inject_p = 1.0
             return self._skip("degenerate")
         self.log_weights = a - total
         if self.compute_entropy:
@@ -346,9 +346,12 @@ class ParticleFilter:
     def inject(self, p: float) -> int:
         r"""Resample, then replace each particle with probability ``p`` by a draw from
         :math:`\mathcal N(\hat x, \mathrm{diag}(s^2))` around the estimate (``s`` =
-        ``robust.recovery_std``); return how many were replaced."""
+        ``robust.recovery_std``; the estimate clamped onto the map's extent, so that a filter
+        whose particles all left the map recovers); return how many were replaced."""
         self._require()
         mean = self.estimate().mean
+        x0, x1, y0, y1 = self.field.extent
+        mean[0], mean[1] = min(max(mean[0], x0), x1), min(max(mean[1], y0), y1)
         self.resample()
         mask = self.rng.random(self.n) < p
         k = int(mask.sum())

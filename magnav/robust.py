@@ -27,6 +27,8 @@ preset :data:`magnav.params.ROBUST_DEFAULTS` (also :data:`magnav.simulate.ROBUST
    replaces each particle with probability :math:`p` by a draw from
    :math:`\mathcal N(\hat x, \mathrm{diag}(s^2))` around its estimate (a local injection:
    Thrun's uniform draw over the map is hopeless on a 7 km survey), status ``"recovering"``.
+   A degenerate update (every particle impossible, e.g. all off the map) redraws every particle
+   around the estimate clamped onto the map.
 """
 
 from __future__ import annotations

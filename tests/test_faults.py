@@ -1,0 +1,165 @@
+"""Faults as data and the robust filter: each test names the bug it catches."""
+
+import math
+
+import numpy as np
+import pytest
+from scipy.stats import norm
+
+from magnav.faults import Bias, Dropout, Kidnap, Outlier, check_faults, reading_fault
+from magnav.filter import ParticleFilter
+from magnav.maps import gaussian_peak_map
+from magnav.models import MeasurementModel
+from magnav.params import PAPER_DEFAULTS, ROBUST_DEFAULTS
+from magnav.robust import (
+    ROBUST_KEYS,
+    EvidenceTracker,
+    RobustOptions,
+    gate_threshold,
+    mixture_log_likelihood,
+    robust_options,
+)
+from magnav.simulate import run_episode
+
+FIELD = gaussian_peak_map()
+KW = dict(n_particles=100, max_steps=140, w_h=0.0)
+K = 60  # fault step
+
+
+def run(faults=(), robust=False, seed=2):
+    extra = dict(ROBUST_DEFAULTS) if robust else {}
+    return run_episode(FIELD, seed=seed, faults=list(faults), **KW, **extra)
+
+
+@pytest.fixture(scope="module")
+def clean():
+    return run(), run(robust=True)
+
+
+def test_paper_defaults_are_the_plain_gaussian_filter():
+    # a default that switched a robust option on would change the paper's figures
+    assert not robust_options(PAPER_DEFAULTS).active
+    assert set(ROBUST_KEYS) == set(ROBUST_DEFAULTS)
+    assert robust_options(ROBUST_DEFAULTS).active
+
+
+def test_mixture_against_scipy():
+    z, vals, eps, rng_nt = 100.0, np.array([100.0, 400.0, 3000.0]), 0.05, 1e5
+    ll = norm.logpdf(z, vals, 150.0)
+    want = np.log((1 - eps) * norm.pdf(z, vals, 150.0) + eps / rng_nt)
+    np.testing.assert_allclose(mixture_log_likelihood(ll, eps, rng_nt), want, rtol=1e-12)
+    out = mixture_log_likelihood(np.array([-np.inf, ll[0]]), eps, rng_nt)
+    assert out[0] == -np.inf  # off the map stays impossible
+
+
+def test_gate_threshold_is_the_density_at_g_sigma():
+    assert gate_threshold(150.0, 6.0) == pytest.approx(norm.logpdf(6.0 * 150.0, 0.0, 150.0))
+
+
+def test_evidence_tracker_by_hand():
+    t = EvidenceTracker(0.1, 0.5)
+    assert t.add(math.log(2.0)) == 0.0  # initialised to the first value
+    p = t.add(-np.inf)  # w = 0: slow 2 - 0.2 = 1.8, fast 2 - 1 = 1
+    assert t.w_slow == pytest.approx(1.8) and t.w_fast == pytest.approx(1.0)
+    assert p == pytest.approx(1.0 - 1.0 / 1.8)
+
+
+def test_faults_are_checked():
+    with pytest.raises(ValueError, match="Outlier.step"):
+        Outlier(0, 1.0)
+    with pytest.raises(ValueError, match="Bias.offset"):
+        Bias(1, 2, float("nan"))
+    with pytest.raises(TypeError, match=r"faults\[1\]"):
+        check_faults([Outlier(1, 1.0), "spike"])
+    assert math.isnan(reading_fault([Dropout(3, 2)], 4, 1.0))
+    assert reading_fault([Dropout(3, 2)], 5, 1.0) == 1.0
+    assert reading_fault([Bias(3, 2, 5.0), Outlier(4, 7.0)], 4, 1.0) == 13.0
+
+
+def test_bias_and_kidnap_change_exactly_their_steps(clean):
+    base = clean[0]
+    df = run([Bias(K, 10, 500.0)])
+    np.testing.assert_array_equal(df.z[:K - 1], base.z[:K - 1])
+    # the same sensor noise: the reading at the first biased step is offset by exactly 500 nT
+    assert df.z[K - 1] - base.z[K - 1] == pytest.approx(500.0)
+    kid = run([Kidnap(K, 0.3, -0.4)])
+    np.testing.assert_array_equal(kid.x[:K - 1], base.x[:K - 1])
+    assert kid.x[K - 1] - base.x[K - 1] == pytest.approx(0.3)
+    assert kid.y[K - 1] - base.y[K - 1] == pytest.approx(-0.4)
+
+
+def test_one_wild_reading(clean):
+    base, base_r = clean
+    paper = run([Outlier(K, 20_000.0)])
+    assert paper.ess[K - 1] < 2.0  # the silent collapse of the paper's filter
+    rob = run([Outlier(K, 20_000.0)], robust=True)
+    assert rob.filter_status[K - 1] == "gated" and rob.update_skipped[K - 1]
+    assert rob.ess[K - 1] >= 0.1 * KW["n_particles"]
+    assert abs(rob.err[K + 19] - base_r.err[K + 19]) < 0.1
+
+
+def test_mixture_alone_keeps_the_ess():
+    # without the gate the uniform term makes a wild reading nearly uninformative
+    kw = {**ROBUST_DEFAULTS, "gate_sigma": None, "recovery_alphas": None}
+    df = run_episode(FIELD, seed=2, faults=[Outlier(K, 20_000.0)], **KW, **kw)
+    assert df.ess[K - 1] >= 0.9 * df.ess[K - 2] or df.resampled[K - 2]
+    assert df.filter_status[K - 1] == "ok"
+
+
+def test_dropout_rides_through():
+    with pytest.raises(ValueError, match="finite"):
+        run([Dropout(K, 10)])
+    df = run([Dropout(K, 10)], robust=True)
+    assert len(df) == KW["max_steps"]
+    lost = df.iloc[K - 1:K + 9]
+    assert (lost.filter_status == "no_reading").all() and lost.update_skipped.all()
+    assert lost.z.isna().all()
+    assert (df.filter_status.iloc[K + 9:] != "no_reading").all()
+
+
+def _lost_filter(robust):
+    pf = ParticleFilter(FIELD, n_particles=100, rng=np.random.default_rng(0),
+                        on_degenerate="skip", robust=robust)
+    pf.initialize(np.column_stack([np.full(100, 7.0), np.full(100, 2.0), np.zeros(100)]))
+    return pf
+
+
+def test_all_particles_off_the_map_recover_only_with_recovery():
+    z = float(FIELD(3.0, 2.0))
+    statuses = {}
+    for name, rob in (("paper", None), ("robust", robust_options(ROBUST_DEFAULTS))):
+        pf = _lost_filter(rob)
+        seen = []
+        for _ in range(5):
+            pf.predict(0.0, 0.0)
+            pf.update(z)
+            pf.resample_if_needed()
+            seen.append(pf.last_status)
+        statuses[name] = seen
+        inside = FIELD.contains(pf.particles[:, 0], pf.particles[:, 1])
+        assert (inside.mean() > 0.5) == (name == "robust")
+    assert statuses["paper"] == ["degenerate"] * 5
+    assert "degenerate" in statuses["robust"]
+
+
+def test_robust_options_are_checked():
+    with pytest.raises(ValueError, match="outlier_prob"):
+        RobustOptions(outlier_prob=1.0)
+    with pytest.raises(ValueError, match="recovery_alphas"):
+        RobustOptions(recovery_alphas=(0.5, 0.1))
+    with pytest.raises(ValueError, match="on_missing"):
+        RobustOptions(on_missing="skip")
+    with pytest.raises(ValueError, match="gate_sigma"):
+        RobustOptions(gate_sigma=-1.0)
+
+
+def test_numba_backend_with_the_robust_filter(clean):
+    df = run_episode(FIELD, seed=2, faults=[Outlier(K, 20_000.0)], backend="numba", **KW,
+                     **ROBUST_DEFAULTS)
+    ref = run([Outlier(K, 20_000.0)], robust=True)
+    np.testing.assert_allclose(df.x_est, ref.x_est, atol=1e-6)
+    assert (df.filter_status == ref.filter_status).all()
+
+
+def test_measurement_model_default_unchanged():
+    assert MeasurementModel().off_map == "reject"
