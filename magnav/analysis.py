@@ -25,10 +25,10 @@ def bootstrap_ci(x, statistic=np.mean, *, seed: int = 0, n_resamples: int = N_RE
     Raises
     ------
     ValueError
-        Fewer than two values, or a NaN among them.
+        Fewer than two values, or a NaN or inf among them.
     """
     x = np.asarray(x, dtype=float)
-    if x.size < 2 or np.isnan(x).any():
+    if x.size < 2 or not np.isfinite(x).all():
         raise ValueError(f"need >= 2 finite values for a bootstrap interval; got {x}")
     value = float(statistic(x))
     if np.ptp(x) == 0:

@@ -32,6 +32,7 @@ from magnav.kernels import ENTROPY_METHODS, boers_from_log_predictive, log_predi
 from magnav.models import MeasurementModel, MotionModel
 from magnav.resampling import METHODS, effective_sample_size, resample
 from magnav.robust import EvidenceTracker, RobustOptions, gate_threshold, mixture_log_likelihood
+from magnav.validate import check_int, check_number
 
 __all__ = ["ParticleFilter", "Estimate", "FilterDegeneracyError"]
 
@@ -127,12 +128,10 @@ class ParticleFilter:
                  backend: str = "numpy", robust: RobustOptions | None = None) -> None:
         if not isinstance(rng, np.random.Generator):
             raise TypeError("rng must be a numpy.random.Generator (np.random.default_rng(seed))")
-        if int(n_particles) != n_particles or n_particles < 2:
-            raise ValueError(f"n_particles must be an integer >= 2; got {n_particles}")
+        check_int("n_particles", n_particles, minimum=2)
         if resampling not in METHODS:
             raise ValueError(f"unknown resampling {resampling!r}; choose from {sorted(METHODS)}")
-        if not 0.0 <= resample_threshold <= 1.0:
-            raise ValueError(f"resample_threshold must be in [0, 1]; got {resample_threshold}")
+        check_number("resample_threshold", resample_threshold, minimum=0.0, maximum=1.0)
         if entropy_method not in ENTROPY_METHODS:
             raise ValueError(f"entropy_method must be one of {ENTROPY_METHODS}; "
                              f"got {entropy_method!r}")

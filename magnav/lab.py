@@ -77,6 +77,7 @@ from magnav.report import (
     wh_label,
 )
 from magnav.tolles_lawson import TollesLawson
+from magnav.validate import check_number, check_seed
 
 __all__ = ["LAB_EXTENT", "LAB_START", "LAB_GOAL", "LAB_WH", "CALIBRATION_TERMS",
            "EPISODE_COLUMNS", "LAB_PLANNER_DEFAULTS", "OwnshipModel", "HeadingFit",
@@ -156,6 +157,8 @@ def run_lab_episode(field: GridMap, tl: TollesLawson, *, w_h: float, seed: int,
         block [m^4]). ``attrs``: every parameter, ``emulated=True``, ``start``, ``goal``,
         ``termination``, ``reached_goal``.
     """
+    check_number("w_h", w_h, minimum=0.0)
+    check_seed(seed)
     cfg, start_a, goal_a, max_steps = prepare_episode(
         field, start, goal, params, {**PAPER_DEFAULTS, **LAB_PLANNER_DEFAULTS}, max_steps)
     model = OwnshipModel() if model is None else model

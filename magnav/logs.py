@@ -189,7 +189,15 @@ def load_log(path_or_df: str | Path | pd.DataFrame, *,
         if not path.is_file():
             raise FileNotFoundError(f"log file {path} does not exist")
         meta.update(read_log_metadata(path))
-        df = pd.read_csv(path, comment="#", skipinitialspace=True)
+        if path.stat().st_size == 0:
+            raise ValueError(f"log file {path} is empty (0 bytes)")
+        try:
+            df = pd.read_csv(path, comment="#", skipinitialspace=True)
+        except pd.errors.EmptyDataError as exc:
+            raise ValueError(f"log file {path} has no columns (only comments or blank "
+                             "lines)") from exc
+        except pd.errors.ParserError as exc:
+            raise ValueError(f"log file {path} is not a valid CSV: {exc}") from exc
         source = str(path)
     df.columns = [str(c).strip() for c in df.columns]
     if column_map:

@@ -37,6 +37,7 @@ from magnav.models import MeasurementModel, MotionModel
 from magnav.params import PAPER_DEFAULTS
 from magnav.planner import EERPlanner
 from magnav.robust import robust_options
+from magnav.validate import check_episode, check_int, check_units, check_vector
 
 __all__ = ["closed_loop", "LoopResult", "LOOP_KEYS", "COLUMNS", "prepare_episode",
            "episode_rngs", "default_max_steps", "build_filter_and_planner", "episode_attrs"]
@@ -64,16 +65,17 @@ def prepare_episode(field, start, goal, params: Mapping, defaults: Mapping = PAP
     Returns ``(cfg, start, goal, max_steps)``: ``cfg`` is ``defaults`` updated with
     ``params`` (every key must be one of :data:`magnav.params.PAPER_DEFAULTS`), ``start`` (3,)
     and ``goal`` (2,) as float arrays, ``max_steps`` the given cap or :func:`default_max_steps`.
+    The values are checked by :func:`magnav.validate.check_episode` (numbers as strings, v <= 0,
+    a heading in degrees, a goal at the start, ...) and :func:`magnav.validate.check_units`
+    (a map in millimetres).
     """
     unknown = set(params) - set(PAPER_DEFAULTS)
     if unknown:
         raise TypeError(f"unknown parameter(s) {sorted(unknown)}; known: {sorted(PAPER_DEFAULTS)}")
     cfg = {**defaults, **params}
-    start = np.asarray(start, dtype=float)
-    goal = np.asarray(goal, dtype=float)
-    if start.shape != (3,) or goal.shape != (2,):
-        raise ValueError(f"start must be (x, y, theta) and goal (x, y); got {start.shape}, "
-                         f"{goal.shape}")
+    start = check_vector("start", start, 3)
+    goal = check_vector("goal", goal, 2)
+    check_episode(cfg, start, goal)
     for name, p in (("start", start[:2]), ("goal", goal)):
         if not field.contains(p[0], p[1]):
             x0, x1, y0, y1 = field.extent
@@ -83,6 +85,10 @@ def prepare_episode(field, start, goal, params: Mapping, defaults: Mapping = PAP
         raise ValueError(f"stop_on must be 'estimate' or 'truth'; got {cfg['stop_on']!r}")
     if max_steps is None:
         max_steps = default_max_steps(start, goal, cfg["v"], cfg["dt"])
+        check_units(field, cfg["v"], cfg["dt"], max_steps)
+    else:
+        max_steps = check_int("max_steps", max_steps, minimum=1)
+        check_units(field, cfg["v"], cfg["dt"])
     return cfg, start, goal, int(max_steps)
 
 
@@ -191,7 +197,8 @@ def closed_loop(field, pf: ParticleFilter, planner: EERPlanner, *, start, goal, 
     t_start = time.perf_counter()
     # the belief at k = 0 is the Gaussian N(start, diag(init_std^2)): its exact entropy stands in
     # for the filter's (undefined before the first propagation) when reference="filter"
-    h_initial = gaussian_entropy(np.diag(np.square(np.asarray(cfg["init_std"], dtype=float))))
+    h_initial = (gaussian_entropy(np.diag(np.square(np.asarray(cfg["init_std"], dtype=float))))
+                 if planner.reference == "filter" else None)
     for k in range(1, max_steps + 1):
         t0 = time.perf_counter()
         plan = planner.plan(pf.particles, pf.weights, goal, w_h=w_h, rng=rng_plan,

@@ -21,7 +21,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.interpolate import RectBivariateSpline
 
-from magnav.gridding import grid_from_points
+from magnav.gridding import grid_from_points, grid_from_scattered
 from magnav.params import (
     PAPER_GOAL,
     PAPER_PEAK,
@@ -414,6 +414,16 @@ class GridMap:
             once, a node missing, or (from the constructor) a non-uniform grid.
         """
         xs, ys, grid = grid_from_points(x, y, b, decimals=decimals)
+        return cls(xs, ys, grid, method=method, outside=outside)
+
+    @classmethod
+    def from_scattered(cls, x: ArrayLike, y: ArrayLike, b: ArrayLike, resolution: float, *,
+                       fill: str = "nearest", method: str = "linear",
+                       outside: str = "raise") -> GridMap:
+        """Build a map from a scattered survey (not on a grid) by linear interpolation on its
+        Delaunay triangulation onto a ``resolution`` [m] grid over the bounding box; see
+        :func:`magnav.gridding.grid_from_scattered` (``fill`` of nodes outside the hull)."""
+        xs, ys, grid = grid_from_scattered(x, y, b, resolution, fill=fill)
         return cls(xs, ys, grid, method=method, outside=outside)
 
 

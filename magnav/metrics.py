@@ -50,8 +50,12 @@ def position_rmse(df: pd.DataFrame) -> float:
 
 
 def mean_log_det(df: pd.DataFrame) -> float:
-    """Time-average of log10 det(position covariance) [log10 m^4] over the rows."""
-    return float(np.mean(np.log10(df.det_cov.to_numpy(dtype=float))))
+    """Time-average of log10 det(position covariance) [log10 m^4] over the rows; ``-inf`` when
+    a row's covariance collapsed (det <= 0: every particle on one point)."""
+    det = df.det_cov.to_numpy(dtype=float)
+    if np.any(det <= 0):
+        return float("-inf")
+    return float(np.mean(np.log10(det)))
 
 
 def final_dist_goal(df: pd.DataFrame, goal: Sequence[float]) -> float:
@@ -79,7 +83,10 @@ def trajectory_metrics(df: pd.DataFrame, start: Sequence[float], goal: Sequence[
     steps = np.diff(np.vstack([s, xy]), axis=0)
     ex, ey = (df.x - df.x_est).to_numpy(), (df.y - df.y_est).to_numpy()
     det = (df.cov_xx * df.cov_yy - df.cov_xy**2).to_numpy()
-    nees = (df.cov_yy * ex**2 - 2 * df.cov_xy * ex * ey + df.cov_xx * ey**2).to_numpy() / det
+    num = (df.cov_yy * ex**2 - 2 * df.cov_xy * ex * ey + df.cov_xx * ey**2).to_numpy()
+    ok = det > 0  # a collapsed covariance (every particle on one point) has infinite NEES
+    nees = np.full(det.shape, np.inf)
+    nees[ok] = num[ok] / det[ok]
     return {
         "time_s": float(df.t.iloc[-1]),
         "path_length": float(np.hypot(steps[:, 0], steps[:, 1]).sum()),

@@ -24,6 +24,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from magnav.angles import wrap_angle
 from magnav.params import PAPER_DT, PAPER_MOTION_STD, PAPER_SIGMA_NT
+from magnav.validate import check_number, check_vector
 
 __all__ = ["MotionModel", "MeasurementModel", "unicycle_mean", "evaluate_clamped"]
 
@@ -84,12 +85,11 @@ class MotionModel:
     noise_std: tuple[float, float, float] = PAPER_MOTION_STD
 
     def __post_init__(self) -> None:
-        std = np.asarray(self.noise_std, dtype=float)
-        if std.shape != (3,) or not np.all(np.isfinite(std)) or np.any(std <= 0):
+        std = check_vector("noise_std", self.noise_std, 3)
+        if np.any(std <= 0):
             raise ValueError("noise_std must be three positive finite numbers; "
-                             f"got {self.noise_std}")
-        if not (np.isfinite(self.dt) and self.dt > 0):
-            raise ValueError(f"dt must be positive; got {self.dt}")
+                             f"got {self.noise_std!r}")
+        check_number("dt", self.dt, minimum=0.0, exclusive=True)
 
     @property
     def std(self) -> NDArray:
@@ -196,8 +196,7 @@ class MeasurementModel:
     off_map: str = "reject"
 
     def __post_init__(self) -> None:
-        if not (np.isfinite(self.sigma) and self.sigma > 0):
-            raise ValueError(f"sigma must be a positive number of nT; got {self.sigma}")
+        check_number("sigma", self.sigma, minimum=0.0, exclusive=True)
         if self.off_map not in ("reject", "clamp"):
             raise ValueError(f"off_map must be 'reject' or 'clamp'; got {self.off_map!r}")
 

@@ -19,8 +19,21 @@ __all__ = ["iqr_filter", "iqr_bounds", "iqr_outliers", "iqr_outlier_table", "ENT
 
 
 def iqr_bounds(values, k: float = 1.5) -> tuple[float, float]:
-    """Tukey fences ``(Q1 - k IQR, Q3 + k IQR)`` of finite ``values`` (numpy's linear quantiles)."""
+    """Tukey fences ``(Q1 - k IQR, Q3 + k IQR)`` of finite ``values`` (numpy's linear quantiles).
+
+    Raises
+    ------
+    ValueError
+        ``values`` is empty, not 1-D, or holds NaN/inf (drop them first: ``iqr_filter``
+        has a ``nan_policy``).
+    """
     a = np.asarray(values, dtype=float)
+    if a.ndim != 1 or a.size == 0:
+        raise ValueError(f"iqr_bounds needs a non-empty 1-D array of values; got shape "
+                         f"{a.shape}")
+    n_bad = int(np.count_nonzero(~np.isfinite(a)))
+    if n_bad:
+        raise ValueError(f"iqr_bounds: values hold {n_bad} NaN/inf of {a.size}; drop them first")
     q1, q3 = np.percentile(a, [25.0, 75.0])
     iqr = q3 - q1
     return float(q1 - k * iqr), float(q3 + k * iqr)

@@ -59,6 +59,7 @@ from magnav.entropy import LN2, boers_from_log_predictive, logsumexp
 from magnav.models import LOG_2PI, MeasurementModel, MotionModel, evaluate_clamped
 from magnav.params import PAPER_OMEGAS_DEG
 from magnav.resampling import systematic_indexes
+from magnav.validate import check_int, check_number
 
 __all__ = ["EERPlanner", "PlanResult", "DISTANCE_UNITS", "PAPER_OMEGAS_DEG", "systematic_indexes"]
 
@@ -165,12 +166,13 @@ class EERPlanner:
             raise ValueError(f"weighting must be 'corrected' or 'paper'; got {weighting!r}")
         if reference not in ("predicted", "filter"):
             raise ValueError(f"reference must be 'predicted' or 'filter'; got {reference!r}")
-        if int(n_hypotheses) != n_hypotheses or n_hypotheses < 2:
-            raise ValueError(f"n_hypotheses must be an integer >= 2; got {n_hypotheses}")
-        if int(horizon) != horizon or horizon < 1:
-            raise ValueError(f"horizon must be an integer >= 1; got {horizon}")
-        if not 0 < alpha < 1:
-            raise ValueError(f"alpha must be in (0, 1); got {alpha}")
+        check_int("n_hypotheses", n_hypotheses, minimum=2)
+        check_int("horizon", horizon, minimum=1)
+        check_number("alpha", alpha, minimum=0.0, exclusive=True, maximum=1.0)
+        if alpha == 1:
+            raise ValueError(f"alpha must be in (0, 1); got {alpha!r}")
+        check_number("v", v, minimum=0.0, exclusive=True)
+        check_number("w_d", w_d, minimum=0.0)
         om = np.deg2rad(np.asarray(omegas_deg, dtype=float))
         if om.ndim != 1 or om.size == 0 or not np.all(np.isfinite(om)):
             raise ValueError("omegas_deg must be a non-empty 1-D list of finite numbers")
@@ -406,8 +408,7 @@ class EERPlanner:
         with the reference :meth:`expected_entropy_reduction`: the same random draws, EER
         within about 1e-12 and the same choice (tested).
         """
-        if not np.isfinite(w_h) or w_h < 0:
-            raise ValueError(f"w_h must be a non-negative number; got {w_h}")
+        w_h = check_number("w_h", w_h, minimum=0.0)
         eer_fn = self.expected_entropy_reduction_fast if fast else self.expected_entropy_reduction
         if self.backend == "numba":
             eer, feasible = compiled_eer.expected_entropy_reduction(

@@ -44,6 +44,7 @@ from magnav.metrics import summarize_episode
 from magnav.parallel import resolve_backend, run_tasks
 from magnav.params import PAPER_DEFAULTS, PAPER_GOAL, PAPER_START, ROBUST_DEFAULTS
 from magnav.store import SweepStore, config_hash, normalize_values, run_key
+from magnav.validate import check_number, check_seed
 
 __all__ = ["run_episode", "run_sweep", "summarize_episode", "build_filter_and_planner",
            "closed_loop", "LoopResult", "LOOP_KEYS", "prepare_episode", "episode_rngs",
@@ -112,6 +113,8 @@ def run_episode(field, *, start=(*PAPER_START, 0.0), goal=PAPER_GOAL, w_h: float
         timing.
     """
     cap_given = max_steps is not None
+    check_number("w_h", w_h, minimum=0.0)
+    check_seed(seed)
     cfg, start, goal, max_steps = prepare_episode(field, start, goal, params,
                                                   max_steps=max_steps)
     rng_truth, rng_sensor, rng_filter, rng_plan = episode_rngs(seed)

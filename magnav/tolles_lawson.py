@@ -238,8 +238,10 @@ def fit_details(A: ArrayLike, target: ArrayLike, *, ridge: float = 0.0, fs: floa
         y = y[trim:n - trim]
     m = A.shape[0]
 
-    if m == 0:
-        raise ValueError("no samples left to fit")
+    if m < p:
+        raise ValueError(f"{m} usable samples (of {n}, after trim={trim} at each end) for {p} "
+                         "terms: a fit needs at least as many samples as terms (a longer "
+                         "calibration run, a smaller trim, or fewer terms)")
     s = scipy.linalg.svdvals(A)
     smax = float(s[0]) if s.size else 0.0
     smin = float(s[-1]) if s.size == p else 0.0
@@ -253,8 +255,9 @@ def fit_details(A: ArrayLike, target: ArrayLike, *, ridge: float = 0.0, fs: floa
         A_aug = np.vstack([A, np.sqrt(ridge) * np.eye(p)])
         y_aug = np.concatenate([y, np.zeros(p)])
         coef = scipy.linalg.lstsq(A_aug, y_aug, lapack_driver="gelsd")[0]
-    else:
-        coef = scipy.linalg.lstsq(A, y, lapack_driver="gelsd")[0]
+    else:  # the rank reported above: singular values <= tol are zero (minimum-norm solution)
+        coef = scipy.linalg.lstsq(A, y, cond=tol / smax if smax > 0 else None,
+                                  lapack_driver="gelsd")[0]
 
     collinear: list[str] = []
     cond_scaled = float("nan")

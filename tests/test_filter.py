@@ -7,6 +7,7 @@ from magnav.entropy import boers_entropy
 from magnav.filter import FilterDegeneracyError, ParticleFilter, weighted_estimate
 from magnav.maps import GridMap, gaussian_peak_map
 from magnav.models import MotionModel
+from magnav.robust import RobustOptions
 
 
 def plane_map(a=30000.0, bx=2000.0, by=-1500.0):
@@ -82,6 +83,15 @@ def test_log_domain_survives_a_far_reading():
     w = pf.weights
     assert np.all(np.isfinite(w)) and w.sum() == pytest.approx(1.0)
     assert np.all(np.isfinite(pf.estimate().mean))
+    # ... but the paper's Gaussian filter then trusts the wild reading: its ESS collapses
+    assert pf.ess() < 2.0
+    # the robust filter rejects it (gate) and keeps every particle's weight
+    rob = ParticleFilter(plane_map(), rng=np.random.default_rng(0),
+                         robust=RobustOptions(outlier_prob=0.05, gate_sigma=6.0))
+    rob.initialize_gaussian([3.0, 2.0, 0.0], [0.5, 0.5, 0.1])
+    rob.predict(0.2, 0.0)
+    rob.update(1.5e5)
+    assert rob.last_status == "gated" and rob.ess() == pytest.approx(rob.n)
 
 
 def test_nan_measurement_is_an_error():

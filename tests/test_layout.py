@@ -23,7 +23,7 @@ IO = {"datasets", "logs", "notebooks", "notebook_check", "store"}
 PLOTTING = {"plotting", "figures"}
 #: Experiments and what they print: closed loop, simulation, lab, statistics, sweeps.
 EXPERIMENTS = {"loop", "simulate", "emulator", "lab", "analysis", "report",
-               "ablations", "parallel", "cli", "__main__", "benchmark", "explore",
+               "ablations", "parallel", "cli", "__main__", "benchmark", "explore", "reliability",
                "__init__"}
 #: Third-party modules a maths module must not import.
 FORBIDDEN_FOR_MATHS = {"matplotlib", "pooch", "papermill", "joblib", "tqdm", "dask",

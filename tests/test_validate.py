@@ -1,0 +1,159 @@
+"""Bad input is refused at the boundary with one line naming the parameter (issue 11)."""
+
+import math
+import warnings
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from magnav.filter import Estimate, ParticleFilter
+from magnav.logs import load_log
+from magnav.maps import GridMap, gaussian_peak_map
+from magnav.metrics import trajectory_metrics
+from magnav.models import MeasurementModel
+from magnav.outliers import iqr_bounds
+from magnav.planner import EERPlanner
+from magnav.simulate import StepCapWarning, run_episode
+from magnav.tolles_lawson import fit_details
+
+FIELD = gaussian_peak_map(resolution=0.1)
+SMALL = dict(n_particles=30, n_hypotheses=5, max_steps=3)
+
+
+@pytest.mark.parametrize("kw, match", [
+    (dict(w_h="5"), r"w_h must be a number; got '5' \(a str\)"),
+    (dict(sigma="150"), r"sigma must be a number; got '150'"),
+    (dict(seed="0"), r"seed must be an integer; got '0'"),
+    (dict(n_particles="250"), r"n_particles must be an integer; got '250'"),
+    (dict(v=-0.2), r"v must be > 0; got -0.2"),
+    (dict(v=0.0), r"v must be > 0; got 0.0"),
+    (dict(max_steps=0), r"max_steps must be an integer >= 1; got 0"),
+    (dict(goal_tolerance=0.0), r"goal_tolerance must be > 0"),
+    (dict(w_d=-1.0), r"w_d must be >= 0"),
+    (dict(start=(0.5, 2.25, 90.0)), r"start heading 90.0 .*degrees\?"),
+    (dict(goal=(0.55, 2.25)), r"goal .* within goal_tolerance"),
+    (dict(seed=-1), r"seed must be an integer >= 0"),
+    (dict(init_std=(0.1, 0.1, "5")), r"init_std\[2\] must be a number"),
+])
+def test_bad_episode_input(kw, match):
+    args = dict(w_h=1.0, seed=0, **SMALL)
+    args.update(kw)
+    with pytest.raises((TypeError, ValueError), match=match):
+        run_episode(FIELD, **args)
+
+
+def test_known_heading_runs():
+    # init_std with a zero crashed in the (unused) entropy of the initial belief
+    df = run_episode(FIELD, w_h=1.0, seed=0, init_std=(0.1, 0.1, 0.0), **SMALL)
+    assert len(df) == 3
+    with pytest.raises(ValueError, match="eer_reference='filter'"):
+        run_episode(FIELD, w_h=1.0, seed=0, init_std=(0.1, 0.1, 0.0), eer_reference="filter",
+                    **SMALL)
+
+
+def test_default_step_cap_warns():
+    # driving straight away from a goal 0.3 m behind: 3 * 0.3 / 0.02 + 50 = 95 steps
+    near = dict(start=(3.0, 2.25, math.pi), goal=(3.3, 2.25), n_particles=30, n_hypotheses=5,
+                omegas_deg=(0.0,))
+    with pytest.warns(StepCapWarning, match="default step cap max_steps=95"):
+        run_episode(FIELD, w_h=0.0, seed=0, **near)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", StepCapWarning)
+        run_episode(FIELD, w_h=0.0, seed=0, max_steps=3, **near)  # an explicit cap: quiet
+
+
+def _scaled(f: float) -> GridMap:
+    base = gaussian_peak_map(resolution=0.25)
+    x0, x1, y0, y1 = base.extent
+    xs, ys = np.linspace(x0, x1, 25) * f, np.linspace(y0, y1, 19) * f
+    return GridMap(xs, ys, np.full((ys.size, xs.size), 25_000.0))
+
+
+def test_map_in_millimetres():
+    with pytest.raises(ValueError, match="millimetres"):  # map mm, poses m
+        run_episode(_scaled(1000.0), w_h=0.0, seed=0, **SMALL)
+    with pytest.raises(ValueError, match="millimetres"):  # both mm: a huge default cap
+        run_episode(_scaled(1000.0), start=(500.0, 2250.0, 0.0), goal=(5500.0, 2250.0),
+                    w_h=0.0, seed=0, n_particles=30)
+
+
+def test_constructors_name_the_parameter():
+    with pytest.raises(TypeError, match=r"n_particles must be an integer; got '250'"):
+        ParticleFilter(FIELD, n_particles="250", rng=np.random.default_rng(0))
+    with pytest.raises(TypeError, match=r"sigma must be a number; got '150'"):
+        MeasurementModel(sigma="150")
+    with pytest.raises(TypeError, match=r"w_h must be a number"):
+        EERPlanner(FIELD).plan(np.zeros((3, 3)) + 1, np.full(3, 1 / 3), (2, 2), w_h="5",
+                               rng=np.random.default_rng(0))
+
+
+def test_scattered_survey():
+    rng = np.random.default_rng(0)
+    gx, gy = np.meshgrid(np.arange(0, 3.01, 0.1), np.arange(0, 2.01, 0.1))
+    x = gx.ravel() + 0.01 * rng.standard_normal(gx.size)  # 1 cm jitter
+    y = gy.ravel() + 0.01 * rng.standard_normal(gx.size)
+    b = 25_000.0 + 100.0 * x + 50.0 * y
+    with pytest.raises(ValueError, match="scattered.*from_scattered"):
+        GridMap.from_points(x, y, b)
+    m = GridMap.from_scattered(x, y, b, 0.05)
+    # a plane is reproduced exactly by linear interpolation inside the hull
+    assert float(m(1.5, 1.0)) == pytest.approx(25_000.0 + 150.0 + 50.0, abs=1e-6)
+
+
+def test_forty_thousand_scattered_points_do_not_allocate_a_huge_grid():
+    rng = np.random.default_rng(1)
+    x, y = rng.uniform(0, 100, 40_000), rng.uniform(0, 100, 40_000)
+    with pytest.raises(ValueError, match="scattered"):
+        GridMap.from_points(x, y, x + y)
+    with pytest.raises(ValueError, match="coarser resolution"):
+        GridMap.from_scattered(x, y, x + y, 0.001)
+
+
+def test_tl_rank_and_sample_count():
+    rng = np.random.default_rng(0)
+    n = 200
+    a = np.column_stack([np.ones(n), np.ones(n), rng.standard_normal(n)])  # two equal columns
+    y = 3.0 + 2.0 * a[:, 2]
+    with pytest.warns(UserWarning):
+        res = fit_details(a, y, band=None, trim=0)
+    assert res.rank == 2
+    # the minimum-norm solution of the rank-2 system: the constant split equally
+    np.testing.assert_allclose(res.coef, [1.5, 1.5, 2.0], atol=1e-8)
+    with pytest.raises(ValueError, match="usable samples .* for 3 terms"):
+        fit_details(a[:2], y[:2], band=None, trim=0)
+
+
+def test_empty_log_and_iqr(tmp_path):
+    p = tmp_path / "run.csv"
+    p.write_text("")
+    with pytest.raises(ValueError, match="run.csv is empty"):
+        load_log(p)
+    with pytest.raises(ValueError, match="non-empty"):
+        iqr_bounds([])
+    with pytest.raises(ValueError, match="NaN"):
+        iqr_bounds([1.0, np.nan, 2.0])
+
+
+# ---- the three bugs that the suite let through -------------------------------------------
+def test_nees_against_a_hand_computed_value():
+    # e = (1, 2), P = [[2, .5], [.5, 1]]: e^T P^-1 e = (1 - 2 + 8) / 1.75 = 4
+    df = pd.DataFrame({"t": [0.1], "x": [1.0], "y": [2.0], "x_est": [0.0], "y_est": [0.0],
+                       "cov_xx": [2.0], "cov_xy": [0.5], "cov_yy": [1.0], "det_cov": [1.75],
+                       "err": [math.sqrt(5.0)]})
+    assert trajectory_metrics(df, (0, 0), (5, 0))["nees_mean"] == pytest.approx(4.0)
+
+
+def test_det_pos_cov_is_the_2x2_block():
+    cov = np.array([[2.0, 0.5, 0.3], [0.5, 1.0, 0.2], [0.3, 0.2, 3.0]])
+    est = Estimate(mean=np.zeros(3), cov=cov)
+    assert est.det_pos_cov == pytest.approx(1.75)
+    assert est.det_cov == pytest.approx(np.linalg.det(cov))
+
+
+def test_expected_distance_uses_the_weighted_mean():
+    planner = EERPlanner(FIELD, omegas_deg=[0.0], distance_unit="m")
+    p = np.array([[1.0, 1.0, 0.0], [3.0, 1.0, 0.0]])
+    w = np.array([0.75, 0.25])  # weighted mean x = 1.5 (unweighted: 2.0)
+    d = planner.expected_distance(p, w, (4.0, 1.0))
+    assert d[0] == pytest.approx(4.0 - (1.5 + 0.2 * 0.1))
