@@ -41,7 +41,8 @@ from magnav.params import (
 )
 from magnav.simulate import run_episode
 
-__all__ = ["FAULT_STEP", "FAULT_CASES", "FILTERS", "fault_metrics", "fault_runs", "fault_table"]
+__all__ = ["FAULT_STEP", "FAULT_CASES", "FILTERS", "TARGETS", "fault_metrics", "fault_runs",
+           "fault_table", "format_table", "target_checks"]
 
 #: Step at which every fault starts.
 FAULT_STEP = 100
@@ -129,6 +130,7 @@ def _task(fields: Mapping, scene: str, filt: str, seed: int, cases: Mapping,
             row.update({"completed": False, "raised": True, "error": str(exc)[:80]})
         else:
             row.update(fault_metrics(df, clean, faults, kw.get("n_particles", 250)))
+        row["clean_completed"] = bool(clean.attrs["reached_goal"])
         rows.append(row)
     return rows
 
@@ -193,3 +195,38 @@ def format_table(table: pd.DataFrame) -> pd.DataFrame:
         if out[c].dtype.kind == "f":
             out[c] = out[c].map(lambda v: "" if math.isnan(v) else f"{v:.3g}")
     return out
+
+
+#: The targets of GitHub issue 11: (description, fault, filter, column, required fraction).
+TARGETS = (
+    ("one +20,000 nT reading leaves ESS >= 10 % of N", "outlier +20000 nT", "robust", "ess_ok",
+     1.0),
+    ("... and the error 20 steps later within 0.1 m of the fault-free run", "outlier +20000 nT",
+     "robust", "after_ok", 1.0),
+    ("a 10-step dropout completes", "dropout x 10", "robust", "completion_vs_clean", 1.0),
+    ("... with those steps flagged", "dropout x 10", "robust", "flag20", 1.0),
+    ("after a 1 m kidnap (lab) the status leaves 'ok' within 20 steps", "kidnap +1 m (lab)",
+     "robust", "flag20", 0.9),
+    ("... and the error is back under 2x its fault-free value within 100 steps",
+     "kidnap +1 m (lab)", "robust", "rec100", 0.9),
+)
+
+
+def target_checks(table: pd.DataFrame, runs: pd.DataFrame) -> pd.DataFrame:
+    """One row per target of :data:`TARGETS`: the fraction of seeds that meet it, the required
+    fraction, whether it is met and by how much it misses. ``completion_vs_clean`` compares the
+    dropout's completion rate with the fault-free robust runs' (seeds that complete without the
+    fault must complete with it)."""
+    rows = []
+    for text, fault, filt, col, need in TARGETS:
+        row = table[(table.fault == fault) & (table["filter"] == filt)]
+        if col == "completion_vs_clean":
+            g = runs[(runs.fault == fault) & (runs["filter"] == filt)]
+            clean_ok = g["clean_completed"] if "clean_completed" in g else g["completed"]
+            value = float((g.completed | ~clean_ok).mean()) if len(g) else float("nan")
+        else:
+            value = float(row[col].iloc[0]) if len(row) else float("nan")
+        rows.append({"target": text, "fault": fault, "filter": filt, "value": value,
+                     "required": need, "met": bool(value >= need),
+                     "miss": max(0.0, need - value) if value == value else need})
+    return pd.DataFrame(rows)
