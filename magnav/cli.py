@@ -192,7 +192,7 @@ def check_config(cfg: SweepConfig, field) -> None:
     """
     fixed = {k: v for k, v in cfg.params.items() if k in PAPER_DEFAULTS}
     try:
-        prepare_episode(field, cfg.start, cfg.goal, fixed)
+        prepare_episode(field, cfg.start, cfg.goal, {})
     except ValueError as exc:
         raise ConfigError(f"[sweep] start/goal: {exc}") from exc
     rng = np.random.default_rng(0)
@@ -201,9 +201,14 @@ def check_config(cfg: SweepConfig, field) -> None:
                for x in vals]
     for table, key, one in checks:
         try:
+            prepare_episode(field, cfg.start, cfg.goal, one)
             build_filter_and_planner(field, {**PAPER_DEFAULTS, **fixed, **one}, rng)
         except (ValueError, TypeError) as exc:
             raise ConfigError(f"[{table}] {key} = {one[key]!r}: {exc}") from exc
+    try:
+        prepare_episode(field, cfg.start, cfg.goal, fixed)
+    except (ValueError, TypeError) as exc:
+        raise ConfigError(f"[sweep] start/goal: {exc}") from exc
 
 
 def _parser() -> argparse.ArgumentParser:
