@@ -203,7 +203,10 @@ TARGETS = (
      1.0),
     ("... and the error 20 steps later within 0.1 m of the fault-free run", "outlier +20000 nT",
      "robust", "after_ok", 1.0),
-    ("a 10-step dropout completes", "dropout x 10", "robust", "completion_vs_clean", 1.0),
+    ("a 10-step dropout rides through (the run does not raise)", "dropout x 10", "robust",
+     "ran", 1.0),
+    ("... and reaches the goal whenever its fault-free twin does", "dropout x 10", "robust",
+     "completion_vs_clean", 1.0),
     ("... with those steps flagged", "dropout x 10", "robust", "flag20", 1.0),
     ("after a 1 m kidnap (lab) the status leaves 'ok' within 20 steps", "kidnap +1 m (lab)",
      "robust", "flag20", 0.9),
@@ -224,6 +227,8 @@ def target_checks(table: pd.DataFrame, runs: pd.DataFrame) -> pd.DataFrame:
             g = runs[(runs.fault == fault) & (runs["filter"] == filt)]
             clean_ok = g["clean_completed"] if "clean_completed" in g else g["completed"]
             value = float((g.completed | ~clean_ok).mean()) if len(g) else float("nan")
+        elif col == "ran":
+            value = 1.0 - float(row["raised"].iloc[0]) if len(row) else float("nan")
         else:
             value = float(row[col].iloc[0]) if len(row) else float("nan")
         rows.append({"target": text, "fault": fault, "filter": filt, "value": value,
