@@ -19,6 +19,7 @@ in :mod:`magnav.params`; their public names are importable from here too.
 from __future__ import annotations
 
 import hashlib
+import warnings
 from collections.abc import Iterable, Mapping
 from itertools import product
 from pathlib import Path
@@ -42,18 +43,24 @@ from magnav.loop import (
 )
 from magnav.metrics import summarize_episode
 from magnav.parallel import resolve_backend, run_tasks
-from magnav.params import PAPER_DEFAULTS, PAPER_GOAL, PAPER_START
+from magnav.params import PAPER_DEFAULTS, PAPER_GOAL, PAPER_START, ROBUST_DEFAULTS
 from magnav.planners import planner_name, planner_params
 from magnav.store import SweepStore, config_hash, normalize_values, run_key
-from magnav.validate import check_episode_inputs
+from magnav.validate import check_episode_inputs, check_number, check_seed
 
 __all__ = ["run_episode", "run_sweep", "summarize_episode", "build_filter_and_planner",
            "closed_loop", "LoopResult", "LOOP_KEYS", "prepare_episode", "episode_rngs",
-           "default_max_steps", "PAPER_DEFAULTS", "COLUMNS", "split_runs"]
+           "default_max_steps", "PAPER_DEFAULTS", "COLUMNS", "split_runs", "ROBUST_DEFAULTS",
+           "StepCapWarning"]
+
+
+class StepCapWarning(UserWarning):
+    """A run with the default step cap ended there without reaching its goal."""
 
 
 def run_episode(field, *, start=(*PAPER_START, 0.0), goal=PAPER_GOAL, w_h: float, seed: int,
-                max_steps: int | None = None, init_mean=None, **params) -> pd.DataFrame:
+                max_steps: int | None = None, init_mean=None, faults=None,
+                **params) -> pd.DataFrame:
     """Run one closed-loop episode and return one row per 10 Hz step.
 
     Parameters
@@ -72,6 +79,10 @@ def run_episode(field, *, start=(*PAPER_START, 0.0), goal=PAPER_GOAL, w_h: float
         Step cap; default 3x the straight-line distance in steps, plus 50.
     init_mean : (x, y, theta), optional
         Mean of the initial belief; ``start`` by default.
+    faults : list of magnav.faults faults, optional
+        :class:`~magnav.faults.Outlier`, :class:`~magnav.faults.Bias`,
+        :class:`~magnav.faults.Dropout` (readings) and :class:`~magnav.faults.Kidnap` (the true
+        robot), applied at their steps. The robust filter is ``**ROBUST_DEFAULTS``.
     **params
         Any key of :data:`magnav.params.PAPER_DEFAULTS`: ``n_particles`` (N = 250), ``n_hypotheses``
         (M = 30), ``horizon`` (10), ``v`` (0.2 m/s), ``omegas_deg``, ``alpha`` (0.9), ``w_d``
@@ -84,7 +95,10 @@ def run_episode(field, *, start=(*PAPER_START, 0.0), goal=PAPER_GOAL, w_h: float
         ``backend`` ("numpy" or the compiled "numba" kernels, same results), ``planner``
         ("eer", "straight", "roadmap", "receding" or a planner object,
         :mod:`magnav.planners`; all but "eer" ignore ``w_h``), ``planner_weight`` (their
-        trade-off weight; None for the default).
+        trade-off weight; None for the default); the filter's robust options
+        ``outlier_prob``, ``outlier_range``, ``gate_sigma``, ``on_missing``,
+        ``recovery_alphas``, ``recovery_min``, ``recovery_std`` (:mod:`magnav.robust`; off
+        by default, :data:`ROBUST_DEFAULTS` turns them on).
 
     Returns
     -------
@@ -96,15 +110,21 @@ def run_episode(field, *, start=(*PAPER_START, 0.0), goal=PAPER_GOAL, w_h: float
         printed, uncorrected estimate of the same step, bits; ablation only);
         ``entropy_gauss`` (Gaussian moment entropy of the 3-D covariance, bits); ``omega``
         (chosen, rad/s), ``v`` [m/s]; ``z`` [nT]; ``eer`` of the chosen action [bits];
-        ``ess``; ``resampled``; ``update_skipped``; ``err`` (position error, m); then
+        ``ess``; ``resampled``; ``update_skipped``; ``err`` (position error, m);
+        ``filter_status`` ("ok", "gated", "no_reading", "recovering", "degenerate");
+        ``plan_fallback`` (no action kept a hypothesis on the map); then
         ``pcrb_det`` [m^4] and ``pcrb_trace`` [m^2], the determinant and trace of the position
         block of the posterior Cramér-Rao bound along the true path
         (:func:`magnav.information.episode_pcrb`; a bound on the MSE only when the true start
-        is drawn from the prior, see :func:`magnav.information.mse_bound_ratio`).
+        is drawn from the prior, see :func:`magnav.information.mse_bound_ratio`). A run with
+        the default step cap that ends there warns (:class:`StepCapWarning`).
         ``df.attrs`` holds every parameter, ``planner`` (its name) and ``planner_params``,
         the seed, ``reached_goal``, ``termination`` and
         timing.
     """
+    cap_given = max_steps is not None
+    check_number("w_h", w_h, minimum=0.0)
+    check_seed(seed)
     cfg, start, goal, max_steps = prepare_episode(field, start, goal, params,
                                                   max_steps=max_steps)
     rng_truth, rng_sensor, rng_filter, rng_plan = episode_rngs(seed)
@@ -117,7 +137,12 @@ def run_episode(field, *, start=(*PAPER_START, 0.0), goal=PAPER_GOAL, w_h: float
 
     loop = closed_loop(field, pf, planner, start=start, goal=goal, w_h=w_h,
                        max_steps=max_steps, cfg=cfg, rng_truth=rng_truth,
-                       rng_sensor=rng_sensor, rng_plan=rng_plan, measure=measure)
+                       rng_sensor=rng_sensor, rng_plan=rng_plan, measure=measure,
+                       faults=() if faults is None else faults)
+    if loop.termination == "max_steps" and not cap_given:
+        warnings.warn(f"the run (seed={seed!r}, w_h={w_h!r}) ended at the default step cap "
+                      f"max_steps={max_steps} without reaching the goal", StepCapWarning,
+                      stacklevel=2)
     df = loop.frame(COLUMNS)
     df.attrs.update(episode_attrs(cfg, loop, w_h=w_h, seed=seed, start=start, goal=goal,
                                   max_steps=max_steps, init_mean=init_mean))

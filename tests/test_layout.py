@@ -15,7 +15,7 @@ PKG = Path(__file__).resolve().parents[1] / "magnav"
 #: Pure maths: may import only other maths modules (and numpy, scipy, pandas, filterpy).
 MATHS = {"angles", "params", "maps", "models", "entropy", "kernels", "resampling", "filter",
          "planner", "information", "heading", "metrics", "compiled", "compiled_eer",
-         "numba_base", "compiled_cells", "plan_common",
+         "numba_base", "compiled_cells", "plan_common", "robust",
          "planners", "roadmap", "receding", "faults", "anomaly_maps", "validate",
          "tolles_lawson", "tl_design", "outliers", "gridding", "jit"}
 #: Reading and writing files (external data, logs, stores, the notebook runner).
@@ -24,7 +24,7 @@ IO = {"datasets", "logs", "notebooks", "notebook_check", "store"}
 PLOTTING = {"plotting", "figures"}
 #: Experiments and what they print: closed loop, simulation, lab, statistics, sweeps.
 EXPERIMENTS = {"loop", "simulate", "emulator", "lab", "analysis", "report",
-               "ablations", "parallel", "cli", "__main__", "benchmark", "explore",
+               "ablations", "parallel", "cli", "__main__", "benchmark", "explore", "reliability",
                "__init__"}
 #: Third-party modules a maths module must not import.
 FORBIDDEN_FOR_MATHS = {"matplotlib", "pooch", "papermill", "joblib", "tqdm", "dask",
