@@ -64,7 +64,7 @@ LAB_DIR ?= .
 LAB_ARGS ?=
 lab: $(STAMP) $(LAB_OVERRIDES) ## JupyterLab on 127.0.0.1 with the venv's python3 kernel, inline figures
 	env -u MPLBACKEND $(BIN)/jupyter lab --ip=127.0.0.1 --no-browser --allow-root \
-		--ServerApp.root_dir=$(LAB_DIR) $(LAB_ARGS)
+		--config=$(CURDIR)/etc/jupyter_server_config.py --ServerApp.root_dir=$(LAB_DIR) $(LAB_ARGS)
 
 test-browser: $(STAMP) $(LAB_OVERRIDES) ## `make lab` driven by Chromium (Playwright): notebooks run, figures/widgets render
 	$(PY) tests/browser/lab_browser.py --screenshots results/browser

@@ -52,6 +52,26 @@ def problems(nb: dict[str, Any]) -> list[str]:
     return out
 
 
+def strip_outputs(nb: dict[str, Any]) -> dict[str, Any]:
+    """Remove every code cell's outputs and execution count (in place; returns ``nb``)."""
+    for c in nb.get("cells", []):
+        if c.get("cell_type") == "code":
+            c["outputs"] = []
+            c["execution_count"] = None
+    return nb
+
+
+def pre_save_hook(model: dict[str, Any], **kwargs: Any) -> None:
+    """Jupyter server ``pre_save_hook``: a notebook is saved without outputs.
+
+    ``make lab`` installs it (``etc/jupyter_server_config.py``), so running a notebook in
+    JupyterLab and saving it (or the autosave) leaves the committed file clean: the outputs
+    stay in the browser session, the file on disk passes this check.
+    """
+    if model.get("type") == "notebook" and isinstance(model.get("content"), dict):
+        strip_outputs(model["content"])
+
+
 def notebook_paths(args: Iterable[str | Path]) -> list[Path]:
     """The notebooks named by ``args`` (files, or folders searched recursively)."""
     paths: list[Path] = []

@@ -40,3 +40,19 @@ def test_check_notebooks_flags_dirty(tmp_path):
     assert "good.ipynb" not in r.stderr
     assert "outputs" in r.stderr and "execution counts" in r.stderr
     assert checker.check([tmp_path / "good.ipynb"]) == {}
+
+
+def test_lab_saves_notebooks_without_outputs(tmp_path):
+    """make lab's pre-save hook: a notebook saved from the lab (with outputs) is clean on disk."""
+    from jupyter_server.services.contents.filemanager import FileContentsManager
+
+    cm = FileContentsManager(root_dir=str(tmp_path), pre_save_hook=checker.pre_save_hook)
+    nb = clean_notebook(["a = 1"], ["print(a)"])
+    nb.cells[2].outputs = [nbformat.v4.new_output("stream", name="stdout", text="1\n")]
+    nb.cells[2].execution_count = 3
+    assert checker.problems(nb)  # it has outputs before saving
+    cm.save({"type": "notebook", "format": "json", "content": nb}, "ran.ipynb")
+    on_disk = nbformat.read(tmp_path / "ran.ipynb", as_version=4)
+    assert checker.problems(on_disk) == []
+    cfg = (ROOT / "etc" / "jupyter_server_config.py").read_text()
+    assert "pre_save_hook" in cfg and "--config=" in (ROOT / "Makefile").read_text()
