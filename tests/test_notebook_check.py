@@ -5,6 +5,7 @@ import sys
 from pathlib import Path
 
 import nbformat
+import pytest
 
 from magnav import notebook_check as checker
 from tests.helpers import clean_notebook
@@ -42,6 +43,7 @@ def test_check_notebooks_flags_dirty(tmp_path):
     assert checker.check([tmp_path / "good.ipynb"]) == {}
 
 
+@pytest.mark.filterwarnings("ignore:Overriding existing pre_save_hook:UserWarning")
 def test_lab_saves_notebooks_without_outputs(tmp_path):
     """make lab's pre-save hook: a notebook saved from the lab (with outputs) is clean on disk."""
     from jupyter_server.services.contents.filemanager import FileContentsManager
