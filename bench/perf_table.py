@@ -67,7 +67,8 @@ def table(s: dict) -> str:
          + f" ms; fitted exponent {_f(s['entropy_fit_exponent']['numba'], 2)}, "
            f"t / (N log N) at 100,000 vs 1,000: {_f(s['entropy_nlogn_ratio'], 2)}",
          "scaling reported", "n/a"),
-        ("`make figures` (`figures_s`)", f"{_f(s['figures_s'], 0)} s", "faster than before",
+        ("`make figures` (`figures_s`)", f"{_f(s['figures_s'], 0)} s",
+         "reported (faster than before: no, see below)",
          _met(s, "figures_s")),
     ]
     out = ["| quantity (`summary.json` key) | measured | target | met |", "|---|---|---|---|"]
