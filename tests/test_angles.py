@@ -4,11 +4,6 @@ import numpy as np
 import pytest
 
 from magnav.angles import circular_mean, wrap_angle
-from magnav.maps import GridMap
-
-PLANE = GridMap(np.linspace(0, 4, 9), np.linspace(0, 3, 7),
-                30000.0 + 100.0 * np.arange(9)[None, :] + 0.0 * np.arange(7)[:, None])
-
 
 
 def test_wrap_angle_half_open_interval():

@@ -15,9 +15,6 @@ from magnav.report import (
     w_d_text,
 )
 
-SMALL = {"n_particles": 60, "n_hypotheses": 8}
-
-
 
 # ---------------------------------------------------------------- w_d labels and run table
 def _fake_run(xy, *, w_h, termination, reached, est_off=0.0, det=1e-6):

@@ -19,25 +19,6 @@ def _vec(n=50):
     return 20000 * np.cos(t), 20000 * np.sin(t), np.full(n, 40000.0)
 
 
-# --------------------------------------------------------------------------------------------
-# Synthetic ground robot on the UF lab's figure-8 calibration path
-# --------------------------------------------------------------------------------------------
-FS = 10.0
-
-EARTH = np.array([24000.0, -2000.0, 40000.0])  # nT, world frame (x, y, z-down-ish)
-
-NOISE = 1.0                                     # scalar magnetometer noise [nT]
-
-VEC_NOISE = 0.1                                 # vector magnetometer noise [nT]
-
-TRUE_TERMS = ("permanent", "induced", "bias", "velocity")
-
-TRUE_COEF = np.array([400.0, -250.0, 150.0,                     # permanent [nT]
-                      120.0, -40.0, 30.0, -80.0, 25.0, 60.0,    # induced [nT]
-                      50.0,                                     # bias [nT]
-                      300.0])                                   # velocity [nT s/m]
-
-
 def test_design_matrix_matches_magnav():
     T, p = magnavjl_tl(), magnavjl_tl_params()
     A = design_matrix(T.flux_a_x, T.flux_a_y, T.flux_a_z, bt_scale=p["bt_scale"])
