@@ -82,7 +82,7 @@ def _bucket(col, th, ncol):
     return order, cnt
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(cache=True, fastmath=FASTMATH, inline="always")
 def _window(a0, a1, b2, m0, m1, m2, ws, cws, lo, hi):
     """sum_j ws_j exp(-d^2/2) and sum_j ws_j over sorted positions lo..hi-1 (``cws``: the
     cumulative sums of ``ws`` with a leading 0)."""
@@ -95,7 +95,7 @@ def _window(a0, a1, b2, m0, m1, m2, ws, cws, lo, hi):
     return acc, cws[hi] - cws[lo]
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FASTMATH)
 def column_sums(y, mu, wt, r, period, side):
     """(s, W_in, pairs visited) for particles ``y`` (N, 3) and means ``mu`` (M, 3), both
     noise-scaled with headings in [-P/2, P/2]; weights ``wt`` (M,) >= 0; cutoff ``r`` (< P/4)."""

@@ -6,7 +6,10 @@ by systematic resampling, then standard-normal motion noise (H, M, 3), from the 
 generator), then per action a, one pass:
 
 1. propagate the M hypotheses H steps under :math:`(V, \omega_a)` (heading wrapped after every
-   step, as the reference), keeping :math:`x_H^i` and the last-step means
+   step, as the reference; the cosine and sine of the heading carried by rotation through
+   :math:`\omega_a\,dt` and the step's noise, so that one libm call per hypothesis remains
+   instead of 2 H per action: rounding-level differences, ~1e-15), keeping :math:`x_H^i` and
+   the last-step means
    :math:`\mu_j = f(x_{H-1}^j, u_a)`;
 2. :math:`\ell_i = \log\frac1M\sum_j \mathcal N(x_H^i; \mu_j, Q)` (noise-scaled distance,
    heading difference wrapped) [nats];
@@ -38,9 +41,9 @@ from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
 from magnav.compiled import FASTMATH, TWO_PI, _bilinear, _exp, _wrap, map_args, supports_map
-from magnav.resampling import systematic_indexes
+from magnav.numba_base import _cos_sin
 
-__all__ = ["expected_entropy_reduction", "supported", "eer_kernel"]
+__all__ = ["expected_entropy_reduction", "eer_and_distance", "supported", "eer_kernel"]
 
 LN2 = math.log(2.0)
 
@@ -59,19 +62,27 @@ def eer_kernel(x0, noise, omegas, v, dt, std, log_norm, x_lo, x_hi, y_lo, y_hi, 
     lp = np.empty(m)
     eer = np.empty(n_a)
     feasible = np.ones(n_a, np.bool_)
+    c0, s0 = np.cos(x0[:, 2]), np.sin(x0[:, 2])
     for a in range(n_a):
         om = omegas[a]
+        cw, sw = math.cos(om * dt), math.sin(om * dt)
         for h in range(m):
             px, py, pt = x0[h, 0], x0[h, 1], x0[h, 2]
-            qx, qy, qt = px, py, pt
+            c, s = c0[h], s0[h]
+            qx, qy, qt, qc, qs = px, py, pt, c, s
             for t in range(hzn):
-                qx, qy, qt = px, py, pt
-                px = (qx + v * math.cos(qt) * dt) + noise[t, h, 0]
-                py = (qy + v * math.sin(qt) * dt) + noise[t, h, 1]
-                pt = _wrap(_wrap(qt + om * dt) + noise[t, h, 2])
+                qx, qy, qt, qc, qs = px, py, pt, c, s
+                px = (qx + v * qc * dt) + noise[t, h, 0]
+                py = (qy + v * qs * dt) + noise[t, h, 1]
+                n2 = noise[t, h, 2]
+                pt = _wrap(_wrap(qt + om * dt) + n2)
+                # cos/sin of the new heading by rotation: (qt + om dt) + n2, no libm call
+                c1, s1 = qc * cw - qs * sw, qs * cw + qc * sw
+                cn, sn = _cos_sin(n2)
+                c, s = c1 * cn - s1 * sn, s1 * cn + c1 * sn
             y0[h], y1[h], y2[h] = px / std[0], py / std[1], pt / std[2]
-            m0[h] = (qx + v * math.cos(qt) * dt) / std[0]
-            m1[h] = (qy + v * math.sin(qt) * dt) / std[1]
+            m0[h] = (qx + v * qc * dt) / std[0]
+            m1[h] = (qy + v * qs * dt) / std[1]
             m2[h] = _wrap(qt + om * dt) / std[2]
             val[h], inside[h] = _bilinear(px, py, x_lo, x_hi, y_lo, y_hi, dx, dy, nx, ny,
                                           vflat)
@@ -88,66 +99,84 @@ def eer_kernel(x0, noise, omegas, v, dt, std, log_norm, x_lo, x_hi, y_lo, y_hi, 
 
 
 @njit(cache=True, fastmath=FASTMATH)
+def _transition_row(a0, a1, a2, m0, m1, m2, win, period, inv_p):
+    """sum_j win_j exp(-d_ij^2 / 2) over every mean (heading difference wrapped)."""
+    acc = 0.0
+    for j in range(m0.size):
+        d0 = a0 - m0[j]
+        d1 = a1 - m1[j]
+        d2 = a2 - m2[j]
+        d2 -= period * np.rint(d2 * inv_p)
+        acc += win[j] * _exp(max(-0.5 * (d0 * d0 + d1 * d1 + d2 * d2), -700.0))
+    return acc
+
+
+@njit(cache=True)
+def _transition_row_shifted(a0, a1, a2, m0, m1, m2, inside, period, inv_p):
+    """log sum_j exp(-d_ij^2 / 2) over the inside means, max-shifted (a row far from every
+    mean, whose plain sum underflows)."""
+    best = -np.inf
+    for j in range(m0.size):
+        d0, d1, d2 = a0 - m0[j], a1 - m1[j], a2 - m2[j]
+        d2 -= period * np.rint(d2 * inv_p)
+        if inside[j]:
+            best = max(best, -0.5 * (d0 * d0 + d1 * d1 + d2 * d2))
+    acc = 0.0
+    for j in range(m0.size):
+        d0, d1, d2 = a0 - m0[j], a1 - m1[j], a2 - m2[j]
+        d2 -= period * np.rint(d2 * inv_p)
+        if inside[j]:
+            acc += math.exp(-0.5 * (d0 * d0 + d1 * d1 + d2 * d2) - best)
+    return math.log(acc) + best
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def _posterior_sums(zs, vs, g, win):
+    """(S_h, T_h) = sum_i win_i e_hi (1, g_i - q_hi / 2) with q_hi = (zs - vs_i)^2 and
+    e_hi = exp(-q_hi / 2): the hypothesis' own particle has q = 0, the minimum, so no shift is
+    needed (noise-free hypotheses)."""
+    s = 0.0
+    t = 0.0
+    for i in range(vs.size):
+        r = zs - vs[i]
+        q = r * r
+        e = win[i] * _exp(max(-0.5 * q, -700.0))
+        s += e
+        t += e * (g[i] - 0.5 * q)
+    return s, t
+
+
+@njit(cache=True)
 def _action_sums(y0, y1, y2, m0, m1, m2, val, inside, lp, period, c, log_norm, sigma, reject):
     """(H_ref "predicted", mean_h H_post) [nats] of one action over the particles with
     ``inside`` (prior 1/|I|); fills lp (M,) with l_i."""
     m = y0.size
     inv_p = 1.0 / period
+    win = np.empty(m)
     n_in = 0
     for i in range(m):
+        win[i] = 1.0 if inside[i] else 0.0
         n_in += 1 if inside[i] else 0
     log_m = math.log(n_in)
     for i in range(m):
-        acc = 0.0
-        for j in range(m):
-            d0 = y0[i] - m0[j]
-            d1 = y1[i] - m1[j]
-            d2 = y2[i] - m2[j]
-            d2 -= period * np.rint(d2 * inv_p)
-            e = _exp(max(-0.5 * (d0 * d0 + d1 * d1 + d2 * d2), -700.0))
-            acc += e if inside[j] else 0.0
+        acc = _transition_row(y0[i], y1[i], y2[i], m0, m1, m2, win, period, inv_p)
         if acc > 1e-280:
             lp[i] = math.log(acc) + log_norm - log_m
         else:  # far from every mean: max-shifted sum
-            best = -np.inf
-            for j in range(m):
-                d0, d1 = y0[i] - m0[j], y1[i] - m1[j]
-                d2 = y2[i] - m2[j]
-                d2 -= period * np.rint(d2 * inv_p)
-                if inside[j]:
-                    best = max(best, -0.5 * (d0 * d0 + d1 * d1 + d2 * d2))
-            acc = 0.0
-            for j in range(m):
-                d0, d1 = y0[i] - m0[j], y1[i] - m1[j]
-                d2 = y2[i] - m2[j]
-                d2 -= period * np.rint(d2 * inv_p)
-                e = math.exp(-0.5 * (d0 * d0 + d1 * d1 + d2 * d2) - best)
-                acc += e if inside[j] else 0.0
-            lp[i] = math.log(acc) + best + log_norm - log_m
+            lp[i] = _transition_row_shifted(y0[i], y1[i], y2[i], m0, m1, m2, inside, period,
+                                            inv_p) + log_norm - log_m
     h_ref = 0.0
     for i in range(m):
         h_ref -= lp[i] if inside[i] else 0.0
     h_ref /= n_in
+    vs = val / sigma
+    g = np.where(inside, c + lp, 0.0)
     acc_h = 0.0
     for h in range(m):
         if not inside[h]:  # off-map hypotheses carry no information: dropped from the mean
             continue
-        zh = val[h]
-        qmin = np.inf
-        for i in range(m):
-            r = (zh - val[i]) / sigma
-            if inside[i]:
-                qmin = min(qmin, r * r)
-        s = 0.0
-        t_sum = 0.0
-        for i in range(m):
-            r = (zh - val[i]) / sigma
-            q = r * r
-            e = _exp(max(-0.5 * (q - qmin), -700.0))
-            ok = inside[i]
-            s += e if ok else 0.0
-            t_sum += e * (c - 0.5 * q + lp[i]) if ok else 0.0
-        acc_h += (c - 0.5 * qmin + math.log(s) - log_m) - t_sum / s
+        s, t_sum = _posterior_sums(vs[h], vs, g, win)
+        acc_h += (c + math.log(s) - log_m) - t_sum / s
     return h_ref, acc_h / n_in
 
 
@@ -155,6 +184,57 @@ def supported(planner) -> bool:
     """Whether the kernel reproduces ``planner``'s options (else the numpy path is used)."""
     return (planner.update == "horizon_end" and planner.weighting == "corrected"
             and not planner.hypothesis_noise and supports_map(planner.field))
+
+
+@njit(cache=True)
+def _systematic(w, m, u):
+    """:func:`magnav.resampling.systematic_indexes` with the uniform ``u`` given (the same
+    operations: the same indexes)."""
+    cum = np.cumsum(w)
+    pos = (u + np.arange(m)) / m * cum[-1]
+    return np.minimum(np.searchsorted(cum, pos, side="right"), w.size - 1)
+
+
+@njit(cache=True)
+def _distance(p, w, gx, gy, omegas, v, dt):
+    """d(a_j) [m] of :meth:`magnav.planner.EERPlanner.expected_distance`: one step from the
+    weighted mean position with the circular-mean heading, to the goal."""
+    x, y, s, c = 0.0, 0.0, 0.0, 0.0
+    for i in range(w.size):
+        x += w[i] * p[i, 0]
+        y += w[i] * p[i, 1]
+        s += w[i] * math.sin(p[i, 2])
+        c += w[i] * math.cos(p[i, 2])
+    th = _wrap(math.atan2(s, c))
+    step = v * dt
+    d = np.empty(omegas.size)
+    for a in range(omegas.size):
+        d[a] = math.hypot(x + step * math.cos(th + omegas[a] * dt) - gx,
+                          y + step * math.sin(th + omegas[a] * dt) - gy)
+    return d
+
+
+def _checked(planner, particles, weights, filter_entropy):
+    p = np.asarray(particles, dtype=float)
+    w = np.asarray(weights, dtype=float)
+    if p.ndim != 2 or p.shape[1] != 3 or w.shape != (p.shape[0],):
+        raise ValueError(f"particles must be (N, 3) and weights (N,); got {p.shape}, {w.shape}")
+    use_filter = planner.reference == "filter"
+    if use_filter and (filter_entropy is None or not np.isfinite(filter_entropy)):
+        raise ValueError("reference='filter' needs the filter's finite entropy; "
+                         f"got {filter_entropy!r}")
+    return p, w, use_filter
+
+
+def _eer(planner, p, w, rng, filter_entropy, use_filter):
+    """The draws (one uniform for the hypotheses, then the (H, M, 3) noise), then the kernel."""
+    motion = planner.motion
+    x0 = p[_systematic(w, planner.m, rng.random())]
+    noise = rng.standard_normal((planner.horizon, planner.m, 3)) * motion.std
+    return eer_kernel(x0, noise, planner.omegas, planner.v, motion.dt, motion.std,
+                      motion.log_norm, *map_args(planner.field), planner.measurement.sigma,
+                      planner.measurement.off_map == "reject",
+                      float(filter_entropy) if use_filter else 0.0, use_filter)
 
 
 def expected_entropy_reduction(planner, particles: ArrayLike, weights: ArrayLike,
@@ -169,23 +249,21 @@ def expected_entropy_reduction(planner, particles: ArrayLike, weights: ArrayLike
     if not supported(planner):  # the numpy path that plan(fast=True) takes
         return planner.expected_entropy_reduction_fast(particles, weights, rng, filter_entropy,
                                                        return_feasible)
-    p = np.asarray(particles, dtype=float)
-    w = np.asarray(weights, dtype=float)
-    if p.ndim != 2 or p.shape[1] != 3 or w.shape != (p.shape[0],):
-        raise ValueError(f"particles must be (N, 3) and weights (N,); got {p.shape}, {w.shape}")
-    use_filter = planner.reference == "filter"
-    if use_filter and (filter_entropy is None or not np.isfinite(filter_entropy)):
-        raise ValueError("reference='filter' needs the filter's finite entropy; "
-                         f"got {filter_entropy!r}")
-    motion = planner.motion
-    x0 = p[systematic_indexes(w, planner.m, rng)]
-    noise = rng.standard_normal((planner.horizon, planner.m, 3)) * motion.std
-    eer, feasible = eer_kernel(x0, noise, planner.omegas, planner.v, motion.dt, motion.std,
-                               motion.log_norm, *map_args(planner.field),
-                               planner.measurement.sigma,
-                               planner.measurement.off_map == "reject",
-                               float(filter_entropy) if use_filter else 0.0, use_filter)
+    p, w, use_filter = _checked(planner, particles, weights, filter_entropy)
+    eer, feasible = _eer(planner, p, w, rng, filter_entropy, use_filter)
     return (eer, feasible) if return_feasible else eer
+
+
+def eer_and_distance(planner, particles: ArrayLike, weights: ArrayLike, goal: ArrayLike,
+                     rng: np.random.Generator, filter_entropy: float | None = None
+                     ) -> tuple[NDArray, NDArray, NDArray]:
+    """(EER [bits], feasible, d [m]) of every action, for :meth:`EERPlanner.plan` on numba
+    (``planner`` must be :func:`supported`); same draws as the numpy path."""
+    p, w, use_filter = _checked(planner, particles, weights, filter_entropy)
+    eer, feasible = _eer(planner, p, w, rng, filter_entropy, use_filter)
+    g = np.asarray(goal, dtype=float)
+    d = _distance(p, w, float(g[0]), float(g[1]), planner.omegas, planner.v, planner.motion.dt)
+    return eer, feasible, d
 
 
 def warm(field, motion, measurement) -> None:

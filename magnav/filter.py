@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from magnav import compiled
+from magnav import compiled, compiled_filter
 from magnav.angles import circular_mean, wrap_angle
 from magnav.entropy import logsumexp, printed_entropy_from_log_pred
 from magnav.kernels import ENTROPY_METHODS, boers_from_log_predictive, log_predictive
@@ -222,6 +222,9 @@ class ParticleFilter:
 
     def ess(self) -> float:
         """Effective sample size :math:`1/\\sum_i w_i^2`."""
+        if self._compiled is not None:
+            self._require()
+            return compiled_filter.ess(self.log_weights)
         return effective_sample_size(self.weights)
 
     # ------------------------------------------------------------------ the cycle
@@ -262,6 +265,10 @@ class ParticleFilter:
             log_pred = log_predictive(self.particles, x_old, lw_old, motion=self.motion, v=v,
                                       omega=omega, method=self.entropy_method,
                                       cutoff_sigma=self.entropy_cutoff)
+        if self._compiled is not None:
+            h, self.entropy_printed = compiled_filter.entropies(log_pred, lw_old,
+                                                                log_likelihood)
+            return h
         with np.errstate(over="ignore", invalid="ignore"):
             self.entropy_printed = printed_entropy_from_log_pred(log_pred, lw_old,
                                                                  log_likelihood)
@@ -379,6 +386,8 @@ class ParticleFilter:
     def estimate(self) -> Estimate:
         """Weighted mean (circular for theta) and covariance of the current belief."""
         self._require()
+        if self._compiled is not None:
+            return Estimate(*compiled_filter.estimate(self.particles, self.log_weights))
         return weighted_estimate(self.particles, self.weights)
 
     def step(self, v: float, omega: float, z: float | None) -> dict:

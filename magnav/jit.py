@@ -18,6 +18,7 @@ from magnav.compiled import (
     propagate,
     update_terms,
 )
+from magnav import compiled_filter
 from magnav.compiled_eer import warm as warm_eer
 from magnav.maps import gaussian_peak_map
 from magnav.models import MeasurementModel, MotionModel
@@ -37,6 +38,11 @@ def _warm_calls() -> None:
     log_predictive_all(x, p, lw, motion=motion, v=0.2, omega=0.1)
     log_predictive_cells(x, p, lw, motion=motion, v=0.2, omega=0.1)
     fast_exp(np.array([-1.0]))
+    lp = log_predictive_all(x, p, lw, motion=motion, v=0.2, omega=0.1)
+    compiled_filter.entropies(lp, lw, lw)
+    compiled_filter.entropies(lp, lw, None)
+    compiled_filter.estimate(x, lw)
+    compiled_filter.ess(lw)
     warm_eer(field, motion, sensor)
 
 

@@ -21,6 +21,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.interpolate import RectBivariateSpline
 
+from magnav.bilinear import SNAP, bilinear_point, bilinear_points
 from magnav.gridding import grid_from_points, grid_from_scattered
 from magnav.params import (
     PAPER_GOAL,
@@ -41,10 +42,9 @@ METHODS = ("linear", "cubic")
 OUTSIDE_MODES = ("raise", "nan", "nearest")
 
 
-# Fractional grid coordinates within this (relative) distance of an integer are snapped to it, so
-# that a query exactly on a node returns the node value bit-for-bit despite rounding in
-# (p - x0) / dx. The displacement this causes is at the level of floating-point rounding.
-_SNAP = 1e-12
+# Snapping of grid coordinates onto nodes: magnav.bilinear.SNAP.
+_SNAP = SNAP
+_FLOATS = (float, np.float64, int)
 
 
 def _fmt(v: float) -> str:
@@ -248,38 +248,10 @@ class GridMap:
 
     def _bilinear_inside(self, px: NDArray, py: NDArray, snap: bool = True
                          ) -> NDArray[np.float64]:
-        """Bilinear values at points known to be inside the map (the hot path).
-
-        Same formula as :meth:`_corners`, written with fewer temporaries. ``snap`` moves grid
-        coordinates within rounding of a node onto it (so that a query on a node returns the
-        node value bit for bit); without it a result differs by rounding only (~1e-12 of a
-        cell's difference).
-        """
-        tx = (px - self._x0) / self._dx
-        ty = (py - self._y0) / self._dy
-        for t in (tx, ty) if snap else ():
-            r = np.rint(t)
-            np.copyto(t, r, where=np.abs(t - r) <= _SNAP * np.maximum(1.0, r))
-        i = tx.astype(np.intp)
-        np.minimum(i, self._nx - 2, out=i)
-        j = ty.astype(np.intp)
-        np.minimum(j, self._ny - 2, out=j)
-        tx -= i
-        ty -= j
-        k = j * self._nx + i
-        v = self._vflat
-        gx = 1.0 - tx  # the weighted form returns node values exactly, also on the last node
-        a = gx * v[k]
-        a += tx * v[k + 1]
-        k += self._nx
-        b = gx * v[k]
-        b += tx * v[k + 1]
-        b *= ty
-        ty -= 1.0
-        ty *= -1.0
-        a *= ty
-        a += b
-        return a
+        """Bilinear values at points known to be inside the map (the hot path,
+        :func:`magnav.bilinear.bilinear_points`; ``snap``: see there)."""
+        return bilinear_points(px, py, self._x0, self._y0, self._dx, self._dy, self._nx,
+                               self._ny, self._vflat, snap)
 
     def evaluate_clamped(self, px: ArrayLike, py: ArrayLike
                          ) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
@@ -320,6 +292,11 @@ class GridMap:
             A NaN coordinate, or (``outside="raise"``) a point outside the map.
         """
         if self._spline is None:
+            if type(px) in _FLOATS and type(py) in _FLOATS and self._x0 <= px <= self._x1 \
+                    and self._y0 <= py <= self._y1:  # one point inside: on floats, same bits
+                return np.array(bilinear_point(float(px), float(py), self._x0, self._y0,
+                                               self._dx, self._dy, self._nx, self._ny,
+                                               self._vflat))
             qx = np.asarray(px, dtype=float)
             qy = np.asarray(py, dtype=float)
             if (qx.shape == qy.shape and (qx >= self._x0).all()

@@ -5,25 +5,32 @@ it is set before :mod:`numba` is first imported (the Makefile exports
 ``NUMBA_CACHE_DIR=$(CURDIR)/.venv/numba-cache``: the cache lives and dies with the virtual
 environment and is shared by the tests, ``make bench`` and the notebooks' kernels, which
 inherit the variable), else ``$MAGNAV_CACHE_DIR/numba``, else the user cache folder
-``platformdirs.user_cache_dir("magnav")/numba`` (``~/.cache/magnav/numba`` on Linux);
-:func:`cache_dir` tells which. Every magnav module that uses numba imports this one first.
+``platformdirs.user_cache_dir("magnav")/numba`` (``~/.cache/magnav/numba`` on Linux), in a
+subfolder named for the sha256 of the kernel modules' sources (:data:`KERNEL_MODULES`: a
+changed helper rebuilds every kernel that inlines it); :func:`cache_dir` tells which. Every magnav module that uses numba imports this one first.
 
 Exponential. ``exp`` of a loop is a call to libm that LLVM cannot vectorise; :func:`_exp` is an
-inlined Cody-Waite reduction :math:`x = -n\ln2 + r`, :math:`|r| \le \ln2/2`, a degree-13 Taylor
-polynomial (truncation < 6e-18 relative) and an exact :math:`2^{-n}` (built from its bits), valid
-on [-700, 0] (callers clip there, as the numpy kernels do): relative error a few ulp (tested
-against :func:`numpy.exp`), and the loops vectorise.
+inlined Cody-Waite reduction :math:`x = -n\ln2 + r`, :math:`|r| \le \ln2/2`, a degree-10 Taylor
+polynomial (truncation :math:`(\ln 2/2)^{11}/11! < 3\cdot10^{-13}` relative) and an exact
+:math:`2^{-n}` (built from its bits), valid on [-700, 0] (callers clip there, as the numpy
+kernels do): relative error below 3e-13 (tested against :func:`numpy.exp`), so a log of a sum
+of such terms (an entropy) is off by less than 3e-13 nats; the loops vectorise (4 doubles,
+1.5 ns per Gaussian-kernel term on this machine against 2.3 ns at degree 13).
 """
 
 from __future__ import annotations
 
+import hashlib
 import math
 import os
 from pathlib import Path
 
 
-def cache_dir() -> str:
-    """The folder of numba's on-disk cache (see the module docstring)."""
+#: the modules whose numba kernels share inlined helpers: their cache is keyed on all of them
+KERNEL_MODULES = ("numba_base", "compiled", "compiled_cells", "compiled_eer", "compiled_filter")
+
+
+def _base_dir() -> str:
     if os.environ.get("NUMBA_CACHE_DIR"):
         return os.environ["NUMBA_CACHE_DIR"]
     if os.environ.get("MAGNAV_CACHE_DIR"):
@@ -33,7 +40,27 @@ def cache_dir() -> str:
     return str(Path(platformdirs.user_cache_dir("magnav")) / "numba")
 
 
-os.environ.setdefault("NUMBA_CACHE_DIR", cache_dir())
+def _sources_key() -> str:
+    """sha256 (12 hex digits) of the kernel modules' sources. numba keys a cached kernel on
+    its own file only, so a kernel that inlines :func:`_exp` would otherwise load a stale
+    build after this file changed."""
+    h = hashlib.sha256()
+    here = Path(__file__).parent
+    for name in KERNEL_MODULES:
+        f = here / f"{name}.py"
+        h.update(f.read_bytes() if f.exists() else b"")
+    return h.hexdigest()[:12]
+
+
+def cache_dir() -> str:
+    """The folder of numba's on-disk cache: ``<base>/<sources key>`` (module docstring)."""
+    base, key = Path(_base_dir()), _sources_key()
+    return str(base if base.name == key else base / key)  # a child process inherits it
+
+
+# numba re-reads its configuration from the environment, so the folder is set there (before
+# the first import of numba); child processes (workers, kernels) inherit it
+os.environ["NUMBA_CACHE_DIR"] = cache_dir()
 
 import numba  # noqa: E402
 import numpy as np  # noqa: E402
@@ -48,10 +75,11 @@ _TINY = 1e-280
 _LN2_HI = 6.93147180369123816490e-01
 _LN2_LO = 1.90821492927058770002e-10
 _LOG2E = 1.4426950408889634
-#: fast-math flags of the summing kernels: reassociation only (vectorised sums); no
-#: assumption about NaN/inf, which the kernels see (-inf log-weights, off-map particles)
-FASTMATH = {"reassoc", "nsz"}
-_INV_FACT = np.array([1.0 / math.factorial(k) for k in range(14)])
+#: fast-math flags of the summing kernels: reassociation (vectorised sums) and fused
+#: multiply-add; no assumption about NaN/inf, which the kernels see (-inf log-weights, off-map
+#: particles)
+FASTMATH = {"reassoc", "nsz", "contract"}
+_INV_FACT = np.array([1.0 / math.factorial(k) for k in range(11)])
 _C = tuple(float(c) for c in _INV_FACT)
 
 @intrinsic
@@ -70,10 +98,7 @@ def _exp(x):
     """exp(x) for x in [-700, 0] (see the module docstring); vectorisable."""
     n = int(x * -_LOG2E + 0.5)
     r = x + n * _LN2_HI + n * _LN2_LO
-    p = _C[13]
-    p = p * r + _C[12]
-    p = p * r + _C[11]
-    p = p * r + _C[10]
+    p = _C[10]
     p = p * r + _C[9]
     p = p * r + _C[8]
     p = p * r + _C[7]
@@ -98,7 +123,22 @@ def fast_exp(x):
 
 @njit(cache=True, inline="always")
 def _wrap(a):
-    """Wrap to (-pi, pi] as :func:`magnav.angles.wrap_angle`: pi - ((pi - a) mod 2 pi)."""
-    return math.pi - (math.pi - a) % TWO_PI  # Python's float % has numpy.mod's convention
+    """Wrap to (-pi, pi] as :func:`magnav.angles.wrap_angle`: pi - ((pi - a) mod 2 pi), the
+    same value; the mod (Python's float %, numpy.mod's convention) only when it changes b."""
+    b = math.pi - a
+    if b >= 0.0 and b < TWO_PI:
+        return math.pi - b
+    return math.pi - b % TWO_PI
 
 
+@njit(cache=True, inline="always")
+def _cos_sin(d):
+    """(cos d, sin d): Taylor polynomials for |d| < 0.05 rad (next terms below 3e-20; the
+    motion noise of a step), libm otherwise."""
+    if abs(d) >= 0.05:
+        return math.cos(d), math.sin(d)
+    d2 = d * d
+    c = 1.0 + d2 * (-0.5 + d2 * (1.0 / 24.0 + d2 * (-1.0 / 720.0 + d2 * (1.0 / 40320.0))))
+    s = d * (1.0 + d2 * (-1.0 / 6.0 + d2 * (1.0 / 120.0 + d2 * (-1.0 / 5040.0
+                                                                 + d2 * (1.0 / 362880.0)))))
+    return c, s

@@ -410,12 +410,18 @@ class EERPlanner:
         """
         w_h = check_number("w_h", w_h, minimum=0.0)
         eer_fn = self.expected_entropy_reduction_fast if fast else self.expected_entropy_reduction
-        if self.backend == "numba":
-            eer, feasible = compiled_eer.expected_entropy_reduction(
-                self, particles, weights, rng, filter_entropy, return_feasible=True)
+        if self.backend == "numba" and compiled_eer.supported(self):  # one compiled call
+            eer, feasible, d = compiled_eer.eer_and_distance(self, particles, weights, goal, rng,
+                                                             filter_entropy)
+            d = d * DISTANCE_UNITS[self.distance_unit]
         else:
-            eer, feasible = eer_fn(particles, weights, rng, filter_entropy, return_feasible=True)
-        d = self.expected_distance(particles, weights, goal)
+            if self.backend == "numba":
+                eer, feasible = compiled_eer.expected_entropy_reduction(
+                    self, particles, weights, rng, filter_entropy, return_feasible=True)
+            else:
+                eer, feasible = eer_fn(particles, weights, rng, filter_entropy,
+                                       return_feasible=True)
+            d = self.expected_distance(particles, weights, goal)
         cost = np.where(feasible, w_h * self.alpha ** eer + self.w_d * d, np.inf)
         fallback = not feasible.any()
         if fallback:  # every action drives every hypothesis off the map: head for the centre

@@ -36,7 +36,7 @@ def _cloud(n, seed=0, center=(0.5, 2.25, 0.0), std=(0.1, 0.1, 0.0873)):
 def test_fast_exp_matches_numpy():
     x = np.concatenate([np.linspace(-700.0, 0.0, 20001), -np.logspace(-12, 2.8, 500), [0.0]])
     rel = np.abs(compiled.fast_exp(x) / np.exp(x) - 1.0)
-    assert rel.max() < 1e-15
+    assert rel.max() < 4e-13  # degree-10 Taylor: (ln 2 / 2)^11 / 11! = 2.2e-13 (degree 9: 7e-12)
 
 
 def test_backend_is_validated():
@@ -145,7 +145,7 @@ def test_eer_matches_reference(kw):
         assert np.abs(e_fast.eers - e_ref).max() < 1e-9
         r = ref.plan(p, w, goal, w_h=0.0, rng=np.random.default_rng(seed), fast=False,
                      filter_entropy=3.0)
-        assert np.array_equal(r.d, e_fast.d)
+        np.testing.assert_allclose(e_fast.d, r.d, rtol=1e-12, atol=0)  # sums in index order
         w_h = 2.0
         c_ref = w_h * ref.alpha ** e_ref + ref.w_d * r.d
         same += int(np.argmin(c_ref) == fast.plan(p, w, goal, w_h=w_h,
