@@ -11,6 +11,7 @@ import time
 
 import numpy as np
 
+from magnav import compiled_filter
 from magnav.compiled import (
     fast_exp,
     log_predictive_all,
@@ -18,7 +19,6 @@ from magnav.compiled import (
     propagate,
     update_terms,
 )
-from magnav import compiled_filter
 from magnav.compiled_eer import warm as warm_eer
 from magnav.maps import gaussian_peak_map
 from magnav.models import MeasurementModel, MotionModel

@@ -7,7 +7,8 @@ environment and is shared by the tests, ``make bench`` and the notebooks' kernel
 inherit the variable), else ``$MAGNAV_CACHE_DIR/numba``, else the user cache folder
 ``platformdirs.user_cache_dir("magnav")/numba`` (``~/.cache/magnav/numba`` on Linux), in a
 subfolder named for the sha256 of the kernel modules' sources (:data:`KERNEL_MODULES`: a
-changed helper rebuilds every kernel that inlines it); :func:`cache_dir` tells which. Every magnav module that uses numba imports this one first.
+changed helper rebuilds every kernel that inlines it); :func:`cache_dir` tells which. Every
+magnav module that uses numba imports this one first.
 
 Exponential. ``exp`` of a loop is a call to libm that LLVM cannot vectorise; :func:`_exp` is an
 inlined Cody-Waite reduction :math:`x = -n\ln2 + r`, :math:`|r| \le \ln2/2`, a degree-10 Taylor
@@ -24,7 +25,6 @@ import hashlib
 import math
 import os
 from pathlib import Path
-
 
 #: the modules whose numba kernels share inlined helpers: their cache is keyed on all of them
 KERNEL_MODULES = ("numba_base", "compiled", "compiled_cells", "compiled_eer", "compiled_filter")
