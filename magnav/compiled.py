@@ -43,7 +43,7 @@ from magnav.params import DENSE_MAX_N
 
 __all__ = ["cache_dir", "propagate", "update_terms",
            "log_predictive_cells", "log_predictive_all", "log_predictive", "BACKENDS",
-           "check_backend", "fast_exp"]
+           "check_backend", "compute_backend", "fast_exp"]
 
 BACKENDS = ("numpy", "numba")
 
@@ -52,6 +52,17 @@ def check_backend(backend: str) -> str:
     """Return ``backend`` if it is one of :data:`BACKENDS`, else raise ValueError."""
     if backend not in BACKENDS:
         raise ValueError(f"backend must be one of {BACKENDS}; got {backend!r}")
+    return backend
+
+
+def compute_backend(backend: str, field) -> str:
+    """``backend`` of an experiment: "numpy", "numba", or "auto" (the default of
+    :data:`magnav.params.PAPER_DEFAULTS`) = "numba" when the kernels support ``field`` (a
+    bilinear :class:`~magnav.maps.GridMap`), else "numpy"."""
+    if backend == "auto":
+        return "numba" if supports_map(field) else "numpy"
+    if backend not in BACKENDS:
+        raise ValueError(f"backend must be 'auto' or one of {BACKENDS}; got {backend!r}")
     return backend
 
 

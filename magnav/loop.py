@@ -30,6 +30,7 @@ from dataclasses import field as dc_field
 import numpy as np
 import pandas as pd
 
+from magnav.compiled import compute_backend
 from magnav.entropy import LN2, gaussian_entropy
 from magnav.faults import check_faults, kidnap_offset, reading_fault
 from magnav.filter import ParticleFilter
@@ -74,6 +75,7 @@ def prepare_episode(field, start, goal, params: Mapping, defaults: Mapping = PAP
     if unknown:
         raise TypeError(f"unknown parameter(s) {sorted(unknown)}; known: {sorted(PAPER_DEFAULTS)}")
     cfg = {**defaults, **params}
+    cfg["backend"] = compute_backend(cfg["backend"], field)  # "auto" -> what the run used
     start = check_vector("start", start, 3)
     goal = check_vector("goal", goal, 2)
     check_episode(cfg, start, goal)
@@ -280,6 +282,7 @@ def build_filter_and_planner(field, cfg: Mapping, rng_filter: np.random.Generato
     recording it in ``update_skipped``. The planner is ``cfg["planner"]``: a name of
     :data:`magnav.planners.PLANNERS` or a planner object (:func:`magnav.planners.make_planner`).
     """
+    cfg = {**cfg, "backend": compute_backend(cfg["backend"], field)}
     motion = MotionModel(dt=cfg["dt"], noise_std=tuple(cfg["motion_std"]))
     sensor = MeasurementModel(sigma=cfg["sigma"])
     pf = ParticleFilter(field, n_particles=cfg["n_particles"], motion=motion,

@@ -83,7 +83,7 @@ PAPER_DEFAULTS: dict[str, Any] = {
     "hypothesis_noise": False,
     "stop_on": "estimate",
     "entropy_method": "auto",
-    "backend": "numpy",
+    "backend": "auto",
     "planner": "eer",
     "planner_weight": None,
     # the filter's robust options (magnav.robust), off: the paper's plain Gaussian filter
@@ -140,8 +140,9 @@ EPISODE_PROVENANCE: MappingProxyType = MappingProxyType({
                "not know the truth)",
     "entropy_method": "implementation choice: exact dense kernel up to 500 particles, bounded "
                       "truncation above (magnav.kernels)",
-    "backend": "implementation choice: 'numpy' (the readable reference) or the compiled "
-               "'numba' kernels (magnav.compiled), the same numbers to 1e-9",
+    "backend": "implementation choice: 'auto' = the compiled 'numba' kernels "
+               "(magnav.compiled) on a bilinear map, else 'numpy' (the readable reference); "
+               "the same decisions, numbers to 1e-9 (magnav.compiled.compute_backend)",
     "planner": "paper, Sec. III-C/D (the greedy EER planner); 'straight', 'roadmap', 'receding' "
                "or a planner object: magnav.planners",
     "planner_weight": "implementation choice: None = each planner's own default trade-off "

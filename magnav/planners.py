@@ -41,6 +41,7 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from magnav.compiled import compute_backend
 from magnav.models import MeasurementModel, MotionModel
 from magnav.plan_common import BeliefPlanner, heading_errors
 from magnav.planner import EERPlanner, PlanResult
@@ -90,7 +91,8 @@ def _eer(field, cfg: Mapping, **kw) -> EERPlanner:
                       update=cfg["eer_update"], weighting=cfg["eer_weighting"],
                       reference=cfg["eer_reference"],
                       hypothesis_noise=cfg["hypothesis_noise"], motion=motion,
-                      measurement=sensor, backend=cfg["backend"], **kw)
+                      measurement=sensor, backend=compute_backend(cfg["backend"], field),
+                      **kw)
 
 
 def _weighted(cls) -> Callable:
