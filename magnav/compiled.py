@@ -29,6 +29,7 @@ from numba import njit
 from numpy.typing import NDArray
 
 from magnav.compiled_cells import DEFAULT_SIDE, column_sums
+from magnav.compiled_slab import slab_sums
 from magnav.numba_base import (  # noqa: F401  (re-exported for compiled_eer and the tests)
     _TINY,
     FASTMATH,
@@ -42,10 +43,15 @@ from magnav.numba_base import (  # noqa: F401  (re-exported for compiled_eer and
 from magnav.params import DENSE_MAX_N
 
 __all__ = ["cache_dir", "propagate", "update_terms",
-           "log_predictive_cells", "log_predictive_all", "log_predictive", "BACKENDS",
+           "log_predictive_cells", "log_predictive_slab", "log_predictive_all",
+           "log_predictive", "BACKENDS",
            "check_backend", "compute_backend", "fast_exp"]
 
 BACKENDS = ("numpy", "numba")
+#: cutoff [noise sigmas] and per-row tolerance [nats] of the slab ("auto" up to DENSE_MAX_N):
+#: rows with a bound above the tolerance are summed over every mean
+SLAB_CUTOFF = 9.0
+SLAB_ROW_TOL = 1e-10
 
 
 def check_backend(backend: str) -> str:
@@ -194,6 +200,20 @@ def _row_lse(y, mu, lw, i, period):
 
 
 @njit(cache=True, fastmath=FASTMATH)
+def _row_sum(a0, a1, a2, m0, m1, m2, wt, period):
+    """sum_j wt_j exp(-d_j^2/2) of one particle over every mean, heading difference wrapped."""
+    inv = 1.0 / period
+    acc = 0.0
+    for j in range(m0.size):
+        d0 = a0 - m0[j]
+        d1 = a1 - m1[j]
+        dt = a2 - m2[j]
+        dt -= period * np.rint(dt * inv)
+        acc += wt[j] * _exp(max(-0.5 * (d0 * d0 + d1 * d1 + dt * dt), -700.0))
+    return acc
+
+
+@njit(cache=True, fastmath=FASTMATH)
 def _all_sums_soa(y, mu, wt, period):
     """s_i = sum_j wt_j exp(-d_ij^2/2) over every j, heading differences wrapped."""
     n, m = y.shape[0], mu.shape[0]
@@ -227,7 +247,10 @@ def _log_pred(x_new, x_old, lw, v, omega, dt, std, log_norm, cutoff, row_tol, tr
     wt = np.exp(lw - lmax)
     delta = np.zeros(n)
     if truncate:
-        s, w_in, pairs = column_sums(y, mu, wt, cutoff, period, side)
+        if side > 0:
+            s, w_in, pairs = column_sums(y, mu, wt, cutoff, period, side)
+        else:
+            s, w_in, pairs = slab_sums(y, mu, wt, cutoff, period)
         total = wt.sum()
         f = math.exp(-0.5 * cutoff * cutoff)
         for i in range(n):
@@ -238,9 +261,14 @@ def _log_pred(x_new, x_old, lw, v, omega, dt, std, log_norm, cutoff, row_tol, tr
         pairs = n * x_old.shape[0]
     out = np.empty(n)
     redo = 0
+    m0, m1, m2 = mu[:, 0].copy(), mu[:, 1].copy(), mu[:, 2].copy()
     for i in range(n):
         if not (s[i] > _TINY) or not (delta[i] <= row_tol):
-            out[i] = _row_lse(y, mu, lw, i, period) + log_norm
+            si = _row_sum(y[i, 0], y[i, 1], y[i, 2], m0, m1, m2, wt, period)  # every mean
+            if si > _TINY:
+                out[i] = math.log(si) + lmax + log_norm
+            else:  # far from every mean: max-shifted
+                out[i] = _row_lse(y, mu, lw, i, period) + log_norm
             delta[i] = 0.0
             redo += 1
         else:
@@ -262,6 +290,23 @@ def log_predictive_cells(x_new: NDArray, x_old: NDArray, log_w_prev: NDArray, *,
     out, delta, pairs, redo = _log_pred(x_new, x_old, lw, float(v), float(omega), motion.dt,
                                         motion.std, motion.log_norm, r, float(row_tol), True,
                                         float(side))
+    return out, delta, {"pairs": int(pairs), "exact_rows": int(redo), "cutoff": r}
+
+
+def log_predictive_slab(x_new: NDArray, x_old: NDArray, log_w_prev: NDArray, *, motion,
+                        v: float, omega: float, cutoff_sigma: float = SLAB_CUTOFF,
+                        row_tol: float = SLAB_ROW_TOL) -> tuple[NDArray, NDArray, dict]:
+    r""":math:`\ell_i` [nats] with the one-axis slab of :mod:`magnav.compiled_slab`, every row
+    whose bound :math:`\delta_i` exceeds ``row_tol`` summed over every mean: each
+    :math:`\ell_i` within ``row_tol`` (default 1e-10 nats) of the exact sum;
+    ``(log_pred, delta, info)`` as :func:`log_predictive_cells`."""
+    x_new, x_old, lw, r = _checked(x_new, x_old, log_w_prev, cutoff_sigma)
+    if 2.0 * r >= 0.5 * TWO_PI / motion.std[2]:
+        raise ValueError("cutoff_sigma must be below a quarter of the heading period "
+                         f"2 pi / sigma_theta = {TWO_PI / motion.std[2]:.4g}; got {r!r}")
+    out, delta, pairs, redo = _log_pred(x_new, x_old, lw, float(v), float(omega), motion.dt,
+                                        motion.std, motion.log_norm, r, float(row_tol), True,
+                                        0.0)
     return out, delta, {"pairs": int(pairs), "exact_rows": int(redo), "cutoff": r}
 
 
@@ -290,10 +335,15 @@ def _checked(x_new, x_old, log_w_prev, cutoff_sigma):
 def log_predictive(x_new: NDArray, x_old: NDArray, log_w_prev: NDArray, *, motion, v: float,
                    omega: float, method: str = "auto", cutoff_sigma: float = 7.0) -> NDArray:
     """:math:`\\ell_i` as :func:`magnav.kernels.log_predictive`: "exact"/"dense" sum every
-    pair, "sweep"/"kdtree" use the cell list, "auto" the first up to
-    :data:`magnav.kernels.DENSE_MAX_N` particles and the cell list above."""
-    if method == "auto":
-        method = "dense" if np.shape(x_new)[0] <= DENSE_MAX_N else "sweep"
+    pair, "sweep"/"kdtree" use the cell list, "auto" the slab (:func:`log_predictive_slab`,
+    within 1e-10 nats of the exact sum) up to :data:`magnav.kernels.DENSE_MAX_N` particles and
+    the cell list above."""
+    if method == "auto" and np.shape(x_new)[0] <= DENSE_MAX_N:
+        if 2.0 * SLAB_CUTOFF >= 0.5 * TWO_PI / motion.std[2]:  # heading noise too large
+            return log_predictive_all(x_new, x_old, log_w_prev, motion=motion, v=v,
+                                      omega=omega)
+        return log_predictive_slab(x_new, x_old, log_w_prev, motion=motion, v=v,
+                                   omega=omega)[0]
     if method in ("exact", "dense"):
         return log_predictive_all(x_new, x_old, log_w_prev, motion=motion, v=v, omega=omega)
     return log_predictive_cells(x_new, x_old, log_w_prev, motion=motion, v=v, omega=omega,

@@ -16,6 +16,7 @@ from magnav.compiled import (
     fast_exp,
     log_predictive_all,
     log_predictive_cells,
+    log_predictive_slab,
     propagate,
     update_terms,
 )
@@ -37,6 +38,7 @@ def _warm_calls() -> None:
     update_terms(x, lw, 25000.0, field, sensor)
     log_predictive_all(x, p, lw, motion=motion, v=0.2, omega=0.1)
     log_predictive_cells(x, p, lw, motion=motion, v=0.2, omega=0.1)
+    log_predictive_slab(x, p, lw, motion=motion, v=0.2, omega=0.1)
     fast_exp(np.array([-1.0]))
     lp = log_predictive_all(x, p, lw, motion=motion, v=0.2, omega=0.1)
     compiled_filter.entropies(lp, lw, lw)

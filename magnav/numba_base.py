@@ -27,7 +27,8 @@ import os
 from pathlib import Path
 
 #: the modules whose numba kernels share inlined helpers: their cache is keyed on all of them
-KERNEL_MODULES = ("numba_base", "compiled", "compiled_cells", "compiled_eer", "compiled_filter")
+KERNEL_MODULES = ("numba_base", "compiled", "compiled_cells", "compiled_slab", "compiled_eer",
+                  "compiled_filter")
 
 
 def _base_dir() -> str:

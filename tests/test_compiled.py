@@ -92,6 +92,29 @@ def test_cells_recompute_rows_beyond_tolerance():
     assert np.all(lp_ref - lp <= delta + 1e-12)
 
 
+@pytest.mark.parametrize(("center", "std"), [
+    ((0.5, 2.25, 0.0), (0.1, 0.1, 0.0873)),  # the paper's initial cloud
+    ((2.0, 2.0, -np.pi + 0.002), (0.03, 0.03, 0.05)),  # converged, straddling the seam
+    ((2.0, 2.0, 0.3), (0.01, 0.2, 0.01)),  # spread along y: the slab is on y
+    ((2.0, 2.0, 1.0), (0.05, 0.05, 3.0)),  # headings all round the circle: not on heading
+])
+def test_slab_within_tolerance_of_exact(center, std):
+    """The small-N "auto" kernel: every row within 1e-10 nats of the exact sum (a slab that
+    misses means within r, a wrong seam test or a wrong sort turns this red)."""
+    kw = {"motion": MOTION, "v": 0.2, "omega": 0.1}
+    x_new, x_old, lw, ll = _cloud(400, 7, center, std)
+    lp, delta, info = compiled.log_predictive_slab(x_new, x_old, lw, **kw)
+    lp_ref = kernels.log_predictive_exact(x_new, x_old, lw, **kw)
+    assert np.abs(lp - lp_ref).max() < 1e-10 and np.all(delta <= 1e-10)
+    assert info["pairs"] <= 400 * 400
+    lp_small, _, info_small = compiled.log_predictive_slab(x_new, x_old, lw, cutoff_sigma=1.0,
+                                                           row_tol=1e3, **kw)
+    if std[1] > 0.1:  # a slab of 1 sigma along y keeps few pairs, and loses mass
+        assert info_small["pairs"] < 400 * 400 / 4
+        assert np.all(lp_small <= lp_ref + 1e-12) and (lp_ref - lp_small).max() > 1e-6
+    assert np.array_equal(compiled.log_predictive(x_new, x_old, lw, **kw), lp)  # auto = slab
+
+
 def _pair(backend_filter_kw, n=200, seed=5):
     out = []
     for backend in ("numpy", "numba"):
