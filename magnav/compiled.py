@@ -220,15 +220,24 @@ def _all_sums_soa(y, mu, wt, period):
     m0, m1, m2 = mu[:, 0].copy(), mu[:, 1].copy(), mu[:, 2].copy()
     inv = 1.0 / period
     s = np.empty(n)
+    # every heading difference below P/2: the wrap is the identity (bit for bit), skip it
+    wrap = not (max(y[:, 2].max(), m2.max()) - min(y[:, 2].min(), m2.min()) < 0.5 * period)
     for i in range(n):
         a0, a1, a2 = y[i, 0], y[i, 1], y[i, 2]
         acc = 0.0
-        for j in range(m):
-            d0 = a0 - m0[j]
-            d1 = a1 - m1[j]
-            dt = a2 - m2[j]
-            dt -= period * np.rint(dt * inv)
-            acc += wt[j] * _exp(max(-0.5 * (d0 * d0 + d1 * d1 + dt * dt), -700.0))
+        if wrap:
+            for j in range(m):
+                d0 = a0 - m0[j]
+                d1 = a1 - m1[j]
+                dt = a2 - m2[j]
+                dt -= period * np.rint(dt * inv)
+                acc += wt[j] * _exp(max(-0.5 * (d0 * d0 + d1 * d1 + dt * dt), -700.0))
+        else:
+            for j in range(m):
+                d0 = a0 - m0[j]
+                d1 = a1 - m1[j]
+                dt = a2 - m2[j]
+                acc += wt[j] * _exp(max(-0.5 * (d0 * d0 + d1 * d1 + dt * dt), -700.0))
         s[i] = acc
     return s
 

@@ -99,15 +99,23 @@ def eer_kernel(x0, noise, omegas, v, dt, std, log_norm, x_lo, x_hi, y_lo, y_hi, 
 
 
 @njit(cache=True, fastmath=FASTMATH)
-def _transition_row(a0, a1, a2, m0, m1, m2, win, period, inv_p):
-    """sum_j win_j exp(-d_ij^2 / 2) over every mean (heading difference wrapped)."""
+def _transition_row(a0, a1, a2, m0, m1, m2, win, period, inv_p, wrap):
+    """sum_j win_j exp(-d_ij^2 / 2) over every mean (heading difference wrapped; ``wrap``
+    False when every difference is below P/2, where the wrap is the identity)."""
     acc = 0.0
-    for j in range(m0.size):
-        d0 = a0 - m0[j]
-        d1 = a1 - m1[j]
-        d2 = a2 - m2[j]
-        d2 -= period * np.rint(d2 * inv_p)
-        acc += win[j] * _exp(max(-0.5 * (d0 * d0 + d1 * d1 + d2 * d2), -700.0))
+    if wrap:
+        for j in range(m0.size):
+            d0 = a0 - m0[j]
+            d1 = a1 - m1[j]
+            d2 = a2 - m2[j]
+            d2 -= period * np.rint(d2 * inv_p)
+            acc += win[j] * _exp(max(-0.5 * (d0 * d0 + d1 * d1 + d2 * d2), -700.0))
+    else:
+        for j in range(m0.size):
+            d0 = a0 - m0[j]
+            d1 = a1 - m1[j]
+            d2 = a2 - m2[j]
+            acc += win[j] * _exp(max(-0.5 * (d0 * d0 + d1 * d1 + d2 * d2), -700.0))
     return acc
 
 
@@ -158,8 +166,9 @@ def _action_sums(y0, y1, y2, m0, m1, m2, val, inside, lp, period, c, log_norm, s
         win[i] = 1.0 if inside[i] else 0.0
         n_in += 1 if inside[i] else 0
     log_m = math.log(n_in)
+    wrap = not (max(y2.max(), m2.max()) - min(y2.min(), m2.min()) < 0.5 * period)
     for i in range(m):
-        acc = _transition_row(y0[i], y1[i], y2[i], m0, m1, m2, win, period, inv_p)
+        acc = _transition_row(y0[i], y1[i], y2[i], m0, m1, m2, win, period, inv_p, wrap)
         if acc > 1e-280:
             lp[i] = math.log(acc) + log_norm - log_m
         else:  # far from every mean: max-shifted sum

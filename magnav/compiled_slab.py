@@ -18,7 +18,8 @@ wrapped heading difference, as the exact sum.
 
 Why one axis. At the paper's N = 250 a 3-D cell list spends more on its per-cell work (tens
 of ns per particle and cell) than it saves; one sort, two binary searches per particle and
-one contiguous, vectorised run (a quarter to a half of the means in a closed-loop episode)
+one contiguous, vectorised run per particle (a fifth to a third of the means in a
+closed-loop episode), with window ends that only move forward (particles in key order)
 cost less than the N x N sum (measured in ``bench/compiled_bench.py``).
 """
 
@@ -45,14 +46,21 @@ def _turned(h, off, period):
 
 
 @njit(cache=True, fastmath=FASTMATH, inline="always")
-def _run(a0, a1, a2, m0, m1, m2, ws, lo, hi, period, inv_p):
+def _run(a0, a1, a2, m0, m1, m2, ws, lo, hi, period, inv_p, wrap):
     acc = 0.0
-    for j in range(lo, hi):
-        d0 = a0 - m0[j]
-        d1 = a1 - m1[j]
-        d2 = a2 - m2[j]
-        d2 -= period * np.rint(d2 * inv_p)
-        acc += ws[j] * _exp(max(-0.5 * (d0 * d0 + d1 * d1 + d2 * d2), -700.0))
+    if wrap:
+        for j in range(lo, hi):
+            d0 = a0 - m0[j]
+            d1 = a1 - m1[j]
+            d2 = a2 - m2[j]
+            d2 -= period * np.rint(d2 * inv_p)
+            acc += ws[j] * _exp(max(-0.5 * (d0 * d0 + d1 * d1 + d2 * d2), -700.0))
+    else:  # every turned heading difference is below P/2: the wrap is the identity
+        for j in range(lo, hi):
+            d0 = a0 - m0[j]
+            d1 = a1 - m1[j]
+            d2 = a2 - m2[j]
+            acc += ws[j] * _exp(max(-0.5 * (d0 * d0 + d1 * d1 + d2 * d2), -700.0))
     return acc
 
 
@@ -69,8 +77,10 @@ def slab_sums(y, mu, wt, r, period):
     h_y = _turned(y[:, 2].copy(), off, period)
     h_m = _turned(mu[:, 2].copy(), off, period)
     span = np.array([np.ptp(mu[:, 0]), np.ptp(mu[:, 1]), np.ptp(h_m)])
-    if max(h_m.max(), h_y.max()) - min(h_m.min(), h_y.min()) >= 0.5 * period - 2.0 * r:
+    span2 = max(h_m.max(), h_y.max()) - min(h_m.min(), h_y.min())
+    if span2 >= 0.5 * period - 2.0 * r:
         span[2] = -1.0  # the heading seam may split a pair within r: not the heading axis
+    wrap = not span2 < 0.5 * period  # else every turned difference is below P/2
     k = int(np.argmax(span))
     key_m = h_m if k == 2 else mu[:, k].copy()
     key_y = h_y if k == 2 else y[:, k].copy()
@@ -85,10 +95,14 @@ def slab_sums(y, mu, wt, r, period):
     s_out = np.empty(n)
     w_in = np.empty(n)
     pairs = 0
-    for i in range(n):
-        lo = np.searchsorted(keys, key_y[i] - r)
-        hi = np.searchsorted(keys, key_y[i] + r, side="right")
-        s_out[i] = _run(y[i, 0], y[i, 1], h_y[i], m0, m1, m2, ws, lo, hi, period, inv_p)
+    lo, hi = 0, 0
+    for i in np.argsort(key_y):  # particles in key order: both window ends only move forward
+        while lo < m and keys[lo] < key_y[i] - r:
+            lo += 1
+        hi = max(hi, lo)
+        while hi < m and keys[hi] <= key_y[i] + r:
+            hi += 1
+        s_out[i] = _run(y[i, 0], y[i, 1], h_y[i], m0, m1, m2, ws, lo, hi, period, inv_p, wrap)
         w_in[i] = cws[hi] - cws[lo]
         pairs += hi - lo
     return s_out, w_in, pairs
