@@ -39,6 +39,7 @@ import scipy  # noqa: E402
 import threadpoolctl  # noqa: E402
 
 from bench import compiled_bench as cb  # noqa: E402
+from bench.perf_table import PREVIOUS_FIGURES_S  # noqa: E402
 from bench.reference import fast_cycle, make_state, naive_cycle  # noqa: E402
 from magnav import compiled, jit, kernels  # noqa: E402
 from magnav.cli import time_sweep  # noqa: E402
@@ -368,8 +369,9 @@ def check_targets(s: dict) -> dict:
                            s["naive_speedup"] >= 20.0),
         "plan_ms.1000": ("<= 100 ms", s["plan_ms"]["1000"], s["plan_ms"]["1000"] <= 100.0),
         "jit_compile_s": ("reported", s.get("jit_compile_s"), s.get("jit_compile_s") is not None),
-        "figures_s": ("reported (wall time of make figures)", s["figures_s"],
-                      s["figures_s"] is not None),
+        "figures_s": (f"< {PREVIOUS_FIGURES_S} s (the last round's make figures)",
+                      s["figures_s"],
+                      s["figures_s"] is not None and s["figures_s"] < PREVIOUS_FIGURES_S),
     }
     return {k: {"target": t, "value": v, "met": bool(m)} for k, (t, v, m) in rows.items()}
 

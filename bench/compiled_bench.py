@@ -171,7 +171,9 @@ def bench_pf_step(field, n: int = 250, steps: int = 60) -> dict:
 
 def episodes_per_s(field, n_episodes: int = 16, n_jobs: int | None = None) -> dict:
     """Paper-size episodes (w_h = 5, numba kernels) through run_sweep on ``n_jobs`` cores
-    (default all); the workers' first episodes load the JIT cache (a warm-up sweep first)."""
+    (default all), and the same episodes on one (``episodes_per_s_1job``): their ratio
+    ``parallel_speedup`` is what the machine's cores deliver together (2 for two free
+    cores). The workers' first episodes load the JIT cache (a warm-up sweep first)."""
     from magnav.simulate import run_sweep
 
     n_jobs = n_jobs or os.cpu_count() or 1
@@ -181,11 +183,16 @@ def episodes_per_s(field, n_episodes: int = 16, n_jobs: int | None = None) -> di
     t0 = time.perf_counter()
     runs, _ = run_sweep(field, grid, n_jobs=n_jobs, progress=False)
     wall = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    run_sweep(field, grid, n_jobs=1, progress=False)
+    wall_1 = time.perf_counter() - t0
     out = {"episodes_per_s": n_episodes / wall, "episodes_n": n_episodes,
-           "episodes_n_jobs": n_jobs}
+           "episodes_n_jobs": n_jobs, "episodes_per_s_1job": n_episodes / wall_1,
+           "parallel_speedup": wall_1 / wall}
     for col in ("n_steps", "steps"):
         if col in runs:
             out["episode_steps_mean"] = float(runs[col].mean())
+            out["episode_ms_per_step_1job"] = wall_1 * 1e3 / float(runs[col].sum())
     return out
 
 

@@ -15,6 +15,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 START, END = "<!-- perf-table:start -->", "<!-- perf-table:end -->"
+#: ``figures_s`` of the last round's ``make bench`` (numpy backend), the baseline of issue 12
+PREVIOUS_FIGURES_S = 523.83
 
 
 def _f(x, nd: int = 2) -> str:
@@ -51,7 +53,10 @@ def table(s: dict) -> str:
          f"{_f(e10['ns_per_pair_cpu'], 1)} ns CPU per visited pair)",
          "<= 5 ms", _met(s, "entropy_ms.10000")),
         ("paper-size episodes, w_h = 5, run_sweep (`episodes_per_s`)",
-         f"{_f(s['episodes_per_s'], 2)} /s on {s['episodes_n_jobs']} cores",
+         f"{_f(s['episodes_per_s'], 2)} /s on {s['episodes_n_jobs']} cores "
+         f"({_f(s.get('episodes_per_s_1job'), 2)} /s on one, "
+         f"{_f(s.get('episode_ms_per_step_1job'), 3)} ms per step: the two cores deliver "
+         f"{_f(s.get('parallel_speedup'), 2)}x one)",
          ">= 10 /s", _met(s, "episodes_per_s")),
         ("first-call JIT compile, fresh cache (`jit_compile_s`)",
          f"{_f(s.get('jit_compile_s'), 1)} s (cache load {_f(s.get('jit_cached_load_s'), 2)} s)",
@@ -68,8 +73,9 @@ def table(s: dict) -> str:
            f"t / (N log N) at 100,000 vs 1,000: {_f(s['entropy_nlogn_ratio'], 2)}",
          "scaling reported", "n/a"),
         ("`make figures` (`figures_s`)", f"{_f(s['figures_s'], 0)} s",
-         "reported (faster than before: no, see below)",
-         _met(s, "figures_s")),
+         f"faster than the last round's {_f(PREVIOUS_FIGURES_S, 0)} s",
+         "n/a" if s["figures_s"] is None else
+         ("yes" if s["figures_s"] < PREVIOUS_FIGURES_S else "no")),
     ]
     out = ["| quantity (`summary.json` key) | measured | target | met |", "|---|---|---|---|"]
     out += [f"| {a} | {b} | {c} | {d} |" for a, b, c, d in rows]
