@@ -35,6 +35,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from magnav.angles import circular_mean, wrap_angle
+from magnav.compiled_plan import covariance_steps
 from magnav.entropy import LN2
 from magnav.planner import PlanResult
 
@@ -68,7 +69,8 @@ def pos_logdet(P: NDArray) -> NDArray:
 
 
 def propagate(P0: ArrayLike, thetas: ArrayLike, grads: ArrayLike, *, v: float, dt: float,
-              motion_std: ArrayLike, sigma: float) -> tuple[NDArray, NDArray]:
+              motion_std: ArrayLike, sigma: float,
+              sin_cos: tuple[NDArray, NDArray] | None = None) -> tuple[NDArray, NDArray]:
     """The predicted covariance recursion along a batch of nominal trajectories.
 
     Parameters
@@ -85,6 +87,8 @@ def propagate(P0: ArrayLike, thetas: ArrayLike, grads: ArrayLike, *, v: float, d
         Motion noise standard deviations [m, m, rad].
     sigma : float
         Reading noise [nT].
+    sin_cos : (array (B, K), array (B, K)), optional
+        ``(sin(thetas), cos(thetas))`` when the caller has them already.
 
     Returns
     -------
@@ -98,29 +102,17 @@ def propagate(P0: ArrayLike, thetas: ArrayLike, grads: ArrayLike, *, v: float, d
     b, k = th.shape
     P = np.broadcast_to(np.asarray(P0, dtype=float), (b, 3, 3))
     # the six entries of the symmetric P as (B,) arrays: cheaper than (B, 3, 3) products
-    xx, xy, xt = P[:, 0, 0].copy(), P[:, 0, 1].copy(), P[:, 0, 2].copy()
-    yy, yt, tt = P[:, 1, 1].copy(), P[:, 1, 2].copy(), P[:, 2, 2].copy()
+    p6 = np.stack([P[:, 0, 0], P[:, 0, 1], P[:, 0, 2], P[:, 1, 1], P[:, 1, 2], P[:, 2, 2]])
     qx, qy, qt = np.square(np.asarray(motion_std, dtype=float))
-    a13, a23 = -v * dt * np.sin(th), v * dt * np.cos(th)
-    gx, gy = g[..., 0], g[..., 1]
-    out = np.empty((b, k))
-    s2 = float(sigma) ** 2
-    for t in range(k):
-        a, c = a13[:, t], a23[:, t]
-        # prediction F P F^T + Q, F = I + a13 e_x e_theta^T + a23 e_y e_theta^T
-        xx = xx + 2.0 * a * xt + a * a * tt + qx
-        xy = xy + a * yt + c * xt + a * c * tt
-        yy = yy + 2.0 * c * yt + c * c * tt + qy
-        xt = xt + a * tt
-        yt = yt + c * tt
-        tt = tt + qt
-        # update P - P H^T H P / (H P H^T + sigma^2), H = (gx, gy, 0)
-        hx, hy = gx[:, t], gy[:, t]
-        u, w, z = xx * hx + xy * hy, xy * hx + yy * hy, xt * hx + yt * hy
-        inv_s = 1.0 / (u * hx + w * hy + s2)
-        xx, xy, xt = xx - u * u * inv_s, xy - u * w * inv_s, xt - u * z * inv_s
-        yy, yt, tt = yy - w * w * inv_s, yt - w * z * inv_s, tt - z * z * inv_s
-        out[:, t] = np.log(xx * yy - xy * xy)
+    sn, cs = (np.sin(th), np.cos(th)) if sin_cos is None else sin_cos
+    a13, a23 = -v * dt * sn, v * dt * cs
+    # the loop over the steps (prediction F P F^T + Q, then the scalar update) in one compiled
+    # call on the six entries of the symmetric P: the same operations in the same order
+    det, (xx, xy, xt, yy, yt, tt) = covariance_steps(
+        np.ascontiguousarray(p6), np.ascontiguousarray(a13), np.ascontiguousarray(a23),
+        np.ascontiguousarray(g[..., 0]), np.ascontiguousarray(g[..., 1]), float(qx),
+        float(qy), float(qt), float(sigma) ** 2)
+    out = np.log(det)
     P = np.stack([np.stack([xx, xy, xt], -1), np.stack([xy, yy, yt], -1),
                   np.stack([xt, yt, tt], -1)], axis=1)
     return out, P

@@ -84,21 +84,26 @@ class RecedingPlanner(BeliefPlanner):
     def rollout(self, mean: NDArray) -> tuple[NDArray, NDArray, NDArray]:
         """Nominal headings at each step's start (S, K) [rad] and positions after each step
         (S, K) x, y [m] of every sequence from ``mean`` (x, y, theta)."""
+        th_before, px, py, _ = self._rollout(mean)
+        return th_before, px, py
+
+    def _rollout(self, mean: NDArray) -> tuple[NDArray, NDArray, NDArray, tuple]:
         om = self._omega
         th_after = mean[2] + np.cumsum(om * self.dt, axis=1)
         th_before = np.concatenate([np.full((om.shape[0], 1), mean[2]), th_after[:, :-1]],
                                    axis=1)
         vdt = self.v * self.dt
-        px = mean[0] + np.cumsum(vdt * np.cos(th_before), axis=1)
-        py = mean[1] + np.cumsum(vdt * np.sin(th_before), axis=1)
-        return th_before, px, py
+        cs, sn = np.cos(th_before), np.sin(th_before)
+        px = mean[0] + np.cumsum(vdt * cs, axis=1)
+        py = mean[1] + np.cumsum(vdt * sn, axis=1)
+        return th_before, px, py, (sn, cs)
 
     def sequence_costs(self, mean: NDArray, cov: NDArray, goal: NDArray) -> NDArray:
         """J of every sequence (S,) (module docstring)."""
-        th, px, py = self.rollout(mean)
+        th, px, py, sin_cos = self._rollout(mean)
         gx, gy = map_gradient(self.field, px, py)
         ld, _ = propagate(cov, th, np.stack([gx, gy], axis=-1), v=self.v, dt=self.dt,
-                          motion_std=self.motion_std, sigma=self.sigma)
+                          motion_std=self.motion_std, sigma=self.sigma, sin_cos=sin_cos)
         ex = np.maximum(ld - self.logdet_floor, 0.0)
         dist = np.hypot(px - goal[0], py - goal[1])
         s, k = dist.shape
