@@ -21,8 +21,16 @@ found with two pointers that only move forward (the particles are heading-sorted
 particle whose own x-y distance to the column exceeds r skips it. Windows that cross the
 heading seam :math:`\pm P/2` are completed by binary search on the other side, shifted by
 :math:`\mp P`. The visited volume per particle is about
-:math:`\sum_{cols} s^2\, 2h \approx 11\, r^3` at ``side = 1/2`` (sphere: :math:`4.19\, r^3`;
-the 27 cubes of side r of the previous cell list: :math:`27\, r^3`).
+:math:`\sum_{cols} s^2\, 2h`: :math:`18\, r^3` at the default ``side = 1`` (nine columns),
+about :math:`11\, r^3` at ``side = 1/2`` (sphere: :math:`4.19\, r^3`); ``side = 1`` is faster
+on this machine (fewer windows).
+
+Groups. Within a column the particles are heading-sorted, so four consecutive ones share one
+window, from the first's low end to the last's high end (a few percent more pairs): one pass
+over those means computes the four sums with four independent accumulators, which hides the
+latency of the exponential and spreads the window's set-up over four particles (N = 10,000:
+14.7 -> 10.2 ms). A group is skipped when none of its particles is within r of the column,
+and groups whose window crosses the seam are done particle by particle.
 
 Cost: O(N + M + columns) for the sorts plus one vectorised pass per visited pair. The
 column count is capped at ``4 (N + M) + 64`` (the side grows when the cloud is wide), so a
@@ -42,6 +50,8 @@ __all__ = ["column_sums", "DEFAULT_SIDE"]
 
 #: column side as a fraction of the cutoff radius r
 DEFAULT_SIDE = 1.0
+#: particles that share one window
+GROUP = 4
 
 
 @njit(cache=True)
@@ -95,6 +105,28 @@ def _window(a0, a1, b2, m0, m1, m2, ws, cws, lo, hi):
     return acc, cws[hi] - cws[lo]
 
 
+@njit(cache=True, fastmath=FASTMATH, inline="always")
+def _window4(p0, p1, p2, q, m0, m1, m2, ws, lo, hi):
+    """The sums of _window for the four particles p*[q .. q+3] over lo..hi-1 (one pass over
+    the means, four independent sums)."""
+    a0, a1, a2 = p0[q], p1[q], p2[q]
+    b0, b1, b2 = p0[q + 1], p1[q + 1], p2[q + 1]
+    c0, c1, c2 = p0[q + 2], p1[q + 2], p2[q + 2]
+    e0, e1, e2 = p0[q + 3], p1[q + 3], p2[q + 3]
+    s0, s1, s2, s3 = 0.0, 0.0, 0.0, 0.0
+    for j in range(lo, hi):
+        u, v, t, w = m0[j], m1[j], m2[j], ws[j]
+        d0, d1, d2 = a0 - u, a1 - v, a2 - t
+        s0 += w * _exp(max(-0.5 * (d0 * d0 + d1 * d1 + d2 * d2), -700.0))
+        d0, d1, d2 = b0 - u, b1 - v, b2 - t
+        s1 += w * _exp(max(-0.5 * (d0 * d0 + d1 * d1 + d2 * d2), -700.0))
+        d0, d1, d2 = c0 - u, c1 - v, c2 - t
+        s2 += w * _exp(max(-0.5 * (d0 * d0 + d1 * d1 + d2 * d2), -700.0))
+        d0, d1, d2 = e0 - u, e1 - v, e2 - t
+        s3 += w * _exp(max(-0.5 * (d0 * d0 + d1 * d1 + d2 * d2), -700.0))
+    return s0, s1, s2, s3
+
+
 @njit(cache=True, fastmath=FASTMATH)
 def column_sums(y, mu, wt, r, period, side):
     """(s, W_in, pairs visited) for particles ``y`` (N, 3) and means ``mu`` (M, 3), both
@@ -130,6 +162,9 @@ def column_sums(y, mu, wt, r, period, side):
         cq[i] = min(int((y[i, 0] - lo0) / s), nc0 - 1) * nc1 + \
             min(int((y[i, 1] - lo1) / s), nc1 - 1)
     oq, sq = _bucket(cq, y[:, 2].copy(), ncol)
+    p0, p1, p2 = np.empty(n), np.empty(n), np.empty(n)
+    for q in range(n):
+        p0[q], p1[q], p2[q] = y[oq[q], 0], y[oq[q], 1], y[oq[q], 2]
     out = np.zeros(n)
     w_in = np.zeros(n)
     r2 = r * r
@@ -161,21 +196,50 @@ def column_sums(y, mu, wt, r, period, side):
                 x_lo, x_hi = lo0 + jx * s, lo0 + (jx + 1) * s
                 y_lo, y_hi = lo1 + jy * s, lo1 + (jy + 1) * s
                 lo, hi = ma, ma
-                for q in range(qa, qb):
+                q = qa
+                while q < qb:
+                    if q + GROUP <= qb and p2[q] - h >= -half and p2[q + 3] + h <= half:
+                        # four particles, one window: from the first's low end to the
+                        # last's high end (headings sorted), no seam
+                        while lo < mb and m2[lo] < p2[q] - h:
+                            lo += 1
+                        if hi < lo:
+                            hi = lo
+                        while hi < mb and m2[hi] <= p2[q + 3] + h:
+                            hi += 1
+                        near = False
+                        for g in range(GROUP):
+                            ex = max(x_lo - p0[q + g], p0[q + g] - x_hi, 0.0)
+                            ey = max(y_lo - p1[q + g], p1[q + g] - y_hi, 0.0)
+                            near = near or ex * ex + ey * ey <= r2
+                        if near and hi > lo:
+                            s0, s1, s2, s3 = _window4(p0, p1, p2, q, m0, m1, m2, ws, lo, hi)
+                            wacc = cws[hi] - cws[lo]
+                            out[oq[q]] += s0
+                            out[oq[q + 1]] += s1
+                            out[oq[q + 2]] += s2
+                            out[oq[q + 3]] += s3
+                            for g in range(GROUP):
+                                w_in[oq[q + g]] += wacc
+                            pairs += GROUP * (hi - lo)
+                        q += GROUP
+                        continue
                     i = oq[q]
-                    a0, a1, a2 = y[i, 0], y[i, 1], y[i, 2]
+                    a0, a1, a2 = p0[q], p1[q], p2[q]
+                    q += 1
                     while lo < mb and m2[lo] < a2 - h:
                         lo += 1
                     if hi < lo:
                         hi = lo
-                    while hi < mb and m2[hi] <= a2 + h:
-                        hi += 1
+                    wlo, whi = lo, hi
+                    while whi < mb and m2[whi] <= a2 + h:
+                        whi += 1
                     ex = max(x_lo - a0, a0 - x_hi, 0.0)
                     ey = max(y_lo - a1, a1 - y_hi, 0.0)
                     if ex * ex + ey * ey > r2:
                         continue
-                    acc, wacc = _window(a0, a1, a2, m0, m1, m2, ws, cws, lo, hi)
-                    pairs += hi - lo
+                    acc, wacc = _window(a0, a1, a2, m0, m1, m2, ws, cws, wlo, whi)
+                    pairs += whi - wlo
                     if a2 - h < -half:  # the window continues at the top, shifted by -P
                         k = np.searchsorted(m2[ma:mb], a2 - h + period) + ma
                         e, w = _window(a0, a1, a2 + period, m0, m1, m2, ws, cws, k, mb)

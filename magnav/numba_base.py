@@ -64,6 +64,11 @@ def cache_dir() -> str:
 os.environ["NUMBA_CACHE_DIR"] = cache_dir()
 
 import numba  # noqa: E402
+import numba.core.config  # noqa: E402
+
+# numba may have been imported (and its configuration read) before this module: read it again,
+# so that the kernels decorated after this import use the folder above
+numba.core.config.reload_config()
 import numpy as np  # noqa: E402
 from numba import njit, types  # noqa: E402
 from numba.extending import intrinsic  # noqa: E402

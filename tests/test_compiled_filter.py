@@ -1,6 +1,8 @@
 """The compiled tail of the filter cycle (magnav.compiled_filter) against the numpy reference."""
 
 import math
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -53,5 +55,12 @@ def test_entropies_match_numpy(zero):
 
 
 def test_cache_folder_is_keyed_on_the_kernel_sources():
+    """numba keys a cached kernel on its own file only: the folder must change with any kernel
+    module's source, and numba must use it even when it was imported before magnav."""
     key = _sources_key()
     assert len(key) == 12 and cache_dir().endswith(key)
+    code = ("import numba, numba.core.config as c; from magnav import compiled; "
+            "from magnav.numba_base import cache_dir; print(c.CACHE_DIR == cache_dir())")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout.split()
+    assert out == ["True"]
