@@ -12,7 +12,10 @@ generator), then per action a, one pass:
    the last-step means
    :math:`\mu_j = f(x_{H-1}^j, u_a)`;
 2. :math:`\ell_i = \log\frac1M\sum_j \mathcal N(x_H^i; \mu_j, Q)` (noise-scaled distance,
-   heading difference wrapped) [nats];
+   heading difference wrapped) [nats]; from :data:`CELLS_MIN_M` hypotheses on, the sum is
+   truncated at :data:`CUTOFF` sigmas by the cell list (:mod:`magnav.compiled_cells`) and every
+   row whose bound exceeds :data:`ROW_TOL` is summed in full (each :math:`\ell_i` within 1e-10
+   nats);
 3. hypothesis h reads :math:`z_h = m(x_H^h)`; with :math:`q_{hi} = ((z_h - m(x_H^i))/\sigma)^2`
    and :math:`e_{hi} = e^{-(q_{hi} - \min_i q_{hi})/2}` over the particles i that may carry
    weight (``inside[a, i]``; every particle with ``off_map="clamp"``), with M read as |I|,
@@ -41,11 +44,18 @@ from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
 from magnav.compiled import FASTMATH, TWO_PI, _bilinear, _exp, _wrap, map_args, supports_map
+from magnav.compiled_cells import DEFAULT_SIDE, column_sums
 from magnav.numba_base import _cos_sin
 
 __all__ = ["expected_entropy_reduction", "eer_and_distance", "supported", "eer_kernel"]
 
 LN2 = math.log(2.0)
+#: from this many hypotheses on, the transition sums use the cell list of
+#: :mod:`magnav.compiled_cells` (cutoff CUTOFF noise sigmas); rows whose bound exceeds ROW_TOL
+#: [nats] are summed over every mean, so each l_i is within ROW_TOL of the full sum
+CELLS_MIN_M = 300
+CUTOFF = 9.0
+ROW_TOL = 1e-10
 
 
 @njit(cache=True)
@@ -167,8 +177,22 @@ def _action_sums(y0, y1, y2, m0, m1, m2, val, inside, lp, period, c, log_norm, s
         n_in += 1 if inside[i] else 0
     log_m = math.log(n_in)
     wrap = not (max(y2.max(), m2.max()) - min(y2.min(), m2.min()) < 0.5 * period)
+    sums = np.full(m, -1.0)
+    if m >= CELLS_MIN_M:  # the cell list, then every row whose bound exceeds ROW_TOL exactly
+        y = np.empty((m, 3))
+        mu = np.empty((m, 3))
+        for i in range(m):
+            y[i, 0], y[i, 1], y[i, 2] = y0[i], y1[i], y2[i]
+            mu[i, 0], mu[i, 1], mu[i, 2] = m0[i], m1[i], m2[i]
+        s_c, w_in, _ = column_sums(y, mu, win, CUTOFF, period, DEFAULT_SIDE)
+        f = math.exp(-0.5 * CUTOFF * CUTOFF)
+        for i in range(m):
+            if s_c[i] > 1e-280 and math.log1p(f * max(n_in - w_in[i], 0.0) / s_c[i]) <= ROW_TOL:
+                sums[i] = s_c[i]
     for i in range(m):
-        acc = _transition_row(y0[i], y1[i], y2[i], m0, m1, m2, win, period, inv_p, wrap)
+        acc = sums[i]
+        if acc < 0.0:
+            acc = _transition_row(y0[i], y1[i], y2[i], m0, m1, m2, win, period, inv_p, wrap)
         if acc > 1e-280:
             lp[i] = math.log(acc) + log_norm - log_m
         else:  # far from every mean: max-shifted sum

@@ -11,7 +11,7 @@ import math
 import numpy as np
 import pytest
 
-from magnav import compiled, kernels
+from magnav import compiled, compiled_eer, kernels
 from magnav.filter import ParticleFilter
 from magnav.maps import gaussian_peak_map
 from magnav.models import MeasurementModel, MotionModel
@@ -175,6 +175,22 @@ def test_eer_matches_reference(kw):
                                                   rng=np.random.default_rng(seed),
                                                   filter_entropy=3.0).index)
     assert same == 40
+
+
+@pytest.mark.parametrize("theta", [0.3, np.pi - 0.004])
+def test_eer_cell_list_matches_reference(theta):
+    """From CELLS_MIN_M hypotheses on, the transition sums are truncated (cell list, rows
+    above the tolerance summed in full): EER within 1e-9 bits of numpy's full sums."""
+    m = compiled_eer.CELLS_MIN_M + 100
+    ref = EERPlanner(FIELD, backend="numpy", n_hypotheses=m)
+    fast = EERPlanner(FIELD, backend="numba", n_hypotheses=m)
+    rng = np.random.default_rng(3)
+    for k in range(3):
+        p = np.array([2.0 + k, 1.5, theta]) + rng.standard_normal((300, 3)) * (0.04, 0.04, 0.02)
+        w = rng.dirichlet(np.ones(300))
+        e_ref = ref.expected_entropy_reduction(p, w, np.random.default_rng(k))
+        e_fast = fast.plan(p, w, (5.0, 2.0), w_h=2.0, rng=np.random.default_rng(k))
+        assert np.abs(e_fast.eers - e_ref).max() < 1e-9
 
 
 def test_eer_unsupported_options_fall_back():
