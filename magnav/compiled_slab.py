@@ -19,7 +19,10 @@ wrapped heading difference, as the exact sum.
 Why one axis. At the paper's N = 250 a 3-D cell list spends more on its per-cell work (tens
 of ns per particle and cell) than it saves; one sort, two binary searches per particle and
 one contiguous, vectorised run per particle (a fifth to a third of the means in a
-closed-loop episode), with window ends that only move forward (particles in key order)
+closed-loop episode), with window ends that only move forward (particles in key order);
+four consecutive particles share one window (from the first's low end to the last's high end)
+and are summed in one pass with four independent accumulators, which hides the latency of the
+exponential on these short windows
 cost less than the N x N sum (measured in ``bench/compiled_bench.py``).
 """
 
@@ -64,6 +67,27 @@ def _run(a0, a1, a2, m0, m1, m2, ws, lo, hi, period, inv_p, wrap):
     return acc
 
 
+@njit(cache=True, fastmath=FASTMATH, inline="always")
+def _run4(p0, p1, p2, q, m0, m1, m2, ws, lo, hi):
+    """:func:`_run` (no wrap) of the four particles p*[q .. q+3] in one pass over the means."""
+    a0, a1, a2 = p0[q], p1[q], p2[q]
+    b0, b1, b2 = p0[q + 1], p1[q + 1], p2[q + 1]
+    c0, c1, c2 = p0[q + 2], p1[q + 2], p2[q + 2]
+    e0, e1, e2 = p0[q + 3], p1[q + 3], p2[q + 3]
+    s0, s1, s2, s3 = 0.0, 0.0, 0.0, 0.0
+    for j in range(lo, hi):
+        u, v, t, w = m0[j], m1[j], m2[j], ws[j]
+        d0, d1, d2 = a0 - u, a1 - v, a2 - t
+        s0 += w * _exp(max(-0.5 * (d0 * d0 + d1 * d1 + d2 * d2), -700.0))
+        d0, d1, d2 = b0 - u, b1 - v, b2 - t
+        s1 += w * _exp(max(-0.5 * (d0 * d0 + d1 * d1 + d2 * d2), -700.0))
+        d0, d1, d2 = c0 - u, c1 - v, c2 - t
+        s2 += w * _exp(max(-0.5 * (d0 * d0 + d1 * d1 + d2 * d2), -700.0))
+        d0, d1, d2 = e0 - u, e1 - v, e2 - t
+        s3 += w * _exp(max(-0.5 * (d0 * d0 + d1 * d1 + d2 * d2), -700.0))
+    return s0, s1, s2, s3
+
+
 @njit(cache=True, fastmath=FASTMATH)
 def slab_sums(y, mu, wt, r, period):
     """(s, W_in, pairs visited) for particles ``y`` (N, 3) and means ``mu`` (M, 3),
@@ -92,17 +116,31 @@ def slab_sums(y, mu, wt, r, period):
         m0[q], m1[q], m2[q], ws[q], keys[q] = mu[j, 0], mu[j, 1], h_m[j], wt[j], key_m[j]
         cws[q + 1] = cws[q] + ws[q]
     inv_p = 1.0 / period
+    oy = np.argsort(key_y)  # particles in key order: both window ends only move forward
+    p0, p1, p2, pk = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    for q in range(n):
+        i = oy[q]
+        p0[q], p1[q], p2[q], pk[q] = y[i, 0], y[i, 1], h_y[i], key_y[i]
     s_out = np.empty(n)
     w_in = np.empty(n)
     pairs = 0
     lo, hi = 0, 0
-    for i in np.argsort(key_y):  # particles in key order: both window ends only move forward
-        while lo < m and keys[lo] < key_y[i] - r:
+    q = 0
+    while q < n:
+        g = 4 if (q + 4 <= n and not wrap) else 1  # four particles share the window
+        while lo < m and keys[lo] < pk[q] - r:
             lo += 1
         hi = max(hi, lo)
-        while hi < m and keys[hi] <= key_y[i] + r:
+        while hi < m and keys[hi] <= pk[q + g - 1] + r:
             hi += 1
-        s_out[i] = _run(y[i, 0], y[i, 1], h_y[i], m0, m1, m2, ws, lo, hi, period, inv_p, wrap)
-        w_in[i] = cws[hi] - cws[lo]
-        pairs += hi - lo
+        if g == 4:
+            s0, s1, s2, s3 = _run4(p0, p1, p2, q, m0, m1, m2, ws, lo, hi)
+            s_out[oy[q]], s_out[oy[q + 1]], s_out[oy[q + 2]], s_out[oy[q + 3]] = s0, s1, s2, s3
+        else:
+            s_out[oy[q]] = _run(p0[q], p1[q], p2[q], m0, m1, m2, ws, lo, hi, period, inv_p,
+                                wrap)
+        for k in range(g):
+            w_in[oy[q + k]] = cws[hi] - cws[lo]
+        pairs += g * (hi - lo)
+        q += g
     return s_out, w_in, pairs
