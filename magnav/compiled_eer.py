@@ -24,7 +24,10 @@ generator), then per action a, one pass:
              - \frac{\sum_i e_{hi}(c - q_{hi}/2 + \ell_i)}{S_h},\quad S_h = \sum_i e_{hi},
 
    :math:`c = -\log\sigma - \tfrac12\log 2\pi` (the reference :meth:`_eer_tail` with uniform
-   prior weights, written without the N x N matrices);
+   prior weights, written without the N x N matrices); the hypothesis' own particle has
+   :math:`q_{hh} = 0`, the minimum, and from :data:`CELLS_MIN_M` hypotheses on, :math:`S_h`
+   and the sum in the second term come from the clustered Taylor series of
+   :mod:`magnav.compiled_gauss` (O(M P) instead of O(M^2), relative error about 1e-13);
 4. :math:`\mathrm{EER}_a = (H_{ref} - \tfrac1M\sum_h H^{(h)}_{post}) / \ln 2` [bits], with
    :math:`H_{ref} = -\tfrac1M\sum_i \ell_i` ("predicted") or the filter's entropy.
 
@@ -45,6 +48,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from magnav.compiled import FASTMATH, TWO_PI, _bilinear, _exp, _wrap, map_args, supports_map
 from magnav.compiled_cells import DEFAULT_SIDE, column_sums
+from magnav.compiled_gauss import posterior_sums
 from magnav.numba_base import _cos_sin
 
 __all__ = ["expected_entropy_reduction", "eer_and_distance", "supported", "eer_kernel"]
@@ -205,6 +209,11 @@ def _action_sums(y0, y1, y2, m0, m1, m2, val, inside, lp, period, c, log_norm, s
     vs = val / sigma
     g = np.where(inside, c + lp, 0.0)
     acc_h = 0.0
+    if m >= CELLS_MIN_M:  # the clustered Taylor series of magnav.compiled_gauss, O(M P)
+        s_h, t_h = posterior_sums(vs[inside], vs, win, g)
+        for k in range(s_h.size):
+            acc_h += (c + math.log(s_h[k]) - log_m) - t_h[k] / s_h[k]
+        return h_ref, acc_h / n_in
     for h in range(m):
         if not inside[h]:  # off-map hypotheses carry no information: dropped from the mean
             continue

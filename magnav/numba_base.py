@@ -28,7 +28,7 @@ from pathlib import Path
 
 #: the modules whose numba kernels share inlined helpers: their cache is keyed on all of them
 KERNEL_MODULES = ("numba_base", "compiled", "compiled_cells", "compiled_slab", "compiled_eer",
-                  "compiled_filter", "compiled_plan")
+                  "compiled_filter", "compiled_plan", "compiled_gauss")
 
 
 def _base_dir() -> str:

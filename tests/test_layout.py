@@ -18,7 +18,8 @@ MATHS = {"angles", "params", "maps", "models", "entropy", "kernels", "resampling
          "numba_base", "compiled_cells", "plan_common", "robust",
          "planners", "roadmap", "receding", "faults", "anomaly_maps", "validate",
          "tolles_lawson", "tl_design", "outliers", "gridding", "jit", "bilinear",
-         "compiled_filter", "compiled_slab", "compiled_plan"}
+         "compiled_filter", "compiled_slab", "compiled_plan",
+         "compiled_gauss"}
 #: Reading and writing files (external data, logs, stores, the notebook runner).
 IO = {"datasets", "logs", "notebooks", "notebook_check", "store"}
 #: Figures.
