@@ -367,3 +367,23 @@ def test_linear_stays_within_value_range(seed, nx, ny, scale):
     out = m(px, py)
     tol = 1e-9 * np.abs(v).max()
     assert np.all(out >= v.min() - tol) and np.all(out <= v.max() + tol)
+
+
+def test_scalar_reading_is_the_array_path_bit_for_bit():
+    """GridMap(x, y) with two floats takes the float path of magnav.bilinear: the same bits as
+    the array path, on nodes, cell edges, the far edges and random points."""
+    field = gaussian_peak_map()
+    rng = np.random.default_rng(4)
+    x0, x1, y0, y1 = field.extent
+    xs = np.r_[rng.uniform(x0, x1, 3000), field.x, np.full(5, x1), x0 + 1e-15, 0.3]
+    ys = np.r_[rng.uniform(y0, y1, 3000), np.resize(field.y, field.x.size), np.full(5, y1),
+               y0, 0.1 * 3]
+    vec = field(xs, ys)
+    for a, b, want in zip(xs, ys, vec, strict=True):
+        got = field(float(a), float(b))
+        assert got.shape == () and got.tobytes() == want.tobytes()
+        assert field(np.float64(a), np.float64(b)).tobytes() == want.tobytes()
+    with pytest.raises(ValueError, match="outside the map"):
+        field(x1 + 0.1, 1.0)
+    with pytest.raises(ValueError, match="NaN"):
+        field(float("nan"), 1.0)
