@@ -33,9 +33,9 @@ generator), then per action a, one pass:
 
 Off-map particles are dropped as in the reference (prior, H_ref and posteriors over the inside
 set I, mean over the hypotheses in I); an action with no particle on the map is infeasible
-(EER 0, ``feasible`` False). Supported: horizon-end
-update, corrected weighting, both references, noise-free hypotheses, both ``off_map`` modes,
-bilinear maps; :func:`supported` says whether a planner qualifies (else the planner uses numpy).
+(EER 0, ``feasible`` False). Supported: horizon-end update, corrected and paper weighting,
+both references, noise-free hypotheses, both ``off_map`` modes, bilinear maps; :func:`supported`
+says whether a planner qualifies (else the planner uses numpy).
 """
 
 from __future__ import annotations
@@ -64,8 +64,9 @@ ROW_TOL = 1e-10
 
 @njit(cache=True)
 def eer_kernel(x0, noise, omegas, v, dt, std, log_norm, x_lo, x_hi, y_lo, y_hi, dx, dy, nx,
-               ny, vflat, sigma, reject, h_filter, use_filter):
-    """EER [bits] (A,) of every action; ``noise`` is (H, M, 3) already multiplied by std."""
+               ny, vflat, sigma, reject, h_filter, use_filter, paper=False):
+    """EER [bits] (A,) of every action; ``noise`` is (H, M, 3) already multiplied by std;
+    ``paper``: the paper's density weighting of the hypotheses instead of their mean."""
     n_a, m, hzn = omegas.size, x0.shape[0], noise.shape[0]
     period = TWO_PI / std[2]
     c = -math.log(sigma) - 0.5 * math.log(TWO_PI)
@@ -82,10 +83,10 @@ def eer_kernel(x0, noise, omegas, v, dt, std, log_norm, x_lo, x_hi, y_lo, y_hi, 
         cw, sw = math.cos(om * dt), math.sin(om * dt)
         for h in range(m):
             px, py, pt = x0[h, 0], x0[h, 1], x0[h, 2]
-            c, s = c0[h], s0[h]
-            qx, qy, qt, qc, qs = px, py, pt, c, s
+            ch, sh = c0[h], s0[h]  # cos, sin of the heading
+            qx, qy, qt, qc, qs = px, py, pt, ch, sh
             for t in range(hzn):
-                qx, qy, qt, qc, qs = px, py, pt, c, s
+                qx, qy, qt, qc, qs = px, py, pt, ch, sh
                 px = (qx + v * qc * dt) + noise[t, h, 0]
                 py = (qy + v * qs * dt) + noise[t, h, 1]
                 n2 = noise[t, h, 2]
@@ -93,7 +94,7 @@ def eer_kernel(x0, noise, omegas, v, dt, std, log_norm, x_lo, x_hi, y_lo, y_hi, 
                 # cos/sin of the new heading by rotation: (qt + om dt) + n2, no libm call
                 c1, s1 = qc * cw - qs * sw, qs * cw + qc * sw
                 cn, sn = _cos_sin(n2)
-                c, s = c1 * cn - s1 * sn, s1 * cn + c1 * sn
+                ch, sh = c1 * cn - s1 * sn, s1 * cn + c1 * sn
             y0[h], y1[h], y2[h] = px / std[0], py / std[1], pt / std[2]
             m0[h] = (qx + v * qc * dt) / std[0]
             m1[h] = (qy + v * qs * dt) / std[1]
@@ -106,8 +107,11 @@ def eer_kernel(x0, noise, omegas, v, dt, std, log_norm, x_lo, x_hi, y_lo, y_hi, 
             continue
         if not reject:
             inside[:] = True
-        h_ref, h_post = _action_sums(y0, y1, y2, m0, m1, m2, val, inside, lp, period, c,
-                                     log_norm, sigma, reject)
+        h_ref, h_sum, n_in = _action_sums(y0, y1, y2, m0, m1, m2, val, inside, lp, period, c,
+                                          log_norm, sigma, reject)
+        # corrected: the mean over the hypotheses; paper: each weighted by its density
+        # p(z_h | x_h) = e^c (noise-free readings)
+        h_post = math.exp(c) * h_sum if paper else h_sum / n_in
         eer[a] = ((h_filter if use_filter else h_ref) - h_post) / LN2
     return eer, feasible
 
@@ -170,7 +174,7 @@ def _posterior_sums(zs, vs, g, win):
 
 @njit(cache=True)
 def _action_sums(y0, y1, y2, m0, m1, m2, val, inside, lp, period, c, log_norm, sigma, reject):
-    """(H_ref "predicted", mean_h H_post) [nats] of one action over the particles with
+    """(H_ref "predicted", sum_h H_post [nats], |I|) of one action over the particles with
     ``inside`` (prior 1/|I|); fills lp (M,) with l_i."""
     m = y0.size
     inv_p = 1.0 / period
@@ -213,18 +217,18 @@ def _action_sums(y0, y1, y2, m0, m1, m2, val, inside, lp, period, c, log_norm, s
         s_h, t_h = posterior_sums(vs[inside], vs, win, g)
         for k in range(s_h.size):
             acc_h += (c + math.log(s_h[k]) - log_m) - t_h[k] / s_h[k]
-        return h_ref, acc_h / n_in
+        return h_ref, acc_h, n_in
     for h in range(m):
         if not inside[h]:  # off-map hypotheses carry no information: dropped from the mean
             continue
         s, t_sum = _posterior_sums(vs[h], vs, g, win)
         acc_h += (c + math.log(s) - log_m) - t_sum / s
-    return h_ref, acc_h / n_in
+    return h_ref, acc_h, n_in
 
 
 def supported(planner) -> bool:
     """Whether the kernel reproduces ``planner``'s options (else the numpy path is used)."""
-    return (planner.update == "horizon_end" and planner.weighting == "corrected"
+    return (planner.update == "horizon_end" and planner.weighting in ("corrected", "paper")
             and not planner.hypothesis_noise and supports_map(planner.field))
 
 
@@ -276,7 +280,8 @@ def _eer(planner, p, w, rng, filter_entropy, use_filter):
     return eer_kernel(x0, noise, planner.omegas, planner.v, motion.dt, motion.std,
                       motion.log_norm, *map_args(planner.field), planner.measurement.sigma,
                       planner.measurement.off_map == "reject",
-                      float(filter_entropy) if use_filter else 0.0, use_filter)
+                      float(filter_entropy) if use_filter else 0.0, use_filter,
+                      planner.weighting == "paper")
 
 
 def expected_entropy_reduction(planner, particles: ArrayLike, weights: ArrayLike,

@@ -146,7 +146,9 @@ def _planners(**kw):
     return (EERPlanner(FIELD, backend="numpy", **kw), EERPlanner(FIELD, backend="numba", **kw))
 
 
-@pytest.mark.parametrize("kw", [{}, {"reference": "filter"}, {"n_hypotheses": 40}])
+@pytest.mark.parametrize("kw", [{}, {"reference": "filter"}, {"n_hypotheses": 40},
+                                {"weighting": "paper"},
+                                {"weighting": "paper", "n_hypotheses": 320}])
 def test_eer_matches_reference(kw):
     ref, fast = _planners(**kw)
     rng = np.random.default_rng(11)
