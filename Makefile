@@ -16,7 +16,7 @@ export PYDEVD_DISABLE_FILE_VALIDATION := 1
 export NUMBA_CACHE_DIR ?= $(CURDIR)/$(VENV)/numba-cache
 
 .DEFAULT_GOAL := help
-.PHONY: help test test-browser lint check-notebooks figures lab lab-settings bench clean venv
+.PHONY: help test test-browser lint check-notebooks figures lab lab-settings bench clean venv jit
 
 help: ## list the targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | sed 's/:.*## /\t/' | expand -t 18
@@ -41,13 +41,18 @@ lint: $(STAMP) ## ruff over the package, tests, scripts and notebooks
 check-notebooks: $(STAMP) ## fail if a notebook is committed with outputs or a non-python3 kernel
 	$(PY) -m magnav.notebook_check notebooks
 
-test: lint check-notebooks ## ruff, notebook check, then pytest (unit tests + every notebook with small parameters)
+# compile every numba kernel into the cache once (or load it: about 0.3 s), before the processes
+# that use them start (pytest's workers, the notebooks' kernels) and would compile side by side
+jit: $(STAMP) ## compile (or load) the numba kernels into .venv/numba-cache
+	$(PY) -c "from magnav import jit; print(f'numba kernels ready in {jit.warmup():.1f} s')"
+
+test: lint check-notebooks jit ## ruff, notebook check, then pytest (unit tests + every notebook with small parameters)
 	$(BIN)/pytest -q
 
-figures: $(STAMP) ## run every notebook with the paper's parameters into results/
+figures: jit ## run every notebook with the paper's parameters into results/
 	$(PY) -m magnav.notebooks --all
 
-bench: $(STAMP) ## benchmarks into results/bench/ (see README, Performance)
+bench: jit ## benchmarks into results/bench/ (see README, Performance)
 	$(PY) -m bench.bench
 
 # JupyterLab's defaults for this venv: no 'get notified about Jupyter news?' prompt and no update
@@ -62,11 +67,11 @@ lab-settings: $(LAB_OVERRIDES)
 # inline backend and figures show in the notebook (the exported Agg is only for scripts/tests).
 LAB_DIR ?= .
 LAB_ARGS ?=
-lab: $(STAMP) $(LAB_OVERRIDES) ## JupyterLab on 127.0.0.1 with the venv's python3 kernel, inline figures
+lab: jit $(LAB_OVERRIDES) ## JupyterLab on 127.0.0.1 with the venv's python3 kernel, inline figures
 	env -u MPLBACKEND $(BIN)/jupyter lab --ip=127.0.0.1 --no-browser --allow-root \
 		--config=$(CURDIR)/etc/jupyter_server_config.py --ServerApp.root_dir=$(LAB_DIR) $(LAB_ARGS)
 
-test-browser: $(STAMP) $(LAB_OVERRIDES) ## `make lab` driven by Chromium (Playwright): notebooks run, figures/widgets render
+test-browser: jit $(LAB_OVERRIDES) ## `make lab` driven by Chromium (Playwright): notebooks run, figures/widgets render
 	$(PY) tests/browser/lab_browser.py --screenshots results/browser
 
 clean: ## remove the venv, caches and generated (uncommitted) results

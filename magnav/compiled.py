@@ -18,6 +18,14 @@ r. Every mean within r is visited, so the per-row bound of :mod:`magnav.kernels`
 :math:`\delta_i = \log(1 + e^{-r^2/2} W_{out,i} / s_i)`, holds with :math:`W_{out,i}` the
 weight not visited. Rows whose bound exceeds ``row_tol`` or whose sum underflows are recomputed
 over every mean.
+
+Slab (:func:`log_predictive_slab`, what ``method="auto"`` uses up to
+:data:`magnav.params.DENSE_MAX_N` particles): the same bound with the means sorted along one
+axis (:mod:`magnav.compiled_slab`), a cutoff of 9 sigmas and ``row_tol`` = 1e-10 nats, so every
+:math:`\ell_i` is within 1e-10 nats of the full sum (about half the all-pairs time in a
+closed-loop episode at N = 250, where a fifth to a third of the pairs lie in the slab). The
+all-pairs sum skips the heading wrap when every heading difference is below half a period
+(the wrap is then the identity).
 """
 
 from __future__ import annotations

@@ -11,7 +11,7 @@ import time
 
 import numpy as np
 
-from magnav import compiled_filter
+from magnav import compiled_eer, compiled_filter
 from magnav.compiled import (
     fast_exp,
     log_predictive_all,
@@ -23,6 +23,7 @@ from magnav.compiled import (
 from magnav.compiled_eer import warm as warm_eer
 from magnav.maps import gaussian_peak_map
 from magnav.models import MeasurementModel, MotionModel
+from magnav.plan_common import propagate as propagate_cov
 
 __all__ = ["warmup", "jit_compile_seconds"]
 
@@ -46,6 +47,11 @@ def _warm_calls() -> None:
     compiled_filter.estimate(x, lw)
     compiled_filter.ess(lw)
     warm_eer(field, motion, sensor)
+    compiled_eer._distance(p, np.exp(lw), 5.0, 2.0, np.array([0.1, -0.1]), 0.2, 0.1)
+    compiled_eer._systematic(np.exp(lw), 7, 0.5)
+    th = np.zeros((2, 3))
+    propagate_cov(np.eye(3) * 1e-4, th, np.zeros((2, 3, 2)), v=0.2, dt=0.1,
+                  motion_std=(0.01, 0.01, 0.01), sigma=150.0)
 
 
 def warmup() -> float:
