@@ -304,6 +304,8 @@ def bench_compiled(quick: bool, skip_jit: bool = False) -> dict:
         t * 1e3 for t in cb.bench_cycle(field, 250, 30, 60 if quick else 400, 40))
     out["cycle_ms_n10000"], out["cycle_ms_n10000_cpu"] = (
         t * 1e3 for t in cb.bench_cycle(field, 10000, 1000, 5 if quick else 15, 5))
+    out["cycle_parts_us"] = cb.bench_cycle_parts(field, 250, 30, 3 if quick else 10, 40)
+    out["cycle_n10000_parts_us"] = cb.bench_cycle_parts(field, 10000, 1000, 2 if quick else 3, 8)
     print("compiled: filter step, entropy, planner ...", flush=True)
     out.update(cb.bench_pf_step(field))
     sizes = ((250, 40), (1000, 20), (10000, 5), (100000, 2)) if quick else \

@@ -25,6 +25,14 @@ def _f(x, nd: int = 2) -> str:
     return f"{x:,.{nd}f}" if abs(x) < 1e4 else f"{x:,.0f}"
 
 
+def _parts(parts: dict | None, nd: int, scale: float = 1.0) -> str:
+    """'plan 120, truth 20, ...' of a ``cycle_*parts_us`` entry (in ``scale`` x us)."""
+    if not parts:
+        return "parts not measured"
+    return ", ".join(f"{k.replace('_', '+')} {_f(v * scale, nd if scale == 1 else 1)}"
+                     for k, v in parts.items())
+
+
 def _met(s: dict, key: str) -> str:
     t = s.get("targets", {}).get(key)
     return "n/a" if t is None else ("yes" if t["met"] else "no")
@@ -39,11 +47,12 @@ def table(s: dict) -> str:
     load = s.get("machine", {}).get("loadavg_at_start") or s.get("loadavg_start")
     rows = [
         ("one closed-loop cycle, N = 250, M = 30, 6 actions, H = 10 (`cycle_ms`)",
-         f"{_f(s['cycle_ms'], 3)} ms (numpy backend {_f(s['cycle_ms_numpy'], 3)})",
+         f"{_f(s['cycle_ms'], 3)} ms (numpy backend {_f(s['cycle_ms_numpy'], 3)}; "
+         f"{_parts(s.get('cycle_parts_us'), 0)} us)",
          "<= 0.25 ms", _met(s, "cycle_ms")),
         ("the same cycle, N = 10,000, M = 1,000 (`cycle_ms_n10000`)",
-         f"{_f(s['cycle_ms_n10000'], 1)} ms (planning alone {_f(plan['1000'], 1)})",
-         "<= 20 ms", _met(s, "cycle_ms_n10000")),
+         f"{_f(s['cycle_ms_n10000'], 1)} ms ({_parts(s.get('cycle_n10000_parts_us'), 0, 1e-3)}"
+         " ms)", "<= 20 ms", _met(s, "cycle_ms_n10000")),
         ("filter step, N = 250 (`pf_step_us`)",
          f"{_f(s['pf_step_us'], 1)} us (numpy {_f(s['pf_step_us_numpy'], 0)}; {peer_txt})",
          "<= half the fastest peer", _met(s, "pf_step_us")),

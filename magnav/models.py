@@ -18,6 +18,7 @@ broadcasts over the leading axes (particles, actions, hypotheses).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -91,12 +92,15 @@ class MotionModel:
                              f"got {self.noise_std!r}")
         check_number("dt", self.dt, minimum=0.0, exclusive=True)
 
-    @property
+    @cached_property
     def std(self) -> NDArray:
-        """Noise standard deviations as an array (3,)."""
-        return np.asarray(self.noise_std, dtype=float)
+        """Noise standard deviations as a read-only array (3,) (computed once: the compiled
+        cycle reads it several times per step)."""
+        std = np.array(self.noise_std, dtype=float)
+        std.setflags(write=False)
+        return std
 
-    @property
+    @cached_property
     def log_norm(self) -> float:
         r"""Log normalising constant :math:`-\tfrac12 \log((2\pi)^3 \det Q)` [log 1/(m^2 rad)]."""
         return float(-1.5 * LOG_2PI - np.log(self.std).sum())
