@@ -47,6 +47,8 @@ from magnav.numba_base import (  # noqa: F401  (re-exported for compiled_eer and
     _wrap,
     cache_dir,
     fast_exp,
+    kernel_run,
+    needs_wrap,
 )
 from magnav.params import DENSE_MAX_N
 
@@ -208,45 +210,22 @@ def _row_lse(y, mu, lw, i, period):
 
 
 @njit(cache=True, fastmath=FASTMATH)
-def _row_sum(a0, a1, a2, m0, m1, m2, wt, period):
-    """sum_j wt_j exp(-d_j^2/2) of one particle over every mean, heading difference wrapped."""
-    inv = 1.0 / period
-    acc = 0.0
-    for j in range(m0.size):
-        d0 = a0 - m0[j]
-        d1 = a1 - m1[j]
-        dt = a2 - m2[j]
-        dt -= period * np.rint(dt * inv)
-        acc += wt[j] * _exp(max(-0.5 * (d0 * d0 + d1 * d1 + dt * dt), -700.0))
-    return acc
+def _row_sum(a0, a1, a2, m0, m1, m2, wt, period, wrap):
+    """sum_j wt_j exp(-d_j^2/2) of one particle over every mean (:func:`kernel_run`; a compiled
+    call of its own, so that the sum vectorises whoever calls it)."""
+    return kernel_run(a0, a1, a2, m0, m1, m2, wt, 0, m0.size, period, wrap)
 
 
 @njit(cache=True, fastmath=FASTMATH)
 def _all_sums_soa(y, mu, wt, period):
-    """s_i = sum_j wt_j exp(-d_ij^2/2) over every j, heading differences wrapped."""
+    """s_i = sum_j wt_j exp(-d_ij^2/2) over every j, heading differences wrapped (skipped when
+    every difference is below P/2, where the wrap is the identity, bit for bit)."""
     n, m = y.shape[0], mu.shape[0]
     m0, m1, m2 = mu[:, 0].copy(), mu[:, 1].copy(), mu[:, 2].copy()
-    inv = 1.0 / period
     s = np.empty(n)
-    # every heading difference below P/2: the wrap is the identity (bit for bit), skip it
-    wrap = not (max(y[:, 2].max(), m2.max()) - min(y[:, 2].min(), m2.min()) < 0.5 * period)
+    wrap = needs_wrap(y[:, 2], m2, period)
     for i in range(n):
-        a0, a1, a2 = y[i, 0], y[i, 1], y[i, 2]
-        acc = 0.0
-        if wrap:
-            for j in range(m):
-                d0 = a0 - m0[j]
-                d1 = a1 - m1[j]
-                dt = a2 - m2[j]
-                dt -= period * np.rint(dt * inv)
-                acc += wt[j] * _exp(max(-0.5 * (d0 * d0 + d1 * d1 + dt * dt), -700.0))
-        else:
-            for j in range(m):
-                d0 = a0 - m0[j]
-                d1 = a1 - m1[j]
-                dt = a2 - m2[j]
-                acc += wt[j] * _exp(max(-0.5 * (d0 * d0 + d1 * d1 + dt * dt), -700.0))
-        s[i] = acc
+        s[i] = kernel_run(y[i, 0], y[i, 1], y[i, 2], m0, m1, m2, wt, 0, m, period, wrap)
     return s
 
 
@@ -281,7 +260,7 @@ def _log_pred(x_new, x_old, lw, v, omega, dt, std, log_norm, cutoff, row_tol, tr
     m0, m1, m2 = mu[:, 0].copy(), mu[:, 1].copy(), mu[:, 2].copy()
     for i in range(n):
         if not (s[i] > _TINY) or not (delta[i] <= row_tol):
-            si = _row_sum(y[i, 0], y[i, 1], y[i, 2], m0, m1, m2, wt, period)  # every mean
+            si = _row_sum(y[i, 0], y[i, 1], y[i, 2], m0, m1, m2, wt, period, True)  # all
             if si > _TINY:
                 out[i] = math.log(si) + lmax + log_norm
             else:  # far from every mean: max-shifted
@@ -300,14 +279,8 @@ def log_predictive_cells(x_new: NDArray, x_old: NDArray, log_w_prev: NDArray, *,
     r"""Truncated :math:`\ell_i` [nats] with the cell list; ``(log_pred, delta, info)`` as
     :func:`magnav.kernels.log_predictive_kdtree` (``info``: ``pairs`` visited,
     ``exact_rows``, ``cutoff``)."""
-    x_new, x_old, lw, r = _checked(x_new, x_old, log_w_prev, cutoff_sigma)
-    if 2.0 * r >= 0.5 * TWO_PI / motion.std[2]:
-        raise ValueError("cutoff_sigma must be below a quarter of the heading period "
-                         f"2 pi / sigma_theta = {TWO_PI / motion.std[2]:.4g}; got {r!r}")
-    out, delta, pairs, redo = _log_pred(x_new, x_old, lw, float(v), float(omega), motion.dt,
-                                        motion.std, motion.log_norm, r, float(row_tol), True,
-                                        float(side))
-    return out, delta, {"pairs": int(pairs), "exact_rows": int(redo), "cutoff": r}
+    return _truncated(x_new, x_old, log_w_prev, motion, v, omega, cutoff_sigma, row_tol,
+                      float(side))
 
 
 def log_predictive_slab(x_new: NDArray, x_old: NDArray, log_w_prev: NDArray, *, motion,
@@ -317,13 +290,25 @@ def log_predictive_slab(x_new: NDArray, x_old: NDArray, log_w_prev: NDArray, *, 
     whose bound :math:`\delta_i` exceeds ``row_tol`` summed over every mean: each
     :math:`\ell_i` within ``row_tol`` (default 1e-10 nats) of the exact sum;
     ``(log_pred, delta, info)`` as :func:`log_predictive_cells`."""
+    return _truncated(x_new, x_old, log_w_prev, motion, v, omega, cutoff_sigma, row_tol, 0.0)
+
+
+def _cutoff_fits(r: float, motion) -> bool:
+    """Whether a cutoff of ``r`` noise sigmas is below a quarter of the heading period (the
+    truncated kernels' condition)."""
+    return 2.0 * r < 0.5 * TWO_PI / motion.std[2]
+
+
+def _truncated(x_new, x_old, log_w_prev, motion, v, omega, cutoff_sigma, row_tol, side):
+    """The checked call of :func:`_log_pred` with truncation: the cell list with columns of
+    ``side`` cutoffs, or the slab for ``side = 0``."""
     x_new, x_old, lw, r = _checked(x_new, x_old, log_w_prev, cutoff_sigma)
-    if 2.0 * r >= 0.5 * TWO_PI / motion.std[2]:
+    if not _cutoff_fits(r, motion):
         raise ValueError("cutoff_sigma must be below a quarter of the heading period "
                          f"2 pi / sigma_theta = {TWO_PI / motion.std[2]:.4g}; got {r!r}")
     out, delta, pairs, redo = _log_pred(x_new, x_old, lw, float(v), float(omega), motion.dt,
                                         motion.std, motion.log_norm, r, float(row_tol), True,
-                                        0.0)
+                                        side)
     return out, delta, {"pairs": int(pairs), "exact_rows": int(redo), "cutoff": r}
 
 
@@ -356,7 +341,7 @@ def log_predictive(x_new: NDArray, x_old: NDArray, log_w_prev: NDArray, *, motio
     within 1e-10 nats of the exact sum) up to :data:`magnav.kernels.DENSE_MAX_N` particles and
     the cell list above."""
     if method == "auto" and np.shape(x_new)[0] <= DENSE_MAX_N:
-        if 2.0 * SLAB_CUTOFF >= 0.5 * TWO_PI / motion.std[2]:  # heading noise too large
+        if not _cutoff_fits(SLAB_CUTOFF, motion):  # heading noise too large for the slab
             return log_predictive_all(x_new, x_old, log_w_prev, motion=motion, v=v,
                                       omega=omega)
         return log_predictive_slab(x_new, x_old, log_w_prev, motion=motion, v=v,

@@ -44,7 +44,7 @@ import math
 import numpy as np
 from numba import njit
 
-from magnav.numba_base import FASTMATH, _exp
+from magnav.numba_base import FASTMATH, kernel_run, kernel_run4
 
 __all__ = ["column_sums", "DEFAULT_SIDE"]
 
@@ -94,37 +94,9 @@ def _bucket(col, th, ncol):
 
 @njit(cache=True, fastmath=FASTMATH, inline="always")
 def _window(a0, a1, b2, m0, m1, m2, ws, cws, lo, hi):
-    """sum_j ws_j exp(-d^2/2) and sum_j ws_j over sorted positions lo..hi-1 (``cws``: the
+    """(sum_j ws_j exp(-d^2/2), sum_j ws_j) over sorted positions lo..hi-1 (``cws``: the
     cumulative sums of ``ws`` with a leading 0)."""
-    acc = 0.0
-    for j in range(lo, hi):
-        d0 = a0 - m0[j]
-        d1 = a1 - m1[j]
-        dt = b2 - m2[j]
-        acc += ws[j] * _exp(max(-0.5 * (d0 * d0 + d1 * d1 + dt * dt), -700.0))
-    return acc, cws[hi] - cws[lo]
-
-
-@njit(cache=True, fastmath=FASTMATH, inline="always")
-def _window4(p0, p1, p2, q, m0, m1, m2, ws, lo, hi):
-    """The sums of _window for the four particles p*[q .. q+3] over lo..hi-1 (one pass over
-    the means, four independent sums)."""
-    a0, a1, a2 = p0[q], p1[q], p2[q]
-    b0, b1, b2 = p0[q + 1], p1[q + 1], p2[q + 1]
-    c0, c1, c2 = p0[q + 2], p1[q + 2], p2[q + 2]
-    e0, e1, e2 = p0[q + 3], p1[q + 3], p2[q + 3]
-    s0, s1, s2, s3 = 0.0, 0.0, 0.0, 0.0
-    for j in range(lo, hi):
-        u, v, t, w = m0[j], m1[j], m2[j], ws[j]
-        d0, d1, d2 = a0 - u, a1 - v, a2 - t
-        s0 += w * _exp(max(-0.5 * (d0 * d0 + d1 * d1 + d2 * d2), -700.0))
-        d0, d1, d2 = b0 - u, b1 - v, b2 - t
-        s1 += w * _exp(max(-0.5 * (d0 * d0 + d1 * d1 + d2 * d2), -700.0))
-        d0, d1, d2 = c0 - u, c1 - v, c2 - t
-        s2 += w * _exp(max(-0.5 * (d0 * d0 + d1 * d1 + d2 * d2), -700.0))
-        d0, d1, d2 = e0 - u, e1 - v, e2 - t
-        s3 += w * _exp(max(-0.5 * (d0 * d0 + d1 * d1 + d2 * d2), -700.0))
-    return s0, s1, s2, s3
+    return kernel_run(a0, a1, b2, m0, m1, m2, ws, lo, hi, 1.0, False), cws[hi] - cws[lo]
 
 
 @njit(cache=True, fastmath=FASTMATH)
@@ -213,7 +185,7 @@ def column_sums(y, mu, wt, r, period, side):
                             ey = max(y_lo - p1[q + g], p1[q + g] - y_hi, 0.0)
                             near = near or ex * ex + ey * ey <= r2
                         if near and hi > lo:
-                            s0, s1, s2, s3 = _window4(p0, p1, p2, q, m0, m1, m2, ws, lo, hi)
+                            s0, s1, s2, s3 = kernel_run4(p0, p1, p2, q, m0, m1, m2, ws, lo, hi)
                             wacc = cws[hi] - cws[lo]
                             out[oq[q]] += s0
                             out[oq[q + 1]] += s1

@@ -46,10 +46,19 @@ import numpy as np
 from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
-from magnav.compiled import FASTMATH, TWO_PI, _bilinear, _exp, _wrap, map_args, supports_map
+from magnav.compiled import (
+    FASTMATH,
+    TWO_PI,
+    _bilinear,
+    _exp,
+    _row_sum,
+    _wrap,
+    map_args,
+    supports_map,
+)
 from magnav.compiled_cells import DEFAULT_SIDE, column_sums
 from magnav.compiled_gauss import posterior_sums
-from magnav.numba_base import _cos_sin
+from magnav.numba_base import _cos_sin, needs_wrap
 
 __all__ = ["expected_entropy_reduction", "eer_and_distance", "supported", "eer_kernel"]
 
@@ -116,27 +125,6 @@ def eer_kernel(x0, noise, omegas, v, dt, std, log_norm, x_lo, x_hi, y_lo, y_hi, 
     return eer, feasible
 
 
-@njit(cache=True, fastmath=FASTMATH)
-def _transition_row(a0, a1, a2, m0, m1, m2, win, period, inv_p, wrap):
-    """sum_j win_j exp(-d_ij^2 / 2) over every mean (heading difference wrapped; ``wrap``
-    False when every difference is below P/2, where the wrap is the identity)."""
-    acc = 0.0
-    if wrap:
-        for j in range(m0.size):
-            d0 = a0 - m0[j]
-            d1 = a1 - m1[j]
-            d2 = a2 - m2[j]
-            d2 -= period * np.rint(d2 * inv_p)
-            acc += win[j] * _exp(max(-0.5 * (d0 * d0 + d1 * d1 + d2 * d2), -700.0))
-    else:
-        for j in range(m0.size):
-            d0 = a0 - m0[j]
-            d1 = a1 - m1[j]
-            d2 = a2 - m2[j]
-            acc += win[j] * _exp(max(-0.5 * (d0 * d0 + d1 * d1 + d2 * d2), -700.0))
-    return acc
-
-
 @njit(cache=True)
 def _transition_row_shifted(a0, a1, a2, m0, m1, m2, inside, period, inv_p):
     """log sum_j exp(-d_ij^2 / 2) over the inside means, max-shifted (a row far from every
@@ -184,7 +172,7 @@ def _action_sums(y0, y1, y2, m0, m1, m2, val, inside, lp, period, c, log_norm, s
         win[i] = 1.0 if inside[i] else 0.0
         n_in += 1 if inside[i] else 0
     log_m = math.log(n_in)
-    wrap = not (max(y2.max(), m2.max()) - min(y2.min(), m2.min()) < 0.5 * period)
+    wrap = needs_wrap(y2, m2, period)
     sums = np.full(m, -1.0)
     if m >= CELLS_MIN_M:  # the cell list, then every row whose bound exceeds ROW_TOL exactly
         y = np.empty((m, 3))
@@ -200,7 +188,7 @@ def _action_sums(y0, y1, y2, m0, m1, m2, val, inside, lp, period, c, log_norm, s
     for i in range(m):
         acc = sums[i]
         if acc < 0.0:
-            acc = _transition_row(y0[i], y1[i], y2[i], m0, m1, m2, win, period, inv_p, wrap)
+            acc = _row_sum(y0[i], y1[i], y2[i], m0, m1, m2, win, period, wrap)
         if acc > 1e-280:
             lp[i] = math.log(acc) + log_norm - log_m
         else:  # far from every mean: max-shifted sum

@@ -33,7 +33,7 @@ import math
 import numpy as np
 from numba import njit
 
-from magnav.numba_base import FASTMATH, TWO_PI, _exp
+from magnav.numba_base import FASTMATH, TWO_PI, kernel_run, kernel_run4
 
 __all__ = ["slab_sums"]
 
@@ -46,46 +46,6 @@ def _turned(h, off, period):
         t = h[k] - off
         out[k] = t - period * math.floor(t / period + 0.5)
     return out
-
-
-@njit(cache=True, fastmath=FASTMATH, inline="always")
-def _run(a0, a1, a2, m0, m1, m2, ws, lo, hi, period, inv_p, wrap):
-    acc = 0.0
-    if wrap:
-        for j in range(lo, hi):
-            d0 = a0 - m0[j]
-            d1 = a1 - m1[j]
-            d2 = a2 - m2[j]
-            d2 -= period * np.rint(d2 * inv_p)
-            acc += ws[j] * _exp(max(-0.5 * (d0 * d0 + d1 * d1 + d2 * d2), -700.0))
-    else:  # every turned heading difference is below P/2: the wrap is the identity
-        for j in range(lo, hi):
-            d0 = a0 - m0[j]
-            d1 = a1 - m1[j]
-            d2 = a2 - m2[j]
-            acc += ws[j] * _exp(max(-0.5 * (d0 * d0 + d1 * d1 + d2 * d2), -700.0))
-    return acc
-
-
-@njit(cache=True, fastmath=FASTMATH, inline="always")
-def _run4(p0, p1, p2, q, m0, m1, m2, ws, lo, hi):
-    """:func:`_run` (no wrap) of the four particles p*[q .. q+3] in one pass over the means."""
-    a0, a1, a2 = p0[q], p1[q], p2[q]
-    b0, b1, b2 = p0[q + 1], p1[q + 1], p2[q + 1]
-    c0, c1, c2 = p0[q + 2], p1[q + 2], p2[q + 2]
-    e0, e1, e2 = p0[q + 3], p1[q + 3], p2[q + 3]
-    s0, s1, s2, s3 = 0.0, 0.0, 0.0, 0.0
-    for j in range(lo, hi):
-        u, v, t, w = m0[j], m1[j], m2[j], ws[j]
-        d0, d1, d2 = a0 - u, a1 - v, a2 - t
-        s0 += w * _exp(max(-0.5 * (d0 * d0 + d1 * d1 + d2 * d2), -700.0))
-        d0, d1, d2 = b0 - u, b1 - v, b2 - t
-        s1 += w * _exp(max(-0.5 * (d0 * d0 + d1 * d1 + d2 * d2), -700.0))
-        d0, d1, d2 = c0 - u, c1 - v, c2 - t
-        s2 += w * _exp(max(-0.5 * (d0 * d0 + d1 * d1 + d2 * d2), -700.0))
-        d0, d1, d2 = e0 - u, e1 - v, e2 - t
-        s3 += w * _exp(max(-0.5 * (d0 * d0 + d1 * d1 + d2 * d2), -700.0))
-    return s0, s1, s2, s3
 
 
 @njit(cache=True, fastmath=FASTMATH)
@@ -115,7 +75,6 @@ def slab_sums(y, mu, wt, r, period):
         j = order[q]
         m0[q], m1[q], m2[q], ws[q], keys[q] = mu[j, 0], mu[j, 1], h_m[j], wt[j], key_m[j]
         cws[q + 1] = cws[q] + ws[q]
-    inv_p = 1.0 / period
     oy = np.argsort(key_y)  # particles in key order: both window ends only move forward
     p0, p1, p2, pk = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
     for q in range(n):
@@ -134,11 +93,10 @@ def slab_sums(y, mu, wt, r, period):
         while hi < m and keys[hi] <= pk[q + g - 1] + r:
             hi += 1
         if g == 4:
-            s0, s1, s2, s3 = _run4(p0, p1, p2, q, m0, m1, m2, ws, lo, hi)
+            s0, s1, s2, s3 = kernel_run4(p0, p1, p2, q, m0, m1, m2, ws, lo, hi)
             s_out[oy[q]], s_out[oy[q + 1]], s_out[oy[q + 2]], s_out[oy[q + 3]] = s0, s1, s2, s3
         else:
-            s_out[oy[q]] = _run(p0[q], p1[q], p2[q], m0, m1, m2, ws, lo, hi, period, inv_p,
-                                wrap)
+            s_out[oy[q]] = kernel_run(p0[q], p1[q], p2[q], m0, m1, m2, ws, lo, hi, period, wrap)
         for k in range(g):
             w_in[oy[q + k]] = cws[hi] - cws[lo]
         pairs += g * (hi - lo)

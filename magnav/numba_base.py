@@ -73,7 +73,8 @@ import numpy as np  # noqa: E402
 from numba import njit, types  # noqa: E402
 from numba.extending import intrinsic  # noqa: E402
 
-__all__ = ["cache_dir", "fast_exp", "FASTMATH", "TWO_PI", "NUMBA_VERSION"]
+__all__ = ["cache_dir", "fast_exp", "FASTMATH", "TWO_PI", "NUMBA_VERSION", "kernel_run",
+           "kernel_run4", "needs_wrap"]
 
 NUMBA_VERSION = numba.__version__
 TWO_PI = 2.0 * math.pi
@@ -148,3 +149,56 @@ def _cos_sin(d):
     s = d * (1.0 + d2 * (-1.0 / 6.0 + d2 * (1.0 / 120.0 + d2 * (-1.0 / 5040.0
                                                                  + d2 * (1.0 / 362880.0)))))
     return c, s
+
+
+@njit(cache=True, inline="always")
+def needs_wrap(h_a, h_b, period):
+    """Whether a heading difference between the arrays ``h_a`` and ``h_b`` can reach half the
+    period P (else the wrap d - P rint(d / P) is the identity, bit for bit)."""
+    return not (max(h_a.max(), h_b.max()) - min(h_a.min(), h_b.min()) < 0.5 * period)
+
+
+@njit(cache=True, fastmath=FASTMATH, inline="always")
+def kernel_run(a0, a1, a2, m0, m1, m2, w, lo, hi, period, wrap):
+    r""":math:`\sum_{j=lo}^{hi-1} w_j e^{-d_j^2/2}`, :math:`d_j` the noise-scaled distance of
+    (a0, a1, a2) to mean j (the heading difference wrapped by the scaled period P when
+    ``wrap``): the one Gaussian-kernel sum of every compiled Boers and EER kernel. Inlined: the
+    caller must be compiled with :data:`FASTMATH` for the sum to vectorise."""
+    acc = 0.0
+    if wrap:
+        inv_p = 1.0 / period
+        for j in range(lo, hi):
+            d0 = a0 - m0[j]
+            d1 = a1 - m1[j]
+            d2 = a2 - m2[j]
+            d2 -= period * np.rint(d2 * inv_p)
+            acc += w[j] * _exp(max(-0.5 * (d0 * d0 + d1 * d1 + d2 * d2), -700.0))
+    else:
+        for j in range(lo, hi):
+            d0 = a0 - m0[j]
+            d1 = a1 - m1[j]
+            d2 = a2 - m2[j]
+            acc += w[j] * _exp(max(-0.5 * (d0 * d0 + d1 * d1 + d2 * d2), -700.0))
+    return acc
+
+
+@njit(cache=True, fastmath=FASTMATH, inline="always")
+def kernel_run4(p0, p1, p2, q, m0, m1, m2, w, lo, hi):
+    """:func:`kernel_run` (no wrap) of the four particles p*[q .. q+3] in one pass over the
+    means: four independent sums, which hide the exponential's latency on short runs."""
+    a0, a1, a2 = p0[q], p1[q], p2[q]
+    b0, b1, b2 = p0[q + 1], p1[q + 1], p2[q + 1]
+    c0, c1, c2 = p0[q + 2], p1[q + 2], p2[q + 2]
+    e0, e1, e2 = p0[q + 3], p1[q + 3], p2[q + 3]
+    s0, s1, s2, s3 = 0.0, 0.0, 0.0, 0.0
+    for j in range(lo, hi):
+        u, v, t, wj = m0[j], m1[j], m2[j], w[j]
+        d0, d1, d2 = a0 - u, a1 - v, a2 - t
+        s0 += wj * _exp(max(-0.5 * (d0 * d0 + d1 * d1 + d2 * d2), -700.0))
+        d0, d1, d2 = b0 - u, b1 - v, b2 - t
+        s1 += wj * _exp(max(-0.5 * (d0 * d0 + d1 * d1 + d2 * d2), -700.0))
+        d0, d1, d2 = c0 - u, c1 - v, c2 - t
+        s2 += wj * _exp(max(-0.5 * (d0 * d0 + d1 * d1 + d2 * d2), -700.0))
+        d0, d1, d2 = e0 - u, e1 - v, e2 - t
+        s3 += wj * _exp(max(-0.5 * (d0 * d0 + d1 * d1 + d2 * d2), -700.0))
+    return s0, s1, s2, s3
