@@ -111,9 +111,10 @@ class ParticleFilter:
         What to do when every particle has zero likelihood: raise
         :class:`FilterDegeneracyError`, or skip the measurement (the weights stay as they were,
         ``last_update_skipped`` is set and the entropy takes the no-measurement form).
-    backend : {"numpy", "numba"}
+    backend : {"numpy", "numba", "auto"}
         "numpy" (the readable reference) or the compiled kernels of :mod:`magnav.compiled`
-        (same random draws, same numbers to rounding; bilinear maps only).
+        (same random draws, same numbers to rounding; bilinear maps only); "auto" is "numba"
+        on a bilinear map, else "numpy" (:func:`magnav.compiled.compute_backend`).
     robust : RobustOptions, optional
         Outlier mixture, evidence gate, missing readings and Augmented-MCL recovery
         (:mod:`magnav.robust`); off by default. :attr:`last_status` is one of
@@ -137,8 +138,7 @@ class ParticleFilter:
                              f"got {entropy_method!r}")
         if on_degenerate not in ("raise", "skip"):
             raise ValueError(f"on_degenerate must be 'raise' or 'skip'; got {on_degenerate!r}")
-        if backend not in ("numpy", "numba"):
-            raise ValueError(f"backend must be 'numpy' or 'numba'; got {backend!r}")
+        backend = compiled.compute_backend(backend, field)
         self._compiled = None
         if backend == "numba":
             if not compiled.supports_map(field):

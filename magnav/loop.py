@@ -282,7 +282,6 @@ def build_filter_and_planner(field, cfg: Mapping, rng_filter: np.random.Generato
     recording it in ``update_skipped``. The planner is ``cfg["planner"]``: a name of
     :data:`magnav.planners.PLANNERS` or a planner object (:func:`magnav.planners.make_planner`).
     """
-    cfg = {**cfg, "backend": compute_backend(cfg["backend"], field)}
     motion = MotionModel(dt=cfg["dt"], noise_std=tuple(cfg["motion_std"]))
     sensor = MeasurementModel(sigma=cfg["sigma"])
     pf = ParticleFilter(field, n_particles=cfg["n_particles"], motion=motion,

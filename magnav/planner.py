@@ -55,6 +55,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from magnav import compiled_eer
 from magnav.angles import circular_mean, wrap_angle
+from magnav.compiled import compute_backend
 from magnav.entropy import LN2, boers_from_log_predictive, logsumexp
 from magnav.models import LOG_2PI, MeasurementModel, MotionModel, evaluate_clamped
 from magnav.params import PAPER_OMEGAS_DEG
@@ -142,9 +143,11 @@ class EERPlanner:
         Add measurement noise to the hypothesised readings.
     motion, measurement : MotionModel, MeasurementModel
         Models used for the prediction (the paper's defaults).
-    backend : {"numpy", "numba"}
+    backend : {"numpy", "numba", "auto"}
         :meth:`plan` computes EER with numpy, or with the compiled kernel of
-        :mod:`magnav.compiled_eer` (same draws and result; numpy for the options it lacks).
+        :mod:`magnav.compiled_eer` (same draws and result; numpy for the options it lacks);
+        "auto" is "numba" on a bilinear map, else "numpy"
+        (:func:`magnav.compiled.compute_backend`).
     """
 
     def __init__(self, field, *, v: float = 0.2,
@@ -154,9 +157,7 @@ class EERPlanner:
                  weighting: str = "corrected", reference: str = "predicted",
                  hypothesis_noise: bool = False, motion: MotionModel | None = None,
                  measurement: MeasurementModel | None = None, backend: str = "numpy") -> None:
-        if backend not in ("numpy", "numba"):
-            raise ValueError(f"backend must be 'numpy' or 'numba'; got {backend!r}")
-        self.backend = backend
+        self.backend = compute_backend(backend, field)
         if distance_unit not in DISTANCE_UNITS:
             raise ValueError(f"distance_unit must be one of {sorted(DISTANCE_UNITS)}; "
                              f"got {distance_unit!r}")

@@ -41,7 +41,6 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from magnav.compiled import compute_backend
 from magnav.models import MeasurementModel, MotionModel
 from magnav.plan_common import BeliefPlanner, heading_errors
 from magnav.planner import EERPlanner, PlanResult
@@ -91,8 +90,7 @@ def _eer(field, cfg: Mapping, **kw) -> EERPlanner:
                       update=cfg["eer_update"], weighting=cfg["eer_weighting"],
                       reference=cfg["eer_reference"],
                       hypothesis_noise=cfg["hypothesis_noise"], motion=motion,
-                      measurement=sensor, backend=compute_backend(cfg["backend"], field),
-                      **kw)
+                      measurement=sensor, backend=cfg["backend"], **kw)
 
 
 def _weighted(cls) -> Callable:

@@ -13,7 +13,7 @@ import pytest
 
 from magnav import compiled, compiled_eer, kernels
 from magnav.filter import ParticleFilter
-from magnav.maps import gaussian_peak_map
+from magnav.maps import GridMap, gaussian_peak_map
 from magnav.models import MeasurementModel, MotionModel
 from magnav.planner import EERPlanner
 from magnav.simulate import run_episode
@@ -44,6 +44,13 @@ def test_backend_is_validated():
         ParticleFilter(FIELD, rng=np.random.default_rng(0), backend="cuda")
     with pytest.raises(ValueError, match="backend"):
         EERPlanner(FIELD, backend="jax")
+
+
+def test_auto_backend_is_numba_on_bilinear_maps_only():
+    cubic = GridMap(FIELD.x, FIELD.y, FIELD.values, method="cubic")
+    for field, want in ((FIELD, "numba"), (cubic, "numpy")):
+        pf = ParticleFilter(field, rng=np.random.default_rng(0), backend="auto")
+        assert pf.backend == want and EERPlanner(field, backend="auto").backend == want
 
 
 @pytest.mark.parametrize("center", [(0.5, 2.25, 0.0), (3.0, 1.0, np.pi - 0.01)])
