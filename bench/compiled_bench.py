@@ -30,7 +30,7 @@ import time  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-from bench.reference import fast_cycle, make_state  # noqa: E402
+from bench.reference import CYCLE_PARTS, fast_cycle, make_state  # noqa: E402
 from magnav import compiled, jit  # noqa: E402
 from magnav.filter import ParticleFilter  # noqa: E402
 from magnav.maps import gaussian_peak_map  # noqa: E402
@@ -85,35 +85,19 @@ def bench_cycle(field, n: int, m: int, reps: int, per_state: int) -> tuple[float
     return timeit(lambda: fast_cycle(holder["st"]), reps, warmup=3, setup=setup)
 
 
-CYCLE_PARTS = ("plan", "truth", "reading", "predict", "update", "estimate_ess_resample")
-
-
 def bench_cycle_parts(field, n: int, m: int, states: int, per_state: int) -> dict:
-    """Median wall time [us] of each call of :func:`bench.reference.fast_cycle`, timed one by
-    one (the first 3 cycles of each state skipped): where a cycle's time goes."""
+    """Median wall time [us] of each part of :func:`bench.reference.fast_cycle`
+    (:data:`~bench.reference.CYCLE_PARTS`), timed one by one (the first 3 cycles of each state
+    skipped): where a cycle's time goes."""
     times: dict = {k: [] for k in CYCLE_PARTS}
     for seed in range(states):
         st = numba_state(field, n, m, seed)
-        pf, pl = st.pf, st.planner
         for k in range(per_state):
-            t = [time.perf_counter()]
-            plan = pl.plan(pf.particles, pf.weights, st.goal, w_h=st.w_h, rng=st.rng_plan,
-                           filter_entropy=pf.entropy)
-            t.append(time.perf_counter())
-            st.truth = pl.motion.sample(st.truth, plan.v, plan.omega, st.rng_truth)
-            t.append(time.perf_counter())
-            z = float(pl.measurement.sample(st.field, st.truth[0], st.truth[1], st.rng_sensor))
-            t.append(time.perf_counter())
-            pf.predict(plan.v, plan.omega)
-            t.append(time.perf_counter())
-            pf.update(z)
-            t.append(time.perf_counter())
-            pf.estimate()
-            pf.ess()
-            pf.resample_if_needed()
-            t.append(time.perf_counter())
+            marks = [("start", time.perf_counter())]
+            fast_cycle(st, lap=lambda name, marks=marks: marks.append((name,
+                                                                        time.perf_counter())))
             if k >= 3:
-                for name, a, b in zip(CYCLE_PARTS, t[:-1], t[1:], strict=True):
+                for (_, a), (name, b) in zip(marks[:-1], marks[1:], strict=True):
                     times[name].append(b - a)
     return {k: float(np.median(v) * 1e6) for k, v in times.items()}
 

@@ -271,21 +271,35 @@ def make_state(field, *, naive: bool, n_particles: int = 250, n_hypotheses: int 
                       planner, rng_plan, rng_truth, rng_sensor)
 
 
-def fast_cycle(st: CycleState) -> dict:
-    """One cycle with the fast paths (ParticleFilter(entropy_method=...), EERPlanner.plan)."""
+def fast_cycle(st: CycleState, lap=None) -> dict:
+    """One cycle with the fast paths (ParticleFilter(entropy_method=...), EERPlanner.plan).
+
+    ``lap(name)``, if given, is called after each part of the cycle (see
+    :data:`CYCLE_PARTS`), e.g. to time them one by one."""
+    lap = lap or (lambda name: None)
     pf, pl = st.pf, st.planner
     plan = pl.plan(pf.particles, pf.weights, st.goal, w_h=st.w_h, rng=st.rng_plan,
-                        filter_entropy=pf.entropy)
+                   filter_entropy=pf.entropy)
+    lap("plan")
     st.truth = pl.motion.sample(st.truth, plan.v, plan.omega, st.rng_truth)
+    lap("truth")
     z = float(pl.measurement.sample(st.field, st.truth[0], st.truth[1], st.rng_sensor))
+    lap("reading")
     pf.predict(plan.v, plan.omega)
+    lap("predict")
     pf.update(z)
+    lap("update")
     est = pf.estimate()
     ess = pf.ess()
     resampled = pf.resample_if_needed()
+    lap("estimate_ess_resample")
     st.last = {"index": plan.index, "eer": plan.eers, "entropy": pf.entropy, "z": z,
                "mean": est.mean, "ess": ess, "resampled": resampled}
     return st.last
+
+
+#: the parts of :func:`fast_cycle`, in order (the names it passes to ``lap``)
+CYCLE_PARTS = ("plan", "truth", "reading", "predict", "update", "estimate_ess_resample")
 
 
 def naive_cycle(st: CycleState) -> dict:
