@@ -12,7 +12,7 @@ export OPENBLAS_NUM_THREADS ?= 1
 export MKL_NUM_THREADS ?= 1
 export PYDEVD_DISABLE_FILE_VALIDATION := 1
 # numba's JIT cache goes with the venv (rebuilt with it): compiled once, shared by the tests,
-# make bench and the notebooks' kernels (magnav.numba_base.cache_dir)
+# make bench and the notebooks' kernels (magnav._numba.base.cache_dir)
 export NUMBA_CACHE_DIR ?= $(CURDIR)/$(VENV)/numba-cache
 
 .DEFAULT_GOAL := help
@@ -39,18 +39,18 @@ lint: $(STAMP) ## ruff over the package, tests, scripts and notebooks
 	$(BIN)/ruff check .
 
 check-notebooks: $(STAMP) ## fail if a notebook is committed with outputs or a non-python3 kernel
-	$(PY) -m magnav.notebook_check notebooks
+	$(PY) -m magnav.repro.notebook_check notebooks
 
 # compile every numba kernel into the cache once (or load it: about 0.3 s), before the processes
 # that use them start (pytest's workers, the notebooks' kernels) and would compile side by side
 jit: $(STAMP) ## compile (or load) the numba kernels into .venv/numba-cache
-	$(PY) -c "from magnav import jit; print(f'numba kernels ready in {jit.warmup():.1f} s')"
+	$(PY) -c "from magnav._numba import jit; print(f'numba kernels ready in {jit.warmup():.1f} s')"
 
 test: lint check-notebooks jit ## ruff, notebook check, then pytest (unit tests + every notebook with small parameters)
 	$(BIN)/pytest -q
 
 figures: jit ## run every notebook with the paper's parameters into results/
-	$(PY) -m magnav.notebooks --all
+	$(PY) -m magnav.repro.notebooks --all
 
 bench: jit ## benchmarks into results/bench/ (see README, Performance)
 	$(PY) -m bench.bench

@@ -41,12 +41,14 @@ import threadpoolctl  # noqa: E402
 from bench import compiled_bench as cb  # noqa: E402
 from bench.perf_table import PREVIOUS_FIGURES_S  # noqa: E402
 from bench.reference import fast_cycle, make_state, naive_cycle  # noqa: E402
-from magnav import compiled, jit, kernels  # noqa: E402
+from magnav._numba import jit
+from magnav._numba import predictive as compiled  # noqa: E402
 from magnav.cli import time_sweep  # noqa: E402
-from magnav.filter import ParticleFilter  # noqa: E402
-from magnav.maps import gaussian_peak_map  # noqa: E402
-from magnav.models import MeasurementModel, MotionModel  # noqa: E402
-from magnav.planner import EERPlanner  # noqa: E402
+from magnav.estimation import predictive as kernels
+from magnav.estimation.models import MeasurementModel, MotionModel  # noqa: E402
+from magnav.estimation.particle_filter import ParticleFilter  # noqa: E402
+from magnav.maps.grid import gaussian_peak_map  # noqa: E402
+from magnav.planning.eer import EERPlanner  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -232,10 +234,10 @@ def bench_peers(npz: Path, venv: Path, quick: bool) -> dict:
 
 def figures_timing(results_dir: Path = ROOT / "results") -> tuple[dict | None, str | None]:
     """``({"total_s", "notebooks_s"}, None)`` of the last complete ``make figures``, or
-    ``(None, note)``: only ``notebook_timings.json`` counts, which :mod:`magnav.notebooks`
+    ``(None, note)``: only ``notebook_timings.json`` counts, which :mod:`magnav.repro.notebooks`
     writes for a successful run of every registered notebook (a partial ``--only`` run writes
     ``notebook_timings_partial.json``, ignored here)."""
-    from magnav.notebooks import read_full_timings
+    from magnav.repro.notebooks import read_full_timings
 
     return read_full_timings(results_dir)
 
@@ -286,7 +288,7 @@ def plot(summary: dict, path: Path) -> None:
     axes[1].legend(fontsize=7)
     fig.tight_layout()
     try:
-        from magnav.plotting import save_figure
+        from magnav.viz.plotting import save_figure
 
         save_figure(fig, path.parents[1], path.stem, formats=("png",))
     except ImportError:

@@ -9,7 +9,7 @@ actions, H = 10), ``cycle_ms_n10000`` (N = 10,000, M = 1,000), ``entropy_ms`` at
 100,000 (cell list, with the pairs visited), ``plan_ms`` at M = 30 .. 3000, ``pf_step_us``
 (predict + update + resample check, no entropy, as ``scripts/bench.py``) and
 ``jit_compile_s`` (every kernel compiled into a fresh cache, in a subprocess) and
-``episodes_per_s`` (paper-size episodes at w_h = 5 through :func:`magnav.simulate.run_sweep`
+``episodes_per_s`` (paper-size episodes at w_h = 5 through :func:`magnav.sim.episode.run_sweep`
 on every core).
 """
 
@@ -31,11 +31,12 @@ import time  # noqa: E402
 import numpy as np  # noqa: E402
 
 from bench.reference import CYCLE_PARTS, fast_cycle, make_state  # noqa: E402
-from magnav import compiled, jit  # noqa: E402
-from magnav.filter import ParticleFilter  # noqa: E402
-from magnav.maps import gaussian_peak_map  # noqa: E402
-from magnav.models import MeasurementModel, MotionModel  # noqa: E402
-from magnav.planner import EERPlanner  # noqa: E402
+from magnav._numba import jit
+from magnav._numba import predictive as compiled  # noqa: E402
+from magnav.estimation.models import MeasurementModel, MotionModel  # noqa: E402
+from magnav.estimation.particle_filter import ParticleFilter  # noqa: E402
+from magnav.maps.grid import gaussian_peak_map  # noqa: E402
+from magnav.planning.eer import EERPlanner  # noqa: E402
 
 TARGETS = {"cycle_ms": 0.25, "cycle_ms_n10000": 20.0, "entropy_ms.10000": 5.0,
            "pf_step_us": 72.0}
@@ -191,7 +192,7 @@ def episodes_per_s(field, n_episodes: int = 16, n_jobs: int | None = None) -> di
     (default all), and the same episodes on one (``episodes_per_s_1job``): their ratio
     ``parallel_speedup`` is what the machine's cores deliver together (2 for two free
     cores). The workers' first episodes load the JIT cache (a warm-up sweep first)."""
-    from magnav.simulate import run_sweep
+    from magnav.sim.episode import run_sweep
 
     n_jobs = n_jobs or os.cpu_count() or 1
     grid = {"w_h": [5.0], "seed": list(range(n_jobs)), "backend": ["numba"]}
@@ -215,7 +216,7 @@ def episodes_per_s(field, n_episodes: int = 16, n_jobs: int | None = None) -> di
 
 def jit_compile_seconds() -> dict:
     """Compile every kernel into a fresh cache in a subprocess, then load it in another."""
-    code = "from magnav import jit; print(jit.warmup())"
+    code = "from magnav._numba import jit; print(jit.warmup())"
     with tempfile.TemporaryDirectory() as tmp:
         env = {**os.environ, "NUMBA_CACHE_DIR": tmp}
         fresh = float(subprocess.run([sys.executable, "-c", code], env=env, check=True,

@@ -3,14 +3,14 @@ r"""Naive reference implementation of one closed-loop cycle (benchmark and test 
 A direct transcription of the corrected equations (``docs/corrections.md``) with Python loops over
 particles, actions and hypotheses and scalar :mod:`math`: no numpy vectorisation except for
 drawing the random numbers, which are drawn with the same calls, in the same order and the
-same shapes as the fast code (:class:`magnav.filter.ParticleFilter`,
-:meth:`magnav.planner.EERPlanner.plan` with its fast path), so both see the same random numbers.
+same shapes as the fast code (:class:`magnav.estimation.particle_filter.ParticleFilter`,
+:meth:`magnav.planning.eer.EERPlanner.plan` with its fast path), so both see the same random numbers.
 
 Only the default options are transcribed: horizon-end EER update, corrected 1/M weighting,
 "predicted" reference entropy, noise-free hypotheses, "reject" off-map likelihood, systematic
-resampling, a bilinear :class:`magnav.maps.GridMap`.
+resampling, a bilinear :class:`magnav.maps.grid.GridMap`.
 
-``naive_cycle`` and ``fast_cycle`` run the same cycle as :func:`magnav.simulate.run_episode`:
+``naive_cycle`` and ``fast_cycle`` run the same cycle as :func:`magnav.sim.episode.run_episode`:
 plan, true motion, magnetometer, filter predict, update (Boers entropy before resampling),
 estimate, ESS, resampling when ESS < N/2.
 """
@@ -22,9 +22,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from magnav.filter import ParticleFilter
-from magnav.models import MeasurementModel, MotionModel
-from magnav.planner import DISTANCE_UNITS, EERPlanner
+from magnav.estimation.models import MeasurementModel, MotionModel
+from magnav.estimation.particle_filter import ParticleFilter
+from magnav.planning.eer import DISTANCE_UNITS, EERPlanner
 
 __all__ = ["NaiveFilter", "naive_boers_entropy", "naive_plan", "naive_cycle", "fast_cycle",
            "CycleState", "make_state"]

@@ -14,13 +14,13 @@ The main API is importable from here::
     df = run_episode(field, w_h=5.0, seed=0)
 """
 
-from magnav.datasets import load_field
-from magnav.filter import ParticleFilter
-from magnav.maps import GridMap, gaussian_peak_map
-from magnav.metrics import summarize_episode
-from magnav.planner import EERPlanner
-from magnav.simulate import run_episode, run_sweep
-from magnav.tolles_lawson import TollesLawson
+from magnav.calibration.tolles_lawson import TollesLawson
+from magnav.estimation.particle_filter import ParticleFilter
+from magnav.io.datasets import load_field
+from magnav.maps.grid import GridMap, gaussian_peak_map
+from magnav.planning.eer import EERPlanner
+from magnav.sim.episode import run_episode, run_sweep
+from magnav.sim.metrics import summarize_episode
 
 __version__ = "0.1.0"
 

@@ -3,7 +3,7 @@
 CONFIG.toml (see docs/sweeps.md and data/sweeps/*.toml)::
 
     [sweep]
-    map = "synthetic"          # magnav.datasets.load_field spec: a name or a survey CSV path
+    map = "synthetic"          # magnav.io.datasets.load_field spec: a name or a survey CSV path
     start = [0.5, 2.25, 0.0]   # true start pose [m, m, rad]
     goal = [5.5, 2.25]         # goal [m]
     seeds = [0, 1, 2]          # one run per seed and grid point
@@ -32,12 +32,12 @@ from pathlib import Path
 
 import numpy as np
 
-from magnav.simulate import PAPER_DEFAULTS, build_filter_and_planner, prepare_episode, run_sweep
+from magnav.sim.episode import PAPER_DEFAULTS, build_filter_and_planner, prepare_episode, run_sweep
 
 __all__ = ["SweepConfig", "ConfigError", "load_config", "check_config", "sweep", "main",
            "time_sweep", "EPISODE_KEYS"]
 
-#: Keywords of :func:`magnav.simulate.run_episode` allowed in [grid] and [params].
+#: Keywords of :func:`magnav.sim.episode.run_episode` allowed in [grid] and [params].
 EPISODE_KEYS = ("w_h", "max_steps", "init_mean", *PAPER_DEFAULTS)
 _SWEEP_KEYS = ("map", "start", "goal", "seeds")
 
@@ -59,7 +59,7 @@ class SweepConfig:
     raw: dict
 
     def run_sweep_grid(self) -> dict:
-        """The ``grid`` of :func:`magnav.simulate.run_sweep`: [grid] (``w_h`` first), then
+        """The ``grid`` of :func:`magnav.sim.episode.run_sweep`: [grid] (``w_h`` first), then
         ``seed`` (varies fastest)."""
         grid = dict(self.grid)
         if "w_h" not in grid:  # a fixed weight is a one-point grid axis
@@ -238,9 +238,9 @@ def _backend(args) -> dict:
 
 def sweep(cfg: SweepConfig, store: str | Path, *, progress: bool = True,
           retry_failed: bool = False, **backend):
-    """Run ``cfg`` into ``store`` (:func:`magnav.simulate.run_sweep` with the store, the
+    """Run ``cfg`` into ``store`` (:func:`magnav.sim.episode.run_sweep` with the store, the
     per-step frames kept, and ``cfg.raw`` recorded as the store's configuration)."""
-    from magnav.datasets import load_field
+    from magnav.io.datasets import load_field
 
     try:
         field = load_field(cfg.map)

@@ -1,8 +1,8 @@
 """Every paper value and every inferred default, in one place, each with its provenance.
 
-The modules read their defaults from here (``magnav.maps``, ``magnav.models``,
-``magnav.planner``, ``magnav.simulate``, ``magnav.emulator``, ``magnav.lab``,
-``magnav.datasets``), so a value is changed, checked or cited in exactly one place.
+The modules read their defaults from here (``magnav.maps.grid``, ``magnav.estimation.models``,
+``magnav.planning.eer``, ``magnav.sim.episode``, ``magnav.lab.emulator``, ``magnav.lab.experiment``,
+``magnav.io.datasets``), so a value is changed, checked or cited in exactly one place.
 :data:`PROVENANCE` says where each constant comes from: ``"paper, <where>"`` for a value the
 paper states, ``"inferred: <why>"`` for a choice the paper leaves open (the reasoning is in
 ``docs/corrections.md#defaults-the-paper-leaves-out``); :data:`EPISODE_PROVENANCE` does the same
@@ -59,7 +59,7 @@ PAPER_SIGMA_NT = 150.0
 #: kernel); above it the error-bounded truncated kernel is used.
 DENSE_MAX_N = 500
 
-#: Defaults of every keyword parameter of :func:`magnav.simulate.run_episode` (the paper's
+#: Defaults of every keyword parameter of :func:`magnav.sim.episode.run_episode` (the paper's
 #: values; the inferred ones are marked in :data:`EPISODE_PROVENANCE`).
 PAPER_DEFAULTS: dict[str, Any] = {
     "n_particles": 250,
@@ -86,7 +86,7 @@ PAPER_DEFAULTS: dict[str, Any] = {
     "backend": "auto",
     "planner": "eer",
     "planner_weight": None,
-    # the filter's robust options (magnav.robust), off: the paper's plain Gaussian filter
+    # the filter's robust options (magnav.estimation.robust), off: the paper's plain Gaussian filter
     "outlier_prob": 0.0,
     "outlier_range": 1.0e5,
     "gate_sigma": None,
@@ -139,12 +139,12 @@ EPISODE_PROVENANCE: MappingProxyType = MappingProxyType({
     "stop_on": "inferred: the robot stops when its estimate is within the tolerance (it does "
                "not know the truth)",
     "entropy_method": "implementation choice: exact dense kernel up to 500 particles, bounded "
-                      "truncation above (magnav.kernels)",
+                      "truncation above (magnav.estimation.predictive)",
     "backend": "implementation choice: 'auto' = the compiled 'numba' kernels "
-               "(magnav.compiled) on a bilinear map, else 'numpy' (the readable reference); "
-               "the same decisions, numbers to 1e-9 (magnav.compiled.compute_backend)",
+               "(magnav._numba.predictive) on a bilinear map, else 'numpy' (the readable reference); "
+               "the same decisions, numbers to 1e-9 (magnav._numba.predictive.compute_backend)",
     "planner": "paper, Sec. III-C/D (the greedy EER planner); 'straight', 'roadmap', 'receding' "
-               "or a planner object: magnav.planners",
+               "or a planner object: magnav.planning.base",
     "planner_weight": "implementation choice: None = each planner's own default trade-off "
                       "weight (roadmap and receding lam = 0.25); 'eer' uses w_h, 'straight' "
                       "has none",
@@ -197,7 +197,7 @@ PAPER_W_D = float(PAPER_DEFAULTS["w_d"])
 #: Tolles-Lawson term set for a ground robot (well conditioned with a varying speed;
 #: ``docs/corrections.md#tolles-lawson``).
 CALIBRATION_TERMS = ("permanent", "induced5", "bias", "velocity")
-#: Defaults of the emulated platform field and magnetometers (:class:`magnav.emulator.
+#: Defaults of the emulated platform field and magnetometers (:class:`magnav.lab.emulator.
 #: OwnshipModel`): permanent field [nT, body frame], induced matrix D [1], bias [nT], motor term
 #: [nT per m/s], scalar and vector noise [nT], roll/pitch std [deg], earth-field inclination and
 #: azimuth [deg].

@@ -8,10 +8,10 @@ Two kinds of input, one module:
   :class:`ValueError` (out of range), naming the parameter and showing the value with
   ``!r``, so that a mistake is reported by magnav rather than from deep inside numpy or
   pandas; :func:`check_episode` is the closed loop's check
-  (:func:`magnav.loop.prepare_episode`);
+  (:func:`magnav.sim.loop.prepare_episode`);
 * notebook parameters, checked in the parent process before any work starts
   (:func:`check_parameters`, :data:`SCHEMA`; :func:`check_episode_inputs` for a start and
-  goal against a map, used by :func:`magnav.simulate.run_sweep` before dispatching to its
+  goal against a map, used by :func:`magnav.sim.episode.run_sweep` before dispatching to its
   workers).
 
 A notebook's parameters arrive from its ``parameters`` cell, from papermill (``-p name value``
@@ -268,9 +268,9 @@ def check_episode_inputs(field: Any, start: Any, goal: Any, *, max_steps: Any = 
     """Refuse a bad start, goal, step cap or sweep grid with one line, before any run starts.
 
     ``start`` (x [m], y [m], theta [rad]) and ``goal`` (x [m], y [m]) must be finite and on
-    ``field`` (a :class:`~magnav.maps.GridMap`); ``max_steps`` None or an integer >= 1;
+    ``field`` (a :class:`~magnav.maps.grid.GridMap`); ``max_steps`` None or an integer >= 1;
     ``grid`` values of ``w_h`` numbers >= 0 and of ``seed`` integers >= 0. Other keys are left
-    to :func:`magnav.loop.prepare_episode`.
+    to :func:`magnav.sim.loop.prepare_episode`.
     """
     check_pose("start", start, field)
     check_point("goal", goal, field)

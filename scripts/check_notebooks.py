@@ -1,9 +1,9 @@
 #!/usr/bin/env python
-"""Same as ``python -m magnav.notebook_check`` (kept for old command lines)."""
+"""Same as ``python -m magnav.repro.notebook_check`` (kept for old command lines)."""
 
 import sys
 
-from magnav.notebook_check import main
+from magnav.repro.notebook_check import main
 
 if __name__ == "__main__":
     sys.exit(main())

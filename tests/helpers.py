@@ -7,7 +7,7 @@ import numpy as np
 import pandas as pd
 import scipy.io
 
-from magnav.datasets import fetch
+from magnav.io.datasets import fetch
 
 
 @cache

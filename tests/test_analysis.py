@@ -4,7 +4,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from magnav.analysis import claims_table, metrics_table, seed_matrix, toward_peak_column
+from magnav.analysis.claims import claims_table, metrics_table, seed_matrix, toward_peak_column
 
 
 def fake_runs(effect: float, seeds: int = 30, noise: float = 0.02, seed: int = 0):

@@ -1,9 +1,9 @@
-"""Angle wrapping and circular means (magnav.angles)."""
+"""Angle wrapping and circular means (magnav.estimation.angles)."""
 
 import numpy as np
 import pytest
 
-from magnav.angles import circular_mean, wrap_angle
+from magnav.estimation.angles import circular_mean, wrap_angle
 
 
 def test_wrap_angle_half_open_interval():

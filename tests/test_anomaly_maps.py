@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from magnav.anomaly_maps import anomaly_parameters, random_anomaly_map
-from magnav.datasets import load_field
+from magnav.io.datasets import load_field
+from magnav.maps.random_maps import anomaly_parameters, random_anomaly_map
 
 
 def test_same_seed_same_map_and_the_formula():

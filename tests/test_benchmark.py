@@ -4,7 +4,14 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from magnav.benchmark import METRICS, aggregate, bootstrap_ci, run_benchmark, run_metrics, scenario
+from magnav.analysis.benchmark import (
+    METRICS,
+    aggregate,
+    bootstrap_ci,
+    run_benchmark,
+    run_metrics,
+    scenario,
+)
 
 
 def test_run_benchmark_rows_and_aggregate():

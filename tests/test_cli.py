@@ -10,9 +10,9 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-import magnav.simulate as sim
+import magnav.sim.episode as sim
 from magnav.cli import ConfigError, load_config, main, time_sweep
-from magnav.store import SweepStore
+from magnav.io.store import SweepStore
 
 ROOT = Path(__file__).resolve().parents[1]
 TINY = """

@@ -1,7 +1,7 @@
 """Compiled (numba) kernels against the numpy reference and the exact N x N sums.
 
 The first run in a fresh numba cache compiles every kernel (about 30 s on the 2-core machine;
-``magnav.jit.warmup()`` reports it); later runs load the cache.
+``magnav._numba.jit.warmup()`` reports it); later runs load the cache.
 """
 
 from __future__ import annotations
@@ -11,12 +11,14 @@ import math
 import numpy as np
 import pytest
 
-from magnav import compiled, compiled_eer, kernels
-from magnav.filter import ParticleFilter
-from magnav.maps import GridMap, gaussian_peak_map
-from magnav.models import MeasurementModel, MotionModel
-from magnav.planner import EERPlanner
-from magnav.simulate import run_episode
+from magnav._numba import eer as compiled_eer
+from magnav._numba import predictive as compiled
+from magnav.estimation import predictive as kernels
+from magnav.estimation.models import MeasurementModel, MotionModel
+from magnav.estimation.particle_filter import ParticleFilter
+from magnav.maps.grid import GridMap, gaussian_peak_map
+from magnav.planning.eer import EERPlanner
+from magnav.sim.episode import run_episode
 
 FIELD = gaussian_peak_map()
 MOTION = MotionModel()

@@ -1,4 +1,4 @@
-"""The compiled tail of the filter cycle (magnav.compiled_filter) against the numpy reference."""
+"""The compiled tail of the filter cycle (magnav._numba.summary) against the numpy reference."""
 
 import math
 import subprocess
@@ -7,11 +7,11 @@ import sys
 import numpy as np
 import pytest
 
-from magnav import compiled_filter
-from magnav.entropy import boers_from_log_predictive, printed_entropy_from_log_pred
-from magnav.filter import weighted_estimate
-from magnav.numba_base import _sources_key, cache_dir
-from magnav.resampling import effective_sample_size
+from magnav._numba import summary as compiled_filter
+from magnav._numba.base import _sources_key, cache_dir
+from magnav.estimation.entropy import boers_from_log_predictive, printed_entropy_from_log_pred
+from magnav.estimation.particle_filter import weighted_estimate
+from magnav.estimation.resampling import effective_sample_size
 
 
 def _set(seed: int, n: int = 300, zero: int = 0):
@@ -59,8 +59,8 @@ def test_cache_folder_is_keyed_on_the_kernel_sources():
     module's source, and numba must use it even when it was imported before magnav."""
     key = _sources_key()
     assert len(key) == 12 and cache_dir().endswith(key)
-    code = ("import numba, numba.core.config as c; from magnav import compiled; "
-            "from magnav.numba_base import cache_dir; print(c.CACHE_DIR == cache_dir())")
+    code = ("import numba, numba.core.config as c; from magnav._numba import predictive as compiled; "
+            "from magnav._numba.base import cache_dir; print(c.CACHE_DIR == cache_dir())")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True).stdout.split()
     assert out == ["True"]

@@ -1,10 +1,10 @@
-"""The clustered Taylor Gauss transform (magnav.compiled_gauss) against the direct sums."""
+"""The clustered Taylor Gauss transform (magnav._numba.gauss) against the direct sums."""
 
 import numpy as np
 import pytest
 
-from magnav.compiled_eer import _posterior_sums
-from magnav.compiled_gauss import posterior_sums
+from magnav._numba.eer import _posterior_sums
+from magnav._numba.gauss import posterior_sums
 
 
 @pytest.mark.parametrize("spread", [0.0, 0.03, 0.4, 2.0, 15.0, 80.0])

@@ -1,8 +1,8 @@
-"""The compiled covariance recursion (magnav.compiled_plan) against the numpy loop it replaced."""
+"""The compiled covariance recursion (magnav._numba.covariance) against the numpy loop it replaced."""
 
 import numpy as np
 
-from magnav.plan_common import propagate
+from magnav.planning.gaussian import propagate
 
 
 def _numpy_loop(P0, th, g, v, dt, motion_std, sigma):

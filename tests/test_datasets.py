@@ -1,4 +1,4 @@
-"""Tests for magnav.datasets: the pinned registry, fetch, and the UF lab survey loaders."""
+"""Tests for magnav.io.datasets: the pinned registry, fetch, and the UF lab survey loaders."""
 
 import shutil
 from pathlib import Path
@@ -7,8 +7,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from magnav import datasets
-from magnav.datasets import (
+from magnav.io import datasets
+from magnav.io.datasets import (
     LAB_HEADINGS_DEG,
     LAB_PATHS,
     fetch,
@@ -131,7 +131,7 @@ def test_lab_path_unknown():
 
 
 def test_load_field_names_and_user_csv(tmp_path):
-    from magnav.datasets import load_field
+    from magnav.io.datasets import load_field
 
     syn = load_field("synthetic")
     assert syn(3.0, 0.75) == pytest.approx(26000.0)
@@ -151,7 +151,7 @@ def test_load_field_names_and_user_csv(tmp_path):
 
 
 def test_load_field_reads_the_lab_file_format(tmp_path):
-    from magnav.datasets import fetch, load_field
+    from magnav.io.datasets import fetch, load_field
 
     path = tmp_path / "lab_copy.csv"
     shutil.copy(fetch("uf_lab/0_map.csv"), path)

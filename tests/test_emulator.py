@@ -1,10 +1,10 @@
-"""The emulated lab robot: platform field, magnetometers, drives (magnav.emulator)."""
+"""The emulated lab robot: platform field, magnetometers, drives (magnav.lab.emulator)."""
 
 import numpy as np
 import pytest
 
-from magnav.datasets import lab_map
-from magnav.emulator import OwnshipModel, drive_path, fit_path_to_extent, sensor_readings
+from magnav.io.datasets import lab_map
+from magnav.lab.emulator import OwnshipModel, drive_path, fit_path_to_extent, sensor_readings
 
 
 @pytest.fixture(scope="module")
@@ -14,7 +14,7 @@ def field():
 
 # ---------------------------------------------------------------- sensors and TL
 def test_figure8_fits_lab_and_rescaling_is_reported():
-    from magnav.datasets import lab_path
+    from magnav.io.datasets import lab_path
 
     wp, note = fit_path_to_extent(lab_path("figure8_path"))
     assert "unchanged" in note

@@ -8,14 +8,14 @@ from filterpy.kalman import KalmanFilter
 from scipy.special import logsumexp
 from scipy.stats import multivariate_normal
 
-from magnav.entropy import (
+from magnav.estimation.entropy import (
     bits_to_nats,
     boers_entropy,
     gaussian_entropy,
     nats_to_bits,
     unicycle_log_transition,
 )
-from magnav.models import MotionModel
+from magnav.estimation.models import MotionModel
 
 # 2-D random walk x_k = x_{k-1} + w, w ~ N(0, Q); one linear measurement z = H x + v, v ~ N(0, R)
 Q = np.diag([0.3**2, 0.2**2])
@@ -158,7 +158,7 @@ def test_zero_weight_particles_do_not_give_nan():
 def test_logsumexp_matches_scipy():
     from scipy.special import logsumexp as ref
 
-    from magnav.entropy import logsumexp
+    from magnav.estimation.entropy import logsumexp
 
     rng = np.random.default_rng(0)
     a = rng.normal(size=(4, 5, 6)) * 50
@@ -172,7 +172,7 @@ def test_logsumexp_matches_scipy():
 def test_printed_form_grows_like_n_log_n_and_jumps_at_resampling():
     """The paper's printed estimator: weights inside the log. With uniform weights it is
     about N log N larger than the corrected one, which is the paper's 'unbounded' entropy."""
-    from magnav.entropy import printed_entropy_from_log_pred
+    from magnav.estimation.entropy import printed_entropy_from_log_pred
 
     motion = MotionModel()
     rng = np.random.default_rng(4)

@@ -1,4 +1,4 @@
-"""magnav.explore: the recorded episode equals run_episode, every recorded decision is the
+"""magnav.viz.explore: the recorded episode equals run_episode, every recorded decision is the
 paper's rule (J = w_h alpha^EER + w_d d, argmin J), replays exactly, and the panels draw it."""
 
 import math
@@ -9,11 +9,11 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from magnav import explore as ex
-from magnav.loop import build_filter_and_planner
-from magnav.maps import gaussian_peak_map
-from magnav.simulate import run_episode
+from magnav.maps.grid import gaussian_peak_map
+from magnav.sim.episode import run_episode
+from magnav.sim.loop import build_filter_and_planner
 from magnav.validate import ParameterError
+from magnav.viz import explore as ex
 
 START, GOAL = [0.5, 2.25, 0.0], [5.5, 2.25]
 SMALL = {"n_particles": 60, "n_hypotheses": 8, "horizon": 5, "max_steps": 40}

@@ -6,12 +6,9 @@ import numpy as np
 import pytest
 from scipy.stats import norm
 
-from magnav.faults import Bias, Dropout, Kidnap, Outlier, check_faults, reading_fault
-from magnav.filter import ParticleFilter
-from magnav.maps import gaussian_peak_map
-from magnav.models import MeasurementModel
-from magnav.params import PAPER_DEFAULTS, ROBUST_DEFAULTS
-from magnav.robust import (
+from magnav.estimation.models import MeasurementModel
+from magnav.estimation.particle_filter import ParticleFilter
+from magnav.estimation.robust import (
     ROBUST_KEYS,
     EvidenceTracker,
     RobustOptions,
@@ -19,7 +16,10 @@ from magnav.robust import (
     mixture_log_likelihood,
     robust_options,
 )
-from magnav.simulate import run_episode
+from magnav.maps.grid import gaussian_peak_map
+from magnav.params import PAPER_DEFAULTS, ROBUST_DEFAULTS
+from magnav.sim.episode import run_episode
+from magnav.sim.faults import Bias, Dropout, Kidnap, Outlier, check_faults, reading_fault
 
 FIELD = gaussian_peak_map()
 KW = dict(n_particles=100, max_steps=140, w_h=0.0)

@@ -1,13 +1,13 @@
-"""Saving figures byte-reproducibly with their parameters (magnav.figures)."""
+"""Saving figures byte-reproducibly with their parameters (magnav.viz.figures)."""
 
 import hashlib
 
 import matplotlib.pyplot as plt
 import pytest
 
-from magnav.figures import format_params, save_figure
-from magnav.maps import gaussian_peak_map
-from magnav.plotting import plot_frames_schematic, plot_map, plot_trajectory, wh_colors
+from magnav.maps.grid import gaussian_peak_map
+from magnav.viz.figures import format_params, save_figure
+from magnav.viz.plotting import plot_frames_schematic, plot_map, plot_trajectory, wh_colors
 from tests.helpers import fake_episode
 
 

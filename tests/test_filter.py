@@ -3,11 +3,15 @@
 import numpy as np
 import pytest
 
-from magnav.entropy import boers_entropy
-from magnav.filter import FilterDegeneracyError, ParticleFilter, weighted_estimate
-from magnav.maps import GridMap, gaussian_peak_map
-from magnav.models import MotionModel
-from magnav.robust import RobustOptions
+from magnav.estimation.entropy import boers_entropy
+from magnav.estimation.models import MotionModel
+from magnav.estimation.particle_filter import (
+    FilterDegeneracyError,
+    ParticleFilter,
+    weighted_estimate,
+)
+from magnav.estimation.robust import RobustOptions
+from magnav.maps.grid import GridMap, gaussian_peak_map
 
 
 def plane_map(a=30000.0, bx=2000.0, by=-1500.0):

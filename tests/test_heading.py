@@ -1,12 +1,12 @@
-"""The planar heading model of the UF lab surveys (magnav.heading)."""
+"""The planar heading model of the UF lab surveys (magnav.calibration.heading)."""
 
 import numpy as np
 import pandas as pd
 import pytest
 
-from magnav.datasets import LAB_HEADINGS_DEG, lab_heading_fit, lab_survey, lab_surveys
-from magnav.heading import fit_heading_model, heading_features
-from magnav.lab import fit_heading_model as lab_fit_heading_model
+from magnav.calibration.heading import fit_heading_model, heading_features
+from magnav.io.datasets import LAB_HEADINGS_DEG, lab_heading_fit, lab_survey, lab_surveys
+from magnav.lab.experiment import fit_heading_model as lab_fit_heading_model
 
 
 # ---------------------------------------------------------------- heading model
@@ -48,7 +48,7 @@ def test_real_heading_surveys_residual_below_raw_spread():
 
 
 def test_lab_wrapper_and_data_fit_are_the_same_fit():
-    """magnav.lab.fit_heading_model() (kept for old callers) is the fit of the four surveys."""
+    """magnav.lab.experiment.fit_heading_model() (kept for old callers) is the fit of the four surveys."""
     a, b = lab_fit_heading_model(), fit_heading_model(lab_surveys())
     np.testing.assert_array_equal(a.map.values, b.map.values)
     assert a.coef == b.coef

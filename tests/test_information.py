@@ -1,4 +1,4 @@
-"""Tests for magnav.information: Fisher map, PCRB against filterpy Kalman filters, Monte Carlo."""
+"""Tests for magnav.estimation.information: Fisher map, PCRB against filterpy Kalman filters, Monte Carlo."""
 
 import matplotlib.pyplot as plt
 import numpy as np
@@ -6,7 +6,7 @@ import pandas as pd
 import pytest
 from filterpy.kalman import KalmanFilter
 
-from magnav.information import (
+from magnav.estimation.information import (
     SUMMARY_KEYS,
     episode_pcrb,
     fisher_information_map,
@@ -15,10 +15,10 @@ from magnav.information import (
     pcrb,
     position_det,
 )
-from magnav.maps import PAPER_START, GridMap, gaussian_peak_map
-from magnav.models import unicycle_mean
-from magnav.plotting import plot_information_map
-from magnav.simulate import PAPER_DEFAULTS, run_episode
+from magnav.estimation.models import unicycle_mean
+from magnav.maps.grid import PAPER_START, GridMap, gaussian_peak_map
+from magnav.sim.episode import PAPER_DEFAULTS, run_episode
+from magnav.viz.plotting import plot_information_map
 
 SIGMA = 150.0
 DT = 0.1

@@ -5,12 +5,12 @@ import math
 import numpy as np
 import pytest
 
-from magnav import kernels
-from magnav.entropy import boers_entropy_log
-from magnav.filter import ParticleFilter
-from magnav.maps import gaussian_peak_map
-from magnav.models import MeasurementModel, MotionModel
-from magnav.planner import EERPlanner
+from magnav.estimation import predictive as kernels
+from magnav.estimation.entropy import boers_entropy_log
+from magnav.estimation.models import MeasurementModel, MotionModel
+from magnav.estimation.particle_filter import ParticleFilter
+from magnav.maps.grid import gaussian_peak_map
+from magnav.planning.eer import EERPlanner
 
 MOTION = MotionModel()
 KW = {"motion": MOTION, "v": 0.2, "omega": math.radians(15.0)}

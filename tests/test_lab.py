@@ -6,8 +6,10 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from magnav.datasets import lab_map
-from magnav.lab import (
+from magnav.calibration.tolles_lawson import TLConditioningWarning
+from magnav.io.datasets import lab_map
+from magnav.io.logs import REQUIRED_COLUMNS, load_log
+from magnav.lab.experiment import (
     LAB_START,
     PAPER_W_D,
     OwnshipModel,
@@ -19,8 +21,6 @@ from magnav.lab import (
     run_table,
     wh_label,
 )
-from magnav.logs import REQUIRED_COLUMNS, load_log
-from magnav.tolles_lawson import TLConditioningWarning
 
 SMALL = {"n_particles": 60, "n_hypotheses": 8}
 

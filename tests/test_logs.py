@@ -4,7 +4,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from magnav.logs import (
+from magnav.io.logs import (
     DESCRIPTIONS,
     OPTIONAL_COLUMNS,
     REQUIRED_COLUMNS,
@@ -176,7 +176,7 @@ def test_time_in_milliseconds_is_caught(tmp_path):
     import numpy as np
     import pandas as pd
 
-    from magnav.logs import REQUIRED_COLUMNS, load_log
+    from magnav.io.logs import REQUIRED_COLUMNS, load_log
 
     n = 20
     df = pd.DataFrame({c: np.zeros(n) for c in REQUIRED_COLUMNS})

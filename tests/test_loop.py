@@ -1,9 +1,11 @@
-"""The closed loop shared by simulation and lab (magnav.loop)."""
+"""The closed loop shared by simulation and lab (magnav.sim.loop)."""
 
 import numpy as np
 import pandas as pd
 
-from magnav.loop import (
+from magnav.maps.grid import PAPER_GOAL, PAPER_START, gaussian_peak_map
+from magnav.sim.episode import run_episode
+from magnav.sim.loop import (
     COLUMNS,
     LOOP_KEYS,
     LoopResult,
@@ -12,8 +14,6 @@ from magnav.loop import (
     episode_rngs,
     prepare_episode,
 )
-from magnav.maps import PAPER_GOAL, PAPER_START, gaussian_peak_map
-from magnav.simulate import run_episode
 
 FIELD = gaussian_peak_map()
 

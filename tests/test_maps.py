@@ -1,11 +1,11 @@
-"""Tests for magnav.maps: GridMap interpolation, gradients, outside handling, validation."""
+"""Tests for magnav.maps.grid: GridMap interpolation, gradients, outside handling, validation."""
 
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from magnav.maps import PAPER_GOAL, PAPER_PEAK, PAPER_START, GridMap, gaussian_peak_map
+from magnav.maps.grid import PAPER_GOAL, PAPER_PEAK, PAPER_START, GridMap, gaussian_peak_map
 
 
 def _grid(f, nx=13, ny=9, x=(-1.0, 2.0), y=(0.5, 3.0), **kw):
@@ -370,7 +370,7 @@ def test_linear_stays_within_value_range(seed, nx, ny, scale):
 
 
 def test_scalar_reading_is_the_array_path_bit_for_bit():
-    """GridMap(x, y) with two floats takes the float path of magnav.bilinear: the same bits as
+    """GridMap(x, y) with two floats takes the float path of magnav.maps.bilinear: the same bits as
     the array path, on nodes, cell edges, the far edges and random points."""
     field = gaussian_peak_map()
     rng = np.random.default_rng(4)

@@ -1,10 +1,10 @@
-"""Run statistics of an episode frame (magnav.metrics)."""
+"""Run statistics of an episode frame (magnav.sim.metrics)."""
 
 import numpy as np
 
-from magnav.maps import gaussian_peak_map
-from magnav.metrics import summarize_episode
-from magnav.simulate import run_episode
+from magnav.maps.grid import gaussian_peak_map
+from magnav.sim.episode import run_episode
+from magnav.sim.metrics import summarize_episode
 
 FIELD = gaussian_peak_map()
 

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 from scipy.stats import norm
 
-from magnav.maps import GridMap
-from magnav.models import MeasurementModel, MotionModel, unicycle_mean
+from magnav.estimation.models import MeasurementModel, MotionModel, unicycle_mean
+from magnav.maps.grid import GridMap
 
 PLANE = GridMap(np.linspace(0, 4, 9), np.linspace(0, 3, 7),
                 30000.0 + 100.0 * np.arange(9)[None, :] + 0.0 * np.arange(7)[:, None])

@@ -7,14 +7,14 @@ from pathlib import Path
 import nbformat
 import pytest
 
-from magnav import notebook_check as checker
+from magnav.repro import notebook_check as checker
 from tests.helpers import clean_notebook
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
 def test_check_notebooks_passes_on_repo():
-    r = subprocess.run([sys.executable, "-m", "magnav.notebook_check", str(ROOT / "notebooks")],
+    r = subprocess.run([sys.executable, "-m", "magnav.repro.notebook_check", str(ROOT / "notebooks")],
                        capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
 
@@ -33,7 +33,7 @@ def test_check_notebooks_flags_dirty(tmp_path):
     notag.cells[1].metadata = {}
     nbformat.write(notag, tmp_path / "no_parameters.ipynb")
 
-    r = subprocess.run([sys.executable, "-m", "magnav.notebook_check", str(tmp_path)],
+    r = subprocess.run([sys.executable, "-m", "magnav.repro.notebook_check", str(tmp_path)],
                        capture_output=True, text=True)
     assert r.returncode == 1
     for bad in ("with_outputs.ipynb", "bad_kernel.ipynb", "no_parameters.ipynb"):

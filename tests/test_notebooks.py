@@ -1,6 +1,6 @@
 """Every registered notebook runs with its small parameters and writes its figures/tables.
 
-The runner is :mod:`magnav.notebooks` with the registry ``notebooks/registry.toml``; the
+The runner is :mod:`magnav.repro.notebooks` with the registry ``notebooks/registry.toml``; the
 notebook kernel inherits ``MAGNAV_DATA_DIR`` and the thread pins from ``conftest.py``.
 """
 
@@ -10,8 +10,8 @@ from pathlib import Path
 import nbformat
 import pytest
 
-from magnav import notebooks as runner
-from magnav.plotting import FIGURE_NAME_PATTERNS
+from magnav.repro import notebooks as runner
+from magnav.viz.plotting import FIGURE_NAME_PATTERNS
 from tests.helpers import clean_notebook
 
 ROOT = Path(__file__).resolve().parents[1]

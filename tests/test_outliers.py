@@ -4,7 +4,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from magnav.outliers import iqr_bounds, iqr_filter, iqr_outlier_table, iqr_outliers
+from magnav.analysis.outliers import iqr_bounds, iqr_filter, iqr_outlier_table, iqr_outliers
 
 
 def test_global_matches_hand_computed_fences():

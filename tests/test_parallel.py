@@ -7,9 +7,9 @@ import math
 import pandas as pd
 import pytest
 
-from magnav.maps import gaussian_peak_map
-from magnav.parallel import Outcome, resolve_backend, run_tasks
-from magnav.simulate import run_sweep
+from magnav.maps.grid import gaussian_peak_map
+from magnav.sim.episode import run_sweep
+from magnav.sim.executors import Outcome, resolve_backend, run_tasks
 
 FIELD = gaussian_peak_map()
 TINY = {"n_particles": 40, "n_hypotheses": 6, "horizon": 5, "max_steps": 15, "progress": False}

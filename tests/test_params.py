@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 
 from magnav import params
-from magnav.emulator import OwnshipModel
-from magnav.maps import gaussian_peak_map
-from magnav.models import MeasurementModel, MotionModel
-from magnav.planner import EERPlanner
-from magnav.simulate import PAPER_DEFAULTS
+from magnav.estimation.models import MeasurementModel, MotionModel
+from magnav.lab.emulator import OwnshipModel
+from magnav.maps.grid import gaussian_peak_map
+from magnav.planning.eer import EERPlanner
+from magnav.sim.episode import PAPER_DEFAULTS
 
 
 def test_every_constant_has_a_provenance():

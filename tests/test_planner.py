@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from magnav.entropy import LN2, boers_entropy
-from magnav.maps import GridMap, gaussian_peak_map
-from magnav.planner import EERPlanner, systematic_indexes
+from magnav.estimation.entropy import LN2, boers_entropy
+from magnav.maps.grid import GridMap, gaussian_peak_map
+from magnav.planning.eer import EERPlanner, systematic_indexes
 
 GOAL = (5.5, 2.25)
 

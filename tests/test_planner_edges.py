@@ -6,10 +6,10 @@ import math
 import numpy as np
 import pytest
 
-from magnav import compiled_eer
-from magnav.maps import GridMap, gaussian_peak_map
-from magnav.models import MotionModel
-from magnav.planner import EERPlanner
+from magnav._numba import eer as compiled_eer
+from magnav.estimation.models import MotionModel
+from magnav.maps.grid import GridMap, gaussian_peak_map
+from magnav.planning.eer import EERPlanner
 
 X = np.linspace(0.0, 5.0, 51)
 Y = np.linspace(0.0, 4.5, 46)

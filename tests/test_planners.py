@@ -5,11 +5,12 @@ import math
 import numpy as np
 import pytest
 
-from magnav.information import episode_pcrb, mse_bound_ratio, pcrb, position_det
-from magnav.maps import GridMap, gaussian_peak_map
-from magnav.metrics import summarize_episode
+from magnav.estimation.information import episode_pcrb, mse_bound_ratio, pcrb, position_det
+from magnav.maps.grid import GridMap, gaussian_peak_map
 from magnav.params import PAPER_DEFAULTS
-from magnav.plan_common import (
+from magnav.planning.base import PLANNERS, StraightPlanner, make_planner
+from magnav.planning.eer import EERPlanner
+from magnav.planning.gaussian import (
     apply_transfer,
     belief_moments,
     chain_transfer,
@@ -17,11 +18,10 @@ from magnav.plan_common import (
     step_information,
     step_transfer,
 )
-from magnav.planner import EERPlanner
-from magnav.planners import PLANNERS, StraightPlanner, make_planner
-from magnav.receding import RecedingPlanner
-from magnav.roadmap import RoadmapPlanner
-from magnav.simulate import run_episode
+from magnav.planning.receding import RecedingPlanner
+from magnav.planning.roadmap import RoadmapPlanner
+from magnav.sim.episode import run_episode
+from magnav.sim.metrics import summarize_episode
 
 FIELD = gaussian_peak_map(resolution=0.1)
 STD = (0.01, 0.01, math.radians(0.15))

@@ -1,12 +1,12 @@
-"""Tests for magnav.plotting: reproducible saving, name rule, ellipses, trajectories."""
+"""Tests for magnav.viz.plotting: reproducible saving, name rule, ellipses, trajectories."""
 
 
 import matplotlib.pyplot as plt
 import numpy as np
 import pytest
 
-from magnav.maps import gaussian_peak_map
-from magnav.plotting import (
+from magnav.maps.grid import gaussian_peak_map
+from magnav.viz.plotting import (
     WH_PALETTE,
     covariance_ellipse,
     plot_map,

@@ -4,8 +4,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from magnav.faults import Bias, Kidnap
-from magnav.reliability import TARGETS, fault_metrics, fault_table, target_checks
+from magnav.analysis.fault_table import TARGETS, fault_metrics, fault_table, target_checks
+from magnav.sim.faults import Bias, Kidnap
 
 
 def frame(err, status=None, n=250):

@@ -1,12 +1,11 @@
-"""Labels of weights, run tables and outlier sentences (magnav.report)."""
+"""Labels of weights, run tables and outlier sentences (magnav.analysis.report)."""
 
 import numpy as np
 import pandas as pd
 import pytest
 
-from magnav.outliers import iqr_outlier_table
-from magnav.params import LAB_GOAL, LAB_PLANNER_DEFAULTS, LAB_START, PAPER_W_D
-from magnav.report import (
+from magnav.analysis.outliers import iqr_outlier_table
+from magnav.analysis.report import (
     RUN_TABLE_COLUMNS,
     outlier_text,
     run_summary,
@@ -14,6 +13,7 @@ from magnav.report import (
     run_table_text,
     w_d_text,
 )
+from magnav.params import LAB_GOAL, LAB_PLANNER_DEFAULTS, LAB_START, PAPER_W_D
 
 
 # ---------------------------------------------------------------- w_d labels and run table

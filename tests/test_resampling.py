@@ -7,7 +7,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from magnav.resampling import METHODS, resample, residual_resample, safe_normalize
+from magnav.estimation.resampling import METHODS, resample, residual_resample, safe_normalize
 
 weights_st = arrays(np.float64, st.integers(1, 300),
                     elements=st.floats(0.0, 1.0, allow_nan=False)).filter(lambda w: w.sum() > 1e-6)

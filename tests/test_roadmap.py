@@ -5,10 +5,10 @@ import math
 import numpy as np
 import pytest
 
-from magnav.maps import GridMap
-from magnav.plan_common import propagate
-from magnav.roadmap import RoadmapPlanner, _along, _project
-from magnav.simulate import run_episode
+from magnav.maps.grid import GridMap
+from magnav.planning.gaussian import propagate
+from magnav.planning.roadmap import RoadmapPlanner, _along, _project
+from magnav.sim.episode import run_episode
 
 X = np.linspace(0.0, 6.0, 61)
 Y = np.linspace(0.0, 4.5, 46)

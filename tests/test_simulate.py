@@ -5,8 +5,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from magnav.maps import gaussian_peak_map
-from magnav.simulate import (
+from magnav.maps.grid import gaussian_peak_map
+from magnav.sim.episode import (
     COLUMNS,
     PAPER_DEFAULTS,
     default_max_steps,

@@ -1,10 +1,10 @@
-"""The Tolles-Lawson design matrix against MagNav.jl (magnav.tl_design)."""
+"""The Tolles-Lawson design matrix against MagNav.jl (magnav.calibration.design)."""
 
 
 import numpy as np
 import pytest
 
-from magnav.tolles_lawson import (
+from magnav.calibration.tolles_lawson import (
     TERM_COLUMNS,
     column_names,
     design_matrix,

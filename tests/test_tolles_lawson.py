@@ -7,9 +7,7 @@ import pytest
 import scipy.io
 import scipy.signal
 
-from magnav.datasets import lab_path
-from magnav.lab import drive_path
-from magnav.tolles_lawson import (
+from magnav.calibration.tolles_lawson import (
     TLConditioningWarning,
     TollesLawson,
     column_names,
@@ -17,6 +15,8 @@ from magnav.tolles_lawson import (
     fit,
     fit_details,
 )
+from magnav.io.datasets import lab_path
+from magnav.lab.experiment import drive_path
 from tests.helpers import magnavjl_tl, magnavjl_tl_params
 
 # --------------------------------------------------------------------------------------------

@@ -7,16 +7,16 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from magnav import simulate
-from magnav.filter import Estimate, ParticleFilter
-from magnav.logs import load_log
-from magnav.maps import GridMap, gaussian_peak_map
-from magnav.metrics import trajectory_metrics
-from magnav.models import MeasurementModel
-from magnav.outliers import iqr_bounds
-from magnav.planner import EERPlanner
-from magnav.simulate import StepCapWarning, run_episode
-from magnav.tolles_lawson import fit_details
+from magnav.analysis.outliers import iqr_bounds
+from magnav.calibration.tolles_lawson import fit_details
+from magnav.estimation.models import MeasurementModel
+from magnav.estimation.particle_filter import Estimate, ParticleFilter
+from magnav.io.logs import load_log
+from magnav.maps.grid import GridMap, gaussian_peak_map
+from magnav.planning.eer import EERPlanner
+from magnav.sim import episode as simulate
+from magnav.sim.episode import StepCapWarning, run_episode
+from magnav.sim.metrics import trajectory_metrics
 from magnav.validate import (
     SCHEMA,
     ParameterError,
@@ -70,7 +70,7 @@ def test_names_and_unknowns():
 
 
 def test_every_notebook_parameter_is_in_the_schema_and_its_default_passes():
-    from magnav.notebooks import notebook_parameters, registry_names
+    from magnav.repro.notebooks import notebook_parameters, registry_names
 
     for name in registry_names():
         own = notebook_parameters(name)
@@ -109,7 +109,7 @@ def test_papermill_string_parameter_fails_in_the_parent_with_one_line(tmp_path):
     """``-p pose '[2, 1.5]'`` reaches the notebook as text: its check cell names it."""
     import papermill as pm
 
-    from magnav.notebooks import NOTEBOOKS_DIR
+    from magnav.repro.notebooks import NOTEBOOKS_DIR
 
     with pytest.raises(pm.PapermillExecutionError) as info:
         pm.execute_notebook(str(NOTEBOOKS_DIR / "fig02_frames_schematic.ipynb"),

@@ -1,0 +1,1 @@
+"""magnav._numba."""

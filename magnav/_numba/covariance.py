@@ -1,0 +1,51 @@
+r"""Compiled (numba) covariance recursion of the belief planners (:mod:`magnav.planning.gaussian`).
+
+:func:`covariance_steps` runs the loop of :func:`magnav.planning.gaussian.propagate` over a batch
+of nominal trajectories: per step the EKF prediction :math:`P \leftarrow F P F^T + Q` with
+:math:`F = I + a_{13} e_x e_\theta^T + a_{23} e_y e_\theta^T` and the scalar update
+:math:`P \leftarrow P - P H^T H P / (H P H^T + \sigma^2)`, :math:`H = (m_x, m_y, 0)`, on the six
+entries of the symmetric P. The operations are those of the numpy loop, in the same order and
+without fast-math, so the results are the same bits (tested); the log of the determinants is
+left to numpy. One compiled call replaces about twenty numpy calls per step on (B,) arrays,
+which dominated the receding-horizon planner's cycle.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+import magnav._numba.base  # noqa: F401  (the JIT cache folder, before the first kernel)
+
+__all__ = ["covariance_steps"]
+
+
+@njit(cache=True)
+def covariance_steps(p6, a13, a23, gx, gy, qx, qy, qt, s2):
+    """Position determinants after each step (B, K) and the six final entries (6, B).
+
+    ``p6`` (6, B): xx, xy, xt, yy, yt, tt of the starting covariances; ``a13``, ``a23``,
+    ``gx``, ``gy`` (B, K); ``qx``, ``qy``, ``qt`` the motion noise variances; ``s2`` the
+    reading variance [nT^2]. The trajectories are the inner loop (it vectorises)."""
+    b, k = a13.shape
+    det = np.empty((b, k))
+    xx, xy, xt = p6[0].copy(), p6[1].copy(), p6[2].copy()
+    yy, yt, tt = p6[3].copy(), p6[4].copy(), p6[5].copy()
+    for t in range(k):
+        for i in range(b):
+            a, c = a13[i, t], a23[i, t]
+            pxx = xx[i] + 2.0 * a * xt[i] + a * a * tt[i] + qx
+            pxy = xy[i] + a * yt[i] + c * xt[i] + a * c * tt[i]
+            pyy = yy[i] + 2.0 * c * yt[i] + c * c * tt[i] + qy
+            pxt = xt[i] + a * tt[i]
+            pyt = yt[i] + c * tt[i]
+            ptt = tt[i] + qt
+            hx, hy = gx[i, t], gy[i, t]
+            u, w, z = pxx * hx + pxy * hy, pxy * hx + pyy * hy, pxt * hx + pyt * hy
+            inv_s = 1.0 / (u * hx + w * hy + s2)
+            xx[i], xy[i], xt[i] = pxx - u * u * inv_s, pxy - u * w * inv_s, pxt - u * z * inv_s
+            yy[i], yt[i], tt[i] = pyy - w * w * inv_s, pyt - w * z * inv_s, ptt - z * z * inv_s
+            det[i, t] = xx[i] * yy[i] - xy[i] * xy[i]
+    out = np.empty((6, b))
+    out[0], out[1], out[2], out[3], out[4], out[5] = xx, xy, xt, yy, yt, tt
+    return det, out

@@ -1,0 +1,183 @@
+r"""Planner benchmark: every planner on every map over seeds, on top of :func:`run_sweep`.
+
+Scenarios (:func:`scenario`): ``"synthetic"`` (the paper's map, start and goal), ``"lab"`` (the
+UF lab map, heading-compensated, the emulated lab runs' start, goal and ``w_d = 0.1``),
+``"random:<seed>"`` (:func:`magnav.maps.random_maps.random_anomaly_map`, the paper's start and
+goal) and ``"magnavjl"`` (MagNav.jl's aeromagnetic map with
+:data:`magnav.params.SURVEY_PRESET`).
+
+:func:`run_benchmark` gives one tidy row per run and :func:`aggregate` one row per
+(map, planner, weight), each metric's mean over seeds with a 95 % percentile-bootstrap
+interval (``<metric>_lo``, ``<metric>_hi``):
+
+``completion`` (stopped at the goal by its rule before the step cap), ``within_tol`` (the
+true final position within the goal tolerance), ``rmse_x``, ``rmse_y``, ``mae_x``, ``mae_y``
+[m] (over the steps of a run), ``final_err`` [m] (true final error), ``mean_trace`` [m^2]
+and ``mean_logdet`` [ln m^4] (time-averages of the trace and natural log det of the filter's
+position covariance), ``path_length`` [m], ``time_s`` [s], ``mse_pcrb_ratio``,
+``cycle_ms_median`` [ms].
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from functools import lru_cache
+
+import numpy as np
+import pandas as pd
+
+from magnav.io.datasets import load_field
+from magnav.params import (
+    LAB_GOAL,
+    LAB_PLANNER_DEFAULTS,
+    LAB_START,
+    PAPER_GOAL,
+    PAPER_START,
+    SURVEY_GOAL,
+    SURVEY_PRESET,
+    SURVEY_START,
+)
+from magnav.sim.episode import run_sweep
+
+__all__ = ["scenario", "run_benchmark", "aggregate", "run_metrics", "METRICS",
+           "DEFAULT_WEIGHTS", "bootstrap_ci"]
+
+#: Metrics of :func:`aggregate` (module docstring).
+METRICS = ("completion", "within_tol", "rmse_x", "rmse_y", "mae_x", "mae_y", "final_err",
+           "mean_trace", "mean_logdet", "path_length", "time_s", "mse_pcrb_ratio",
+           "cycle_ms_median")
+#: The trade-off weight of each planner when none is given: ``w_h`` for 'eer', ``lam``
+#: (``planner_weight``) for 'roadmap' and 'receding', none for 'straight'.
+DEFAULT_WEIGHTS = {"eer": 5.0, "straight": None, "roadmap": 0.25, "receding": 0.25}
+
+
+@lru_cache(maxsize=32)
+def _field(spec: str):
+    return load_field(spec)
+
+
+def scenario(name: str) -> dict:
+    """``{"field", "start", "goal", "params"}`` of a benchmark map (module docstring); the
+    maps are loaded once per process."""
+    if name == "synthetic" or name.startswith("random:"):
+        return {"field": _field(name),
+                "start": (*PAPER_START, 0.0), "goal": PAPER_GOAL, "params": {}}
+    if name == "lab":
+        return {"field": _field("lab_heading_compensated"), "start": LAB_START,
+                "goal": LAB_GOAL, "params": dict(LAB_PLANNER_DEFAULTS)}
+    if name == "magnavjl":
+        return {"field": _field("magnavjl"), "start": SURVEY_START, "goal": SURVEY_GOAL,
+                "params": dict(SURVEY_PRESET)}
+    raise ValueError(f"unknown benchmark map {name!r}; known: 'synthetic', 'lab', "
+                     "'random:<seed>', 'magnavjl'")
+
+
+def run_metrics(steps: pd.DataFrame) -> pd.DataFrame:
+    """Per-run ``rmse_x, rmse_y, mae_x, mae_y, mean_trace, mean_logdet`` from a tidy steps
+    table with a ``seed`` column (one group per seed)."""
+    ex, ey = steps.x - steps.x_est, steps.y - steps.y_est
+    d = pd.DataFrame({"seed": steps.seed, "ex2": ex**2, "ey2": ey**2, "aex": ex.abs(),
+                      "aey": ey.abs(), "tr": steps.cov_xx + steps.cov_yy,
+                      "ld": np.log(steps.det_cov.to_numpy(dtype=float))})
+    g = d.groupby("seed", sort=False)
+    return pd.DataFrame({"rmse_x": np.sqrt(g.ex2.mean()), "rmse_y": np.sqrt(g.ey2.mean()),
+                         "mae_x": g.aex.mean(), "mae_y": g.aey.mean(),
+                         "mean_trace": g.tr.mean(), "mean_logdet": g.ld.mean()}).reset_index()
+
+
+def run_benchmark(planners: Sequence[str], maps: Sequence[str], seeds: Sequence[int], *,
+                  weights: Mapping[str, Sequence] | None = None, n_jobs: int = 2,
+                  max_steps: int | None = None, progress: bool = False,
+                  **params) -> pd.DataFrame:
+    """Run every planner on every map for every seed (and trade-off weight).
+
+    Parameters
+    ----------
+    planners : sequence of str
+        Names of :data:`magnav.planning.base.PLANNERS`.
+    maps : sequence of str
+        :func:`scenario` names.
+    seeds : sequence of int
+        Seeds of the runs (the same for every planner and map).
+    weights : mapping, optional
+        Planner -> trade-off weights to run (``w_h`` for 'eer', ``planner_weight`` for
+        'roadmap' / 'receding'); default :data:`DEFAULT_WEIGHTS`.
+    n_jobs : int
+        Worker processes of :func:`run_sweep`.
+    max_steps : int, optional
+        Step cap (default: :func:`magnav.sim.loop.default_max_steps`).
+    **params
+        Fixed :func:`run_episode` parameters (e.g. ``n_particles``), over the scenario's.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per run: ``map``, ``planner``, ``weight``, ``seed`` and the columns of
+        :func:`magnav.sim.episode.summarize_episode`, ``completion``, ``within_tol`` and
+        :func:`run_metrics`.
+    """
+    weights = {} if weights is None else dict(weights)
+    seeds = list(seeds)
+    if not seeds:
+        raise ValueError("seeds must name at least one seed; got an empty sequence")
+    rows = []
+    for m in maps:
+        sc = scenario(m)
+        for pl in planners:
+            ws = list(weights.get(pl, [DEFAULT_WEIGHTS.get(pl)]))
+            if pl == "eer":
+                grid = {"w_h": ws, "seed": seeds}
+            else:
+                grid = {"w_h": [0.0], "seed": seeds}
+                if ws != [None]:
+                    grid["planner_weight"] = ws
+            runs, steps = run_sweep(sc["field"], grid, n_jobs=n_jobs, keep_steps=True,
+                                    progress=progress, name=f"{m}/{pl}", start=sc["start"],
+                                    goal=sc["goal"], max_steps=max_steps,
+                                    **{**sc["params"], **params, "planner": pl})
+            wcol = "w_h" if pl == "eer" else "planner_weight"
+            if wcol not in runs:
+                runs[wcol] = np.nan
+            steps = steps.assign(_w=steps[wcol] if wcol in steps else 0.0)
+            extra = pd.concat([run_metrics(grp).assign(_w=w) for w, grp in
+                               steps.groupby("_w", sort=False)], ignore_index=True)
+            runs = runs.assign(_w=runs[wcol].fillna(0.0) if wcol in steps else 0.0)
+            runs = runs.merge(extra, on=["seed", "_w"], how="left")
+            runs = runs.assign(map=m, planner=pl, weight=runs[wcol],
+                               completion=runs.termination.eq("goal").astype(float),
+                               within_tol=runs.reached_goal.astype(float)).drop(columns="_w")
+            rows.append(runs)
+    out = pd.concat(rows, ignore_index=True)
+    first = ["map", "planner", "weight", "seed"]
+    return out[first + [c for c in out.columns if c not in first]]
+
+
+def bootstrap_ci(values: np.ndarray, rng: np.random.Generator, n_boot: int = 1000,
+                 level: float = 0.95) -> tuple[float, float, float]:
+    """Mean and percentile-bootstrap interval of ``values`` (resampling the runs)."""
+    v = np.asarray(values, dtype=float)
+    v = v[np.isfinite(v)]
+    if v.size == 0:
+        return float("nan"), float("nan"), float("nan")
+    idx = rng.integers(0, v.size, (n_boot, v.size))
+    means = v[idx].mean(axis=1)
+    a = (1.0 - level) / 2.0
+    return float(v.mean()), float(np.quantile(means, a)), float(np.quantile(means, 1 - a))
+
+
+def aggregate(runs: pd.DataFrame, *, seed: int = 0, n_boot: int = 1000) -> pd.DataFrame:
+    """One row per (map, planner, weight): ``n`` runs and every metric of :data:`METRICS` with
+    ``_lo`` / ``_hi`` 95 % bootstrap bounds (resampling seeds; ``seed`` seeds the resampling).
+    Non-finite values (a run without steps) are left out of a metric."""
+    rng = np.random.default_rng(seed)
+    out = []
+    keys = ["map", "planner", "weight"]
+    for k, grp in runs.assign(weight=runs.weight.fillna(-1.0)).groupby(keys, sort=False):
+        row = dict(zip(keys, k, strict=True))
+        row["weight"] = None if row["weight"] == -1.0 else row["weight"]
+        row["n"] = len(grp)
+        for m in METRICS:
+            row[m], row[f"{m}_lo"], row[f"{m}_hi"] = bootstrap_ci(grp[m].to_numpy(), rng,
+                                                                  n_boot)
+        out.append(row)
+    return pd.DataFrame(out)

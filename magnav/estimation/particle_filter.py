@@ -1,0 +1,413 @@
+r"""Bootstrap particle filter for localisation on a scalar magnetic map.
+
+One cycle of :class:`ParticleFilter`:
+
+1. :meth:`~ParticleFilter.predict` propagates every particle through the unicycle model with
+   noise, :math:`x_k^i \sim p(x_k \mid x_{k-1}^i, u_k)`, and keeps the propagated-from set
+   :math:`\{x_{k-1}^j, w_{k-1}^j\}` for the entropy;
+2. :meth:`~ParticleFilter.update` adds the log-likelihood to the log-weights,
+   :math:`\log w_k^i = \log w_{k-1}^i + \log p(z_k \mid x_k^i) - \log\sum_j(\cdot)` (log-sum-exp),
+   and computes the Boers entropy of the belief *before* any resampling;
+3. :meth:`~ParticleFilter.resample_if_needed` resamples (filterpy's systematic scheme by
+   default, driven by the filter's own :class:`numpy.random.Generator`) when
+   :math:`\mathrm{ESS} = 1/\sum_i w_i^2 < \text{threshold}\cdot N`.
+
+Estimates (:meth:`~ParticleFilter.estimate`): weighted mean of x and y, circular mean of theta,
+weighted covariance :math:`\Sigma = \sum_i w_i d_i d_i^T` with :math:`d_i = x_i - \bar x` and the
+heading deviation wrapped to (-pi, pi].
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from magnav._numba import predictive as compiled
+from magnav._numba import summary as compiled_filter
+from magnav.estimation.angles import circular_mean, wrap_angle
+from magnav.estimation.entropy import logsumexp, printed_entropy_from_log_pred
+from magnav.estimation.models import MeasurementModel, MotionModel
+from magnav.estimation.predictive import ENTROPY_METHODS, boers_from_log_predictive, log_predictive
+from magnav.estimation.resampling import METHODS, effective_sample_size, resample
+from magnav.estimation.robust import (
+    EvidenceTracker,
+    RobustOptions,
+    gate_threshold,
+    mixture_log_likelihood,
+)
+from magnav.validate import check_int, check_number
+
+__all__ = ["ParticleFilter", "Estimate", "FilterDegeneracyError"]
+
+
+class FilterDegeneracyError(RuntimeError):
+    """Every particle has zero likelihood for a measurement (the filter has lost the robot)."""
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """Point estimate and spread of the belief.
+
+    Attributes
+    ----------
+    mean : ndarray (3,)
+        (x [m], y [m], theta [rad]); theta is the weighted circular mean.
+    cov : ndarray (3, 3)
+        Weighted covariance [m^2, m rad, rad^2] with wrapped heading deviations.
+    """
+
+    mean: NDArray
+    cov: NDArray
+
+    @property
+    def det_pos_cov(self) -> float:
+        """Determinant of the 2x2 position covariance [m^4]."""
+        return float(np.linalg.det(self.cov[:2, :2]))
+
+    @property
+    def det_cov(self) -> float:
+        """Determinant of the full 3x3 covariance [m^4 rad^2]."""
+        return float(np.linalg.det(self.cov))
+
+
+def weighted_estimate(particles: NDArray, weights: NDArray) -> Estimate:
+    """:class:`Estimate` of a weighted particle set (weights normalised)."""
+    mean = np.empty(3)
+    mean[:2] = weights @ particles[:, :2]
+    mean[2] = circular_mean(particles[:, 2], weights)
+    d = particles - mean
+    d[:, 2] = wrap_angle(d[:, 2])
+    cov = (weights[:, None] * d).T @ d
+    return Estimate(mean=mean, cov=0.5 * (cov + cov.T))
+
+
+class ParticleFilter:
+    """Bootstrap particle filter with log-domain weights and Boers entropy.
+
+    Parameters
+    ----------
+    field : GridMap
+        Magnetic map :math:`m(x, y)` [nT].
+    n_particles : int
+        N, the paper's 250.
+    motion : MotionModel, optional
+        Unicycle model (dt, noise); the paper's defaults.
+    measurement : MeasurementModel, optional
+        Gaussian magnetometer model (sigma = 150 nT by default).
+    resample_threshold : float
+        Resample when ESS < resample_threshold * N (the paper's N/2: 0.5).
+    resampling : {"systematic", "stratified", "multinomial", "residual"}
+        Scheme; see :mod:`magnav.estimation.resampling`.
+    rng : numpy.random.Generator
+        Source of every random draw of the filter (propagation noise and resampling).
+    compute_entropy : bool
+        Compute the Boers entropy at every update (O(N^2)).
+    entropy_method : {"exact", "dense", "sweep", "kdtree", "auto"}
+        How the Boers entropy is computed: "exact" (default) builds the N x N log-transition
+        matrix; the others are the fast kernels of :mod:`magnav.estimation.predictive` ("dense" is exact to
+        rounding, "sweep"/"kdtree" truncate the kernel at ``entropy_cutoff`` noise standard
+        deviations with a bounded error, "auto" picks dense up to
+        :data:`magnav.estimation.predictive.DENSE_MAX_N` particles and sweep above).
+    entropy_cutoff : float
+        Truncation radius [noise standard deviations] of "sweep" and "kdtree".
+    on_degenerate : {"raise", "skip"}
+        What to do when every particle has zero likelihood: raise
+        :class:`FilterDegeneracyError`, or skip the measurement (the weights stay as they were,
+        ``last_update_skipped`` is set and the entropy takes the no-measurement form).
+    backend : {"numpy", "numba", "auto"}
+        "numpy" (the readable reference) or the compiled kernels of :mod:`magnav._numba.predictive`
+        (same random draws, same numbers to rounding; bilinear maps only); "auto" is "numba"
+        on a bilinear map, else "numpy" (:func:`magnav._numba.predictive.compute_backend`).
+    robust : RobustOptions, optional
+        Outlier mixture, evidence gate, missing readings and Augmented-MCL recovery
+        (:mod:`magnav.estimation.robust`); off by default. :attr:`last_status` is one of
+        :data:`magnav.estimation.robust.STATUSES` after every update.
+    """
+
+    def __init__(self, field, *, n_particles: int = 250, motion: MotionModel | None = None,
+                 measurement: MeasurementModel | None = None, resample_threshold: float = 0.5,
+                 resampling: str = "systematic", rng: np.random.Generator,
+                 compute_entropy: bool = True, on_degenerate: str = "raise",
+                 entropy_method: str = "exact", entropy_cutoff: float = 7.0,
+                 backend: str = "numpy", robust: RobustOptions | None = None) -> None:
+        if not isinstance(rng, np.random.Generator):
+            raise TypeError("rng must be a numpy.random.Generator (np.random.default_rng(seed))")
+        check_int("n_particles", n_particles, minimum=2)
+        if resampling not in METHODS:
+            raise ValueError(f"unknown resampling {resampling!r}; choose from {sorted(METHODS)}")
+        check_number("resample_threshold", resample_threshold, minimum=0.0, maximum=1.0)
+        if entropy_method not in ENTROPY_METHODS:
+            raise ValueError(f"entropy_method must be one of {ENTROPY_METHODS}; "
+                             f"got {entropy_method!r}")
+        if on_degenerate not in ("raise", "skip"):
+            raise ValueError(f"on_degenerate must be 'raise' or 'skip'; got {on_degenerate!r}")
+        backend = compiled.compute_backend(backend, field)
+        self._compiled = None
+        if backend == "numba":
+            if not compiled.supports_map(field):
+                raise ValueError("backend='numba' needs a bilinear GridMap (method='linear')")
+            self._compiled = compiled
+        self.backend = backend
+        self.field = field
+        self.n = int(n_particles)
+        self.motion = MotionModel() if motion is None else motion
+        self.measurement = MeasurementModel() if measurement is None else measurement
+        self.resample_threshold = float(resample_threshold)
+        self.resampling = resampling
+        self.rng = rng
+        self.compute_entropy = compute_entropy
+        self.on_degenerate = on_degenerate
+        self.entropy_method = entropy_method
+        self.entropy_cutoff = float(entropy_cutoff)
+        self.particles: NDArray | None = None
+        self.log_weights: NDArray | None = None
+        self._prev: tuple[NDArray, NDArray, float, float] | None = None
+        self.entropy: float = float("nan")
+        #: The paper's printed (uncorrected) estimate of the same step [nats], for the ablation.
+        self.entropy_printed: float = float("nan")
+        self.last_update_skipped = False
+        self.last_resampled = False
+        self.robust = RobustOptions() if robust is None else robust
+        if not isinstance(self.robust, RobustOptions):
+            raise TypeError(f"robust must be a RobustOptions; got {robust!r}")
+        ra = self.robust.recovery_alphas
+        self._tracker = None if ra is None else EvidenceTracker(*ra)
+        self._inject_p = 0.0
+        #: "ok", "gated", "no_reading", "recovering" or "degenerate" (see magnav.estimation.robust).
+        self.last_status = "ok"
+
+    # ------------------------------------------------------------------ set-up
+    def initialize(self, particles: ArrayLike, weights: ArrayLike | None = None) -> None:
+        """Set the particle set directly (shape (N, 3)); uniform weights when omitted."""
+        p = np.array(particles, dtype=float)
+        if p.shape != (self.n, 3):
+            raise ValueError(f"particles must have shape ({self.n}, 3); got {p.shape}")
+        if not np.all(np.isfinite(p)):
+            raise ValueError("particles contain NaN or inf")
+        p[:, 2] = wrap_angle(p[:, 2])
+        if weights is None:
+            lw = np.full(self.n, -np.log(self.n))
+        else:
+            w = np.asarray(weights, dtype=float)
+            if w.shape != (self.n,) or not np.all(np.isfinite(w)) or np.any(w < 0) or w.sum() <= 0:
+                raise ValueError(f"weights must be {self.n} finite non-negative numbers with a "
+                                 "positive sum")
+            with np.errstate(divide="ignore"):
+                lw = np.log(w / w.sum())
+        self.particles, self.log_weights = p, lw
+        self._prev = None
+        self.entropy = float("nan")
+
+    def initialize_gaussian(self, mean: ArrayLike, std: ArrayLike) -> None:
+        """Draw N particles from the Gaussian N(mean, diag(std^2)).
+
+        ``mean`` = (x [m], y [m], theta [rad]), ``std`` in the same units.
+        """
+        mean = np.asarray(mean, dtype=float)
+        std = np.asarray(std, dtype=float)
+        if mean.shape != (3,) or std.shape != (3,):
+            raise ValueError(f"mean and std must have shape (3,); got {mean.shape}, {std.shape}")
+        if np.any(std < 0) or not np.all(np.isfinite(np.r_[mean, std])):
+            raise ValueError("mean and std must be finite, std non-negative")
+        self.initialize(mean + std * self.rng.standard_normal((self.n, 3)))
+
+    def _require(self) -> None:
+        if self.particles is None:
+            raise RuntimeError("the filter has no particles: call initialize() or "
+                               "initialize_gaussian() first")
+
+    # ------------------------------------------------------------------ properties
+    @property
+    def weights(self) -> NDArray:
+        """Normalised weights (N,)."""
+        self._require()
+        return np.exp(self.log_weights)
+
+    def ess(self) -> float:
+        """Effective sample size :math:`1/\\sum_i w_i^2`."""
+        if self._compiled is not None:
+            self._require()
+            return compiled_filter.ess(self.log_weights)
+        return effective_sample_size(self.weights)
+
+    # ------------------------------------------------------------------ the cycle
+    def predict(self, v: float, omega: float) -> None:
+        """Propagate the particles with control (v [m/s], omega [rad/s]) and motion noise."""
+        self._require()
+        self._prev = (self.particles, self.log_weights, float(v), float(omega))
+        if self._compiled is not None:
+            noise = self.rng.standard_normal(self.particles.shape)
+            self.particles = self._compiled.propagate(self.particles, noise, v, omega,
+                                                      self.motion)
+        else:
+            self.particles = self.motion.sample(self.particles, v, omega, self.rng)
+        self.last_resampled = False
+        self.entropy = float("nan")  # set by update(), or by no_measurement_entropy()
+
+    def no_measurement_entropy(self) -> float:
+        """Boers entropy [nats] of the predicted belief (no-measurement form); also stored."""
+        self._require()
+        self.entropy = self._entropy(None)
+        return self.entropy
+
+    def _entropy(self, log_likelihood: NDArray | None) -> float:
+        """Boers entropy [nats] of the current set; also sets :attr:`entropy_printed`."""
+        if self._prev is None:
+            self.entropy_printed = float("nan")
+            return float("nan")
+        x_old, lw_old, v, omega = self._prev
+        if self._compiled is not None:
+            log_pred = self._compiled.log_predictive(self.particles, x_old, lw_old,
+                                                     motion=self.motion, v=v, omega=omega,
+                                                     method=self.entropy_method,
+                                                     cutoff_sigma=self.entropy_cutoff)
+        elif self.entropy_method == "exact":
+            lt = self.motion.log_transition(self.particles, x_old, v, omega)
+            log_pred = logsumexp(lt + lw_old[None, :], axis=-1)
+        else:
+            log_pred = log_predictive(self.particles, x_old, lw_old, motion=self.motion, v=v,
+                                      omega=omega, method=self.entropy_method,
+                                      cutoff_sigma=self.entropy_cutoff)
+        if self._compiled is not None:
+            h, self.entropy_printed = compiled_filter.entropies(log_pred, lw_old,
+                                                                log_likelihood)
+            return h
+        with np.errstate(over="ignore", invalid="ignore"):
+            self.entropy_printed = printed_entropy_from_log_pred(log_pred, lw_old,
+                                                                 log_likelihood)
+        return boers_from_log_predictive(log_pred, lw_old, log_likelihood)
+
+    def update(self, z: float) -> float:
+        """Weight the particles by the reading ``z`` [nT]; return the Boers entropy [nats].
+
+        The entropy is that of the posterior before any resampling (NaN before the first
+        :meth:`predict`, or when ``compute_entropy`` is off).
+
+        With ``robust.on_missing="predict"`` a NaN (or None) reading is a prediction-only step;
+        a gated reading or a degenerate update (``on_degenerate="skip"``) too (see
+        :attr:`last_status`).
+
+        Raises
+        ------
+        ValueError
+            ``z`` is NaN (without ``on_missing="predict"``) or infinite.
+        FilterDegeneracyError
+            Every particle has zero likelihood and ``on_degenerate="raise"``.
+        """
+        self._require()
+        rob = self.robust
+        self.last_status = "ok"
+        self._inject_p = 0.0
+        if rob.on_missing == "predict" and (z is None or math.isnan(float(z))):
+            return self._skip("no_reading")
+        if self._compiled is not None:
+            ll, a, total = self._compiled.update_terms(self.particles, self.log_weights, z,
+                                                       self.field, self.measurement)
+        else:
+            ll = self.measurement.log_likelihood(z, self.field, self.particles[:, 0],
+                                                 self.particles[:, 1])
+            a = self.log_weights + ll
+            total = logsumexp(a)
+        self.last_update_skipped = False
+        if rob.active and np.isfinite(total):
+            if self._tracker is not None:
+                p = self._tracker.add(float(total))
+                self._inject_p = p if p > rob.recovery_min else 0.0
+            if rob.gate_sigma is not None and total < gate_threshold(self.measurement.sigma,
+                                                                     rob.gate_sigma):
+                return self._skip("gated")
+            if rob.outlier_prob > 0:
+                ll = mixture_log_likelihood(ll, rob.outlier_prob, rob.outlier_range)
+                a = self.log_weights + ll
+                total = logsumexp(a)
+        if not np.isfinite(total):
+            if self.on_degenerate == "raise":
+                best = np.nanmax(ll) if np.isfinite(ll).any() else -np.inf
+                raise FilterDegeneracyError(
+                    f"every particle has zero likelihood for z = {z:.1f} nT (best log-likelihood "
+                    f"{best}); the particles have left the map or the reading is far from every "
+                    "predicted value. Re-initialise the filter or use on_degenerate='skip'.")
+            if self._tracker is not None:  # every particle impossible: redraw them all
+                self._tracker.add(-np.inf)
+                self._inject_p = 1.0
+            return self._skip("degenerate")
+        self.log_weights = a - total
+        if self.compute_entropy:
+            self.entropy = self._entropy(ll)
+        return self.entropy
+
+    def _skip(self, status: str) -> float:
+        """A prediction-only step: weights unchanged, no-measurement entropy, ``status``."""
+        self.last_update_skipped = True
+        self.last_status = status
+        if self.compute_entropy:
+            self.entropy = self._entropy(None)
+        return self.entropy
+
+    def resample(self) -> None:
+        """Resample now (indexes from :func:`magnav.estimation.resampling.resample`), weights to 1/N."""
+        self._require()
+        idx = resample(self.weights, self.rng, self.resampling)
+        self.particles = self.particles[idx]
+        self.log_weights = np.full(self.n, -np.log(self.n))
+        self.last_resampled = True
+
+    def inject(self, p: float) -> int:
+        r"""Resample, then replace each particle with probability ``p`` by a draw from
+        :math:`\mathcal N(\hat x, \mathrm{diag}(s^2))` around the estimate (``s`` =
+        ``robust.recovery_std``; the estimate clamped onto the map's extent, so that a filter
+        whose particles all left the map recovers); return how many were replaced."""
+        self._require()
+        mean = self.estimate().mean
+        x0, x1, y0, y1 = self.field.extent
+        mean[0], mean[1] = min(max(mean[0], x0), x1), min(max(mean[1], y0), y1)
+        self.resample()
+        mask = self.rng.random(self.n) < p
+        k = int(mask.sum())
+        std = np.asarray(self.robust.recovery_std, dtype=float)
+        new = mean + std * self.rng.standard_normal((k, 3))
+        new[:, 2] = wrap_angle(new[:, 2])
+        self.particles = self.particles.copy()
+        self.particles[mask] = new
+        return k
+
+    def resample_if_needed(self) -> bool:
+        """Resample when ESS < threshold * N (with Augmented-MCL injection when the recovery
+        rule fires: status ``"recovering"``); return whether it did."""
+        if self._inject_p > 0.0:
+            self.inject(self._inject_p)
+            self._inject_p = 0.0
+            if self.last_status != "degenerate":
+                self.last_status = "recovering"
+            return True
+        if self.ess() < self.resample_threshold * self.n:
+            self.resample()
+            return True
+        self.last_resampled = False
+        return False
+
+    def estimate(self) -> Estimate:
+        """Weighted mean (circular for theta) and covariance of the current belief."""
+        self._require()
+        if self._compiled is not None:
+            return Estimate(*compiled_filter.estimate(self.particles, self.log_weights))
+        return weighted_estimate(self.particles, self.weights)
+
+    def step(self, v: float, omega: float, z: float | None) -> dict:
+        """predict, update (when ``z`` is not None), estimate, resample if needed.
+
+        Returns a dict with ``estimate`` (before resampling), ``entropy`` [nats], ``ess``
+        (before resampling) and ``resampled``.
+        """
+        self.predict(v, omega)
+        if z is not None:
+            self.update(z)
+        elif self.compute_entropy:
+            self.no_measurement_entropy()
+        est = self.estimate()
+        ess = self.ess()
+        resampled = self.resample_if_needed()
+        return {"estimate": est, "entropy": self.entropy, "ess": ess, "resampled": resampled}

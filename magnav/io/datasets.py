@@ -1,0 +1,290 @@
+"""External data: a pinned, checksummed registry fetched with pooch.
+
+Every external file is listed in ``magnav/io/registry.txt`` with its relative path, sha256 and
+upstream address at a pinned commit. :func:`fetch` returns a local path:
+
+1. if the environment variable ``MAGNAV_DATA_DIR`` is set, the file is taken from that folder
+   (same relative paths as the registry, e.g. ``$MAGNAV_DATA_DIR/uf_lab/0_map.csv``) and its
+   sha256 is checked; nothing is downloaded;
+2. otherwise pooch downloads it once into the user cache (``MAGNAV_CACHE_DIR`` or
+   ``pooch.os_cache("magnav")``), checks the sha256, and reuses it from then on.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+from functools import lru_cache
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pooch
+import scipy.io
+
+from magnav.calibration.heading import HeadingFit, fit_heading_model
+from magnav.maps.grid import GridMap, gaussian_peak_map
+from magnav.maps.random_maps import random_anomaly_map
+from magnav.params import LAB_HEADINGS_DEG
+
+DATA_DIR_ENV = "MAGNAV_DATA_DIR"
+CACHE_DIR_ENV = "MAGNAV_CACHE_DIR"
+
+__all__ = ["DATA_DIR_ENV", "CACHE_DIR_ENV", "registry", "fetch", "lab_map", "lab_survey",
+           "lab_surveys", "lab_heading_fit", "lab_path", "LAB_HEADINGS_DEG", "read_csv_table"]
+
+
+@lru_cache(maxsize=1)
+def registry() -> dict[str, tuple[str, str]]:
+    """Return ``{relative path: (sha256, url)}`` from the package's registry file."""
+    text = resources.files("magnav.io").joinpath("registry.txt").read_text()
+    out: dict[str, tuple[str, str]] = {}
+    for line in text.splitlines():
+        line = line.strip()
+        if not line or line.startswith("#"):
+            continue
+        name, sha, url = line.split()
+        out[name] = (sha, url)
+    return out
+
+
+def _sha256(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for chunk in iter(lambda: fh.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def _howto(name: str, url: str) -> str:
+    return (f"Provide it by either (a) setting {DATA_DIR_ENV} to a folder that holds "
+            f"'{name}' (for example the project's ../shared/data), or (b) letting magnav "
+            f"download it from {url} (needs network access).")
+
+
+def fetch(name: str) -> Path:
+    """Local path of the registered external file ``name`` (e.g. ``"uf_lab/0_map.csv"``).
+
+    Raises
+    ------
+    KeyError
+        ``name`` is not in the registry.
+    FileNotFoundError
+        ``MAGNAV_DATA_DIR`` is set but does not hold the file, or the download failed.
+    ValueError
+        The local copy's sha256 differs from the pinned one.
+    """
+    reg = registry()
+    if name not in reg:
+        raise KeyError(f"'{name}' is not a registered data file; known: {sorted(reg)}")
+    sha, url = reg[name]
+    local = os.environ.get(DATA_DIR_ENV)
+    if local:
+        path = Path(local).expanduser() / name
+        if not path.is_file():
+            raise FileNotFoundError(
+                f"{DATA_DIR_ENV}={local} but '{name}' is not there ({path}). " + _howto(name, url))
+        got = _sha256(path)
+        if got != sha:
+            raise ValueError(f"'{path}' has sha256 {got}, expected {sha} (pinned upstream "
+                             f"{url}); the local copy is not the registered file.")
+        return path
+    cache = os.environ.get(CACHE_DIR_ENV) or pooch.os_cache("magnav")
+    try:
+        out = pooch.retrieve(url=url, known_hash=f"sha256:{sha}", fname=name.replace("/", "__"),
+                             path=cache, progressbar=False)
+    except Exception as exc:  # network errors come in many types (requests, OSError, ...)
+        raise FileNotFoundError(f"could not download '{name}': {exc}. " + _howto(name, url)) \
+            from exc
+    return Path(out)
+
+
+# ---------------------------------------------------------------------------- UF lab survey
+LAB_COLUMNS = ("x", "y", "theta", "scalar_mag")
+LAB_PATHS = ("figure8_path", "lawnmower_path25", "continous_cycle")
+__all__ += ["LAB_COLUMNS", "LAB_PATHS"]
+
+
+def read_csv_table(path: str | Path) -> pd.DataFrame:
+    """A CSV table whose header is either a normal first line or a commented one.
+
+    The UF lab files start with ``# x,y,theta,scalar_mag``; a plain header line works too.
+    Spaces after commas and around column names are ignored; other ``#`` lines are comments.
+    """
+    with open(path) as fh:
+        first = fh.readline().strip()
+    if first.startswith("#") and "," in first:  # a commented header, as in the UF lab files
+        cols = [c.strip() for c in first.lstrip("#").split(",")]
+        return pd.read_csv(path, skiprows=1, header=None, names=cols, skipinitialspace=True,
+                           comment="#")
+    df = pd.read_csv(path, skipinitialspace=True, comment="#")
+    df.columns = [str(c).strip() for c in df.columns]
+    return df
+
+
+def _check_heading(heading_deg: int) -> int:
+    if isinstance(heading_deg, bool) or heading_deg not in LAB_HEADINGS_DEG:
+        raise ValueError(f"heading_deg must be one of {LAB_HEADINGS_DEG}, got {heading_deg!r}")
+    return int(heading_deg)
+
+
+def lab_survey(heading_deg: int = 0) -> pd.DataFrame:
+    """The UF lab total-field survey taken at one robot heading.
+
+    Reads ``uf_lab/<heading_deg>_map.csv`` through :func:`fetch`: 375 rows on a 0.25 m grid
+    (25 x 15 nodes, x in [-3, 3] m, y in [-1.75, 1.75] m).
+
+    Parameters
+    ----------
+    heading_deg : {0, 90, 180, 270}
+        Heading [deg] the robot was held at during the survey.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Columns ``x`` [m], ``y`` [m], ``theta`` (measured heading [rad]), ``scalar_mag`` [nT].
+
+    Raises
+    ------
+    ValueError
+        Unknown heading, or the file lacks one of the expected columns.
+    """
+    h = _check_heading(heading_deg)
+    name = f"uf_lab/{h}_map.csv"
+    path = fetch(name)
+    df = read_csv_table(path)
+    missing = [c for c in LAB_COLUMNS if c not in df.columns]
+    if missing:
+        raise ValueError(f"'{name}' ({path}) lacks column(s) {missing}; found {list(df.columns)}")
+    df = df[list(LAB_COLUMNS)].astype(float).reset_index(drop=True)
+    return df
+
+
+def lab_surveys() -> dict[int, pd.DataFrame]:
+    """The four UF lab surveys, ``{heading_deg: lab_survey(heading_deg)}``."""
+    return {h: lab_survey(h) for h in LAB_HEADINGS_DEG}
+
+
+def lab_heading_fit(*, heading: str = "measured", method: str = "linear",
+                    outside: str = "raise", decimals: int = 6) -> HeadingFit:
+    """:func:`magnav.calibration.heading.fit_heading_model` of the four UF lab surveys
+    (:func:`lab_surveys`); ``.map`` is the heading-compensated lab map."""
+    return fit_heading_model(lab_surveys(), heading=heading, method=method, outside=outside,
+                             decimals=decimals)
+
+
+def lab_map(heading_deg: int = 0, *, method: str = "linear", outside: str = "raise") -> GridMap:
+    """The UF lab survey at ``heading_deg`` as a :class:`~magnav.maps.grid.GridMap` (nT on m).
+
+    25 x 15 nodes (``shape == (15, 25)``), x in [-3, 3] m, y in [-1.75, 1.75] m, 0.25 m spacing;
+    evaluating at a survey node returns the surveyed ``scalar_mag``. ``method`` and ``outside``
+    are passed to :meth:`GridMap.from_points`.
+    """
+    df = lab_survey(heading_deg)
+    return GridMap.from_points(df["x"].to_numpy(), df["y"].to_numpy(),
+                               df["scalar_mag"].to_numpy(), method=method, outside=outside)
+
+
+def lab_path(name: str) -> np.ndarray:
+    """Waypoints ``(n, 2)`` [m] of a UF lab path: one of :data:`LAB_PATHS` (".csv" optional).
+
+    Raises
+    ------
+    ValueError
+        Unknown path name, or the file is not a finite two-column table.
+    """
+    stem = name[:-4] if name.endswith(".csv") else name
+    if stem not in LAB_PATHS:
+        raise ValueError(f"unknown lab path {name!r}; known: {LAB_PATHS}")
+    fname = f"uf_lab/{stem}.csv"
+    pts = np.loadtxt(fetch(fname), delimiter=",", dtype=float, ndmin=2)
+    if pts.ndim != 2 or pts.shape[1] != 2:
+        raise ValueError(f"'{fname}' should have 2 columns (x, y), got shape {pts.shape}")
+    if not np.all(np.isfinite(pts)):
+        raise ValueError(f"'{fname}' contains {int(np.sum(~np.isfinite(pts)))} non-finite values")
+    return pts
+
+
+#: Names accepted by :func:`load_field` besides a CSV path.
+FIELD_SPECS = ("synthetic", "synthetic_25000", "lab", "lab_heading_compensated", "magnavjl",
+               "random:<seed>")
+__all__ += ["FIELD_SPECS", "load_field"]
+
+
+def load_field(spec: str = "synthetic", *, method: str = "linear") -> GridMap:
+    """A map from a short name or a user's survey file, for notebooks' ``map_spec`` parameter.
+
+    Parameters
+    ----------
+    spec : str
+        ``"synthetic"`` (the paper's map in the default reading of :mod:`magnav.params`:
+        25,000 nT + a 1000 nT bump),
+        ``"synthetic_25000"`` (the other reading: a 25,000 nT bump), ``"lab"`` (UF lab survey,
+        heading 0), ``"lab_heading_compensated"`` (the four heading surveys with the planar
+        heading model removed, :func:`lab_heading_fit`), or the path of a CSV
+        survey with columns ``x`` [m], ``y`` [m] and ``b`` (or ``scalar_mag``) [nT] (any order
+        of rows, a full regular grid; see :meth:`GridMap.from_points`); the header may be a
+        commented first line (``# x,y,theta,scalar_mag``, the UF lab format);
+        ``"magnavjl"`` (:func:`magnavjl_map`, the real aeromagnetic test map of MagNav.jl);
+        ``"random:<seed>"`` (:func:`magnav.maps.random_maps.random_anomaly_map` with that seed).
+    method : {"linear", "cubic"}
+        Interpolation.
+
+    Raises
+    ------
+    ValueError
+        An unknown name, or a CSV without the columns x, y, b.
+    """
+    if spec == "synthetic":
+        return gaussian_peak_map(method=method)
+    if spec == "synthetic_25000":
+        return gaussian_peak_map(amplitude=25000.0, method=method)
+    if spec == "lab":
+        return lab_map(0, method=method)
+    if spec == "lab_heading_compensated":
+        return lab_heading_fit(method=method).map
+    if spec == "magnavjl":
+        return magnavjl_map(method=method)
+    if spec.startswith("random:"):
+        seed = spec.split(":", 1)[1]
+        if not seed.isdigit():
+            raise ValueError(f"map spec {spec!r}: the seed after 'random:' must be a "
+                             "non-negative integer")
+        return random_anomaly_map(int(seed), method=method)
+    path = Path(spec).expanduser()
+    if path.suffix.lower() != ".csv" or not path.is_file():
+        raise ValueError(f"map spec {spec!r} is neither one of {FIELD_SPECS} nor an existing "
+                         ".csv file with columns x [m], y [m], b [nT]")
+    df = read_csv_table(path)
+    if "b" not in df.columns and "scalar_mag" in df.columns:
+        df = df.rename(columns={"scalar_mag": "b"})
+    missing = [c for c in ("x", "y", "b") if c not in df.columns]
+    if missing:
+        raise ValueError(f"{path}: missing column(s) {missing}; a survey CSV needs x [m], y [m], "
+                         f"b [nT] (found {list(df.columns)})")
+    return GridMap.from_points(df["x"], df["y"], df["b"], method=method)
+
+
+__all__ += ["magnavjl_map"]
+
+
+def magnavjl_map(*, method: str = "linear", outside: str = "raise") -> GridMap:
+    """MagNav.jl's real aeromagnetic test map (``magnavjl/test_data_map.mat``) on a local grid.
+
+    The file's ``map_data.map`` (100 x 100 [nT], rows along latitude ``yy``, columns along
+    longitude ``xx``, 0.01 deg steps) is placed on x = east, y = north [m] from the map's
+    south-west node, with the file's own node spacings ``dx`` = 865.5 m and ``dy`` = 1114.7 m
+    (an equirectangular approximation: over 1 deg of latitude the east-west spacing changes by
+    about 1.4 %, ignored). Map altitude 305 m (``alt``).
+    """
+    raw = scipy.io.loadmat(fetch("magnavjl/test_data_map.mat"), squeeze_me=True,
+                           struct_as_record=False)["map_data"]
+    values = np.asarray(raw.map, dtype=float)
+    lon, lat = np.asarray(raw.xx, dtype=float), np.asarray(raw.yy, dtype=float)
+    if values.shape != (lat.size, lon.size):
+        raise ValueError(f"magnavjl/test_data_map.mat: map has shape {values.shape}, expected "
+                         f"(len(yy), len(xx)) = ({lat.size}, {lon.size})")
+    x = np.arange(lon.size) * float(raw.dx)
+    y = np.arange(lat.size) * float(raw.dy)
+    return GridMap(x, y, values, method=method, outside=outside)

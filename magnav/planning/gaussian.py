@@ -1,0 +1,300 @@
+r"""Gaussian belief tools shared by the planners of :mod:`magnav.planning.base`.
+
+The planners other than EER predict the filter's position covariance with the linearised model
+of the bound (:func:`magnav.estimation.information.pcrb`): the unicycle
+:math:`f(s, u) = (x + v\cos\theta\,\Delta t, y + v\sin\theta\,\Delta t, \theta + \omega\Delta t)`
+with motion noise :math:`Q = \operatorname{diag}(\mathrm{motion\_std}^2)` and the reading
+:math:`z = m(x, y) + \eta`, :math:`\eta \sim \mathcal N(0, \sigma^2)` [nT], one step being
+
+.. math::
+    P^- = F P F^\top + Q,\qquad
+    P^+ = P^- - \frac{P^- H^\top H P^-}{H P^- H^\top + \sigma^2},\qquad
+    H = (m_x, m_y, 0)\ [\mathrm{nT/m}].
+
+* :func:`belief_moments`: mean and covariance of a weighted particle set (circular heading);
+* :func:`propagate` : the recursion for a batch of nominal trajectories, giving every step's
+  :math:`\log\det P^+_{xy}` [log m^4] and the final :math:`P`;
+* :func:`step_transfer`, :func:`chain_transfer`, :func:`apply_transfer`: the same recursion as a
+  linear-fractional "covariance transfer" (Prentice & Roy 2009, the belief roadmap):
+  :math:`P = B C^{-1}` with :math:`[B; C] \leftarrow \Psi [B; C]`,
+
+  .. math::
+      \Psi_k = \begin{pmatrix} I & 0 \\ M_k & I \end{pmatrix}
+               \begin{pmatrix} F_k & Q F_k^{-\top} \\ 0 & F_k^{-\top} \end{pmatrix},
+      \quad M_k = H_k^\top H_k / \sigma^2,
+
+  so that the covariance after a whole edge is one 6 x 6 product, whatever the start
+  covariance;
+* :func:`heading_errors`, :func:`step_information`: the per-action numbers of a
+  :class:`magnav.planning.eer.PlanResult`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from magnav._numba.covariance import covariance_steps
+from magnav.estimation.angles import circular_mean, wrap_angle
+from magnav.estimation.entropy import LN2
+from magnav.planning.eer import PlanResult
+
+__all__ = ["belief_moments", "propagate", "step_transfer", "chain_transfer", "apply_transfer",
+           "heading_errors", "step_information", "pos_logdet", "map_gradient",
+           "BeliefPlanner"]
+
+
+def belief_moments(particles: ArrayLike, weights: ArrayLike) -> tuple[NDArray, NDArray]:
+    """Weighted mean (x [m], y [m], theta [rad], circular) and covariance (3, 3) of particles.
+
+    The heading deviations are wrapped to (-pi, pi] around the circular mean; the covariance
+    gets 1e-12 on its diagonal so that a collapsed cloud stays invertible.
+    """
+    p = np.asarray(particles, dtype=float)
+    w = np.asarray(weights, dtype=float)
+    if p.ndim != 2 or p.shape[1] != 3 or w.shape != (p.shape[0],):
+        raise ValueError(f"particles must be (N, 3) and weights (N,); got {p.shape}, {w.shape}")
+    th = circular_mean(p[:, 2], w)
+    mean = np.array([w @ p[:, 0], w @ p[:, 1], th])
+    dev = p - mean
+    dev[:, 2] = wrap_angle(dev[:, 2])
+    cov = (dev * w[:, None]).T @ dev + 1e-12 * np.eye(3)
+    return mean, 0.5 * (cov + cov.T)
+
+
+def pos_logdet(P: NDArray) -> NDArray:
+    """Natural log of the position block's determinant, :math:`\\log(P_{xx}P_{yy} - P_{xy}^2)`
+    [log m^4], of covariances (..., 3, 3)."""
+    return np.log(P[..., 0, 0] * P[..., 1, 1] - P[..., 0, 1] * P[..., 1, 0])
+
+
+def propagate(P0: ArrayLike, thetas: ArrayLike, grads: ArrayLike, *, v: float, dt: float,
+              motion_std: ArrayLike, sigma: float,
+              sin_cos: tuple[NDArray, NDArray] | None = None) -> tuple[NDArray, NDArray]:
+    """The predicted covariance recursion along a batch of nominal trajectories.
+
+    Parameters
+    ----------
+    P0 : array (3, 3) or (B, 3, 3)
+        Covariance before the first step [m^2, m rad, rad^2].
+    thetas : array (B, K)
+        Nominal heading [rad] at the start of each step (the one F is linearised at).
+    grads : array (B, K, 2)
+        Map gradient (m_x, m_y) [nT/m] at each step's new position; 0 means no information.
+    v, dt : float
+        Speed [m/s] and time step [s].
+    motion_std : (3,)
+        Motion noise standard deviations [m, m, rad].
+    sigma : float
+        Reading noise [nT].
+    sin_cos : (array (B, K), array (B, K)), optional
+        ``(sin(thetas), cos(thetas))`` when the caller has them already.
+
+    Returns
+    -------
+    logdet : ndarray (B, K)
+        :math:`\\log\\det P^+_{xy}` after each step [log m^4].
+    P : ndarray (B, 3, 3)
+        The covariance after the last step.
+    """
+    th = np.asarray(thetas, dtype=float)
+    g = np.asarray(grads, dtype=float)
+    b, k = th.shape
+    P = np.broadcast_to(np.asarray(P0, dtype=float), (b, 3, 3))
+    # the six entries of the symmetric P as (B,) arrays: cheaper than (B, 3, 3) products
+    p6 = np.stack([P[:, 0, 0], P[:, 0, 1], P[:, 0, 2], P[:, 1, 1], P[:, 1, 2], P[:, 2, 2]])
+    qx, qy, qt = np.square(np.asarray(motion_std, dtype=float))
+    sn, cs = (np.sin(th), np.cos(th)) if sin_cos is None else sin_cos
+    a13, a23 = -v * dt * sn, v * dt * cs
+    # the loop over the steps (prediction F P F^T + Q, then the scalar update) in one compiled
+    # call on the six entries of the symmetric P: the same operations in the same order
+    det, (xx, xy, xt, yy, yt, tt) = covariance_steps(
+        np.ascontiguousarray(p6), np.ascontiguousarray(a13), np.ascontiguousarray(a23),
+        np.ascontiguousarray(g[..., 0]), np.ascontiguousarray(g[..., 1]), float(qx),
+        float(qy), float(qt), float(sigma) ** 2)
+    out = np.log(det)
+    P = np.stack([np.stack([xx, xy, xt], -1), np.stack([xy, yy, yt], -1),
+                  np.stack([xt, yt, tt], -1)], axis=1)
+    return out, P
+
+
+def step_transfer(thetas: ArrayLike, grads: ArrayLike, *, v: float, dt: float,
+                  motion_std: ArrayLike, sigma: float) -> NDArray:
+    r"""Covariance transfer matrices :math:`\Psi_k` (..., 6, 6) of single steps (module
+    docstring) at headings ``thetas`` (...) [rad] and gradients ``grads`` (..., 2) [nT/m]."""
+    th = np.asarray(thetas, dtype=float)
+    g = np.asarray(grads, dtype=float)
+    shape = th.shape
+    F = np.broadcast_to(np.eye(3), (*shape, 3, 3)).copy()
+    F[..., 0, 2] = -v * dt * np.sin(th)
+    F[..., 1, 2] = v * dt * np.cos(th)
+    Finv = F.copy()  # F = I + (a13, a23) in column 2, so F^-1 negates them
+    Finv[..., :2, 2] *= -1.0
+    Finv_t = np.swapaxes(Finv, -1, -2)
+    Q = np.diag(np.square(np.asarray(motion_std, dtype=float)))
+    H = np.zeros((*shape, 3))
+    H[..., :2] = g
+    M = H[..., :, None] * H[..., None, :] / float(sigma) ** 2
+    psi = np.zeros((*shape, 6, 6))
+    psi[..., :3, :3] = F
+    psi[..., :3, 3:] = Q @ Finv_t
+    psi[..., 3:, :3] = M @ F
+    psi[..., 3:, 3:] = M @ Q @ Finv_t + Finv_t
+    return psi
+
+
+def chain_transfer(psi: NDArray) -> NDArray:
+    """Product :math:`\\Psi_{K-1}\\cdots\\Psi_0` over axis -3 of step transfers (..., K, 6, 6),
+    normalised by its largest entry (P = B C^{-1} does not depend on a common scale)."""
+    out = psi[..., 0, :, :]
+    for k in range(1, psi.shape[-3]):
+        out = psi[..., k, :, :] @ out
+        out = out / np.abs(out).max(axis=(-1, -2), keepdims=True)
+    return out
+
+
+def apply_transfer(psi: NDArray, P: NDArray) -> NDArray:
+    """Covariances (..., 3, 3) after transfers ``psi`` (..., 6, 6) from ``P`` (..., 3, 3)."""
+    bc = psi[..., :, :3] @ P + psi[..., :, 3:]
+    B, C = bc[..., :3, :], bc[..., 3:, :]
+    out = B @ _inv3(C)
+    out = 0.5 * (out + np.swapaxes(out, -1, -2))
+    # with very informative edges (UF lab gradients ~1e4 nT/m) B C^-1 can lose positive
+    # definiteness by rounding: project those few onto the PD cone (eigenvalues >= 1e-14 m^2)
+    det2 = out[..., 0, 0] * out[..., 1, 1] - out[..., 0, 1] ** 2
+    bad = ~((out[..., 0, 0] > 0) & (det2 > 0) & (np.linalg.det(out) > 0))
+    if np.any(bad):
+        lam, vec = np.linalg.eigh(out[bad])
+        out[bad] = (vec * np.maximum(lam, 1e-14)[..., None, :]) @ np.swapaxes(vec, -1, -2)
+    return out
+
+
+def _inv3(a: NDArray) -> NDArray:
+    """Inverse of 3 x 3 matrices (..., 3, 3) by cofactors (no LAPACK call per batch)."""
+    c = np.empty_like(a)
+    c[..., 0, 0] = a[..., 1, 1] * a[..., 2, 2] - a[..., 1, 2] * a[..., 2, 1]
+    c[..., 0, 1] = a[..., 0, 2] * a[..., 2, 1] - a[..., 0, 1] * a[..., 2, 2]
+    c[..., 0, 2] = a[..., 0, 1] * a[..., 1, 2] - a[..., 0, 2] * a[..., 1, 1]
+    c[..., 1, 0] = a[..., 1, 2] * a[..., 2, 0] - a[..., 1, 0] * a[..., 2, 2]
+    c[..., 1, 1] = a[..., 0, 0] * a[..., 2, 2] - a[..., 0, 2] * a[..., 2, 0]
+    c[..., 1, 2] = a[..., 0, 2] * a[..., 1, 0] - a[..., 0, 0] * a[..., 1, 2]
+    c[..., 2, 0] = a[..., 1, 0] * a[..., 2, 1] - a[..., 1, 1] * a[..., 2, 0]
+    c[..., 2, 1] = a[..., 0, 1] * a[..., 2, 0] - a[..., 0, 0] * a[..., 2, 1]
+    c[..., 2, 2] = a[..., 0, 0] * a[..., 1, 1] - a[..., 0, 1] * a[..., 1, 0]
+    det = (a[..., 0, 0] * c[..., 0, 0] + a[..., 0, 1] * c[..., 1, 0]
+           + a[..., 0, 2] * c[..., 2, 0])
+    return c / det[..., None, None]
+
+
+def heading_errors(mean: ArrayLike, omegas: NDArray, dt: float, target: ArrayLike) -> NDArray:
+    """|bearing to ``target`` - heading after one step of each turn rate| [rad], (n_actions,)."""
+    m = np.asarray(mean, dtype=float)
+    tg = np.asarray(target, dtype=float)
+    bearing = np.arctan2(tg[1] - m[1], tg[0] - m[0])
+    return np.abs(wrap_angle(bearing - (m[2] + omegas * dt)))
+
+
+def step_information(field, mean: ArrayLike, cov: ArrayLike, *, v: float, omegas: NDArray,
+                     dt: float, motion_std: ArrayLike, sigma: float) -> NDArray:
+    r"""Gaussian information [bits] of the next reading after each action, (n_actions,).
+
+    :math:`I_j = \tfrac12\log_2(1 + H_j P^-_j H_j^\top / \sigma^2)` with :math:`P^-_j` the
+    predicted covariance and :math:`H_j` the map gradient at the expected position after
+    action j (0 off the map): the linear-Gaussian counterpart of the EER of one reading.
+    """
+    m = np.asarray(mean, dtype=float)
+    px = m[0] + v * dt * np.cos(m[2] + omegas * dt)
+    py = m[1] + v * dt * np.sin(m[2] + omegas * dt)
+    gx, gy = map_gradient(field, px, py)
+    P = np.asarray(cov, dtype=float)
+    F = np.eye(3)
+    F[0, 2], F[1, 2] = -v * dt * np.sin(m[2]), v * dt * np.cos(m[2])
+    Pm = F @ P @ F.T + np.diag(np.square(np.asarray(motion_std, dtype=float)))
+    hph = gx * gx * Pm[0, 0] + 2 * gx * gy * Pm[0, 1] + gy * gy * Pm[1, 1]
+    return 0.5 * np.log1p(hph / float(sigma) ** 2) / LN2
+
+
+def map_gradient(field, px: NDArray, py: NDArray) -> tuple[NDArray, NDArray]:
+    """Map gradient [nT/m] at (px, py), zero where off the map."""
+    px, py = np.asarray(px, dtype=float), np.asarray(py, dtype=float)
+    inside = field.contains(px, py)
+    gx, gy = np.zeros(px.shape), np.zeros(px.shape)
+    if np.any(inside):
+        ax, ay = field.gradient(px[inside], py[inside])
+        gx[inside], gy[inside] = ax, ay
+    return gx, gy
+
+
+
+class BeliefPlanner:
+    """Base of the Gaussian-belief planners: the paper's action set and the models.
+
+    Parameters
+    ----------
+    field : GridMap
+        The magnetic map [nT].
+    v : float
+        Speed of every action [m/s].
+    omegas_deg : sequence of float
+        Turn rates of the actions [deg/s] (the paper's six).
+    dt : float
+        Time step [s].
+    motion_std : (3,)
+        Motion noise standard deviations [m, m, rad].
+    sigma : float
+        Reading noise [nT].
+
+    A subclass defines :attr:`name`, :meth:`params` and ``_costs(mean, cov, goal) ->
+    (cost, d)`` (per action); :meth:`plan` picks the least cost.
+    """
+
+    name = "belief"
+
+    def __init__(self, field, *, v: float = 0.2, omegas_deg: ArrayLike = (-25.0, -15.0, -5.0,
+                 5.0, 15.0, 25.0), dt: float = 0.1, motion_std: ArrayLike = (0.01, 0.01,
+                 0.0026179938779914945), sigma: float = 150.0) -> None:
+        om = np.deg2rad(np.asarray(omegas_deg, dtype=float))
+        if om.ndim != 1 or om.size == 0 or not np.all(np.isfinite(om)):
+            raise ValueError(f"omegas_deg must be a non-empty 1-D list of finite numbers; got "
+                             f"{omegas_deg!r}")
+        for nm, val in (("v", v), ("dt", dt), ("sigma", sigma)):
+            if not (np.isfinite(val) and val > 0):
+                raise ValueError(f"{nm} must be a positive finite number; got {val!r}")
+        self.field = field
+        self.v, self.dt, self.sigma = float(v), float(dt), float(sigma)
+        self.omegas = om
+        self.motion_std = np.asarray(motion_std, dtype=float)
+
+    def reset(self) -> None:
+        """Forget any state of a previous episode (nothing here)."""
+
+    def params(self) -> dict:
+        """The planner's own parameters (recorded in ``df.attrs["planner_params"]``)."""
+        return {}
+
+    def _costs(self, mean: NDArray, cov: NDArray, goal: NDArray) -> tuple[NDArray, NDArray]:
+        raise NotImplementedError
+
+    def plan(self, particles: ArrayLike, weights: ArrayLike, goal: ArrayLike, *,
+             rng: np.random.Generator | None = None, **kw) -> PlanResult:
+        """The action of least cost from the belief (``particles`` (N, 3), ``weights`` (N,)).
+
+        ``goal`` (x, y) [m]. Other keywords of the closed loop (``w_h``, ``filter_entropy``,
+        ``fast``) and ``rng`` are accepted and unused (these planners draw nothing).
+        ``eers`` of the result is :func:`step_information` [bits]; ``d`` the planner's
+        distance term [m]; ``cost`` its per-action cost.
+        """
+        mean, cov = belief_moments(particles, weights)
+        g = np.asarray(goal, dtype=float)
+        cost, d = self._costs(mean, cov, g)
+        info = step_information(self.field, mean, cov, v=self.v, omegas=self.omegas, dt=self.dt,
+                                motion_std=self.motion_std, sigma=self.sigma)
+        j = int(np.argmin(cost))
+        return PlanResult(index=j, v=self.v, omega=float(self.omegas[j]), eer=float(info[j]),
+                          omegas=self.omegas, eers=info, d=d, cost=cost)
+
+    def expected_step(self, mean: NDArray) -> NDArray:
+        """Expected positions (n_actions, 2) [m] after one step of each action."""
+        h = mean[2] + self.omegas * self.dt
+        return np.column_stack([mean[0] + self.v * self.dt * np.cos(h),
+                                mean[1] + self.v * self.dt * np.sin(h)])

@@ -1,0 +1,127 @@
+r"""Goal-conditioned receding-horizon (MPC) planning over sequences of the paper's actions.
+
+Every 10 Hz step, every sequence of ``segments`` held actions of ``segment_steps`` steps each
+(by default three 1 s segments over the six turn rates: 216 sequences, 3 s ahead) is rolled
+out from the posterior mean (the nominal, noise-free unicycle), the position covariance along
+it predicted with the recursion of the bound (:func:`magnav.planning.gaussian.propagate`, the map's
+gradient at every step), and scored like the roadmap's objective, as a path length to the goal
+plus ``lam`` times the time-integral of the log det above a floor:
+
+.. math::
+    J = v\,t^\star + \lambda v \sum_{k \le k^\star} \Delta t\,(\ell_k - \ell_f)
+        + r\,\big(1 + \lambda(\ell_{k^\star} - \ell_f)\big),
+
+with :math:`\ell_k = \log\det P_{xy,k}` [log m^4], :math:`k^\star` the first step within
+``goal_tolerance`` of the goal (then :math:`r = 0`) or the horizon's end (then
+:math:`r = \lVert p_{k^\star} - g \rVert`, the rest driven straight at the last covariance),
+:math:`t^\star = k^\star\Delta t`. A sequence that leaves the map costs
+:data:`OFF_MAP_PENALTY` more. The first action of the best sequence is applied; the
+per-action cost is the best over the sequences that start with it.
+"""
+
+from __future__ import annotations
+
+import math
+from itertools import product
+
+import numpy as np
+from numpy.typing import NDArray
+
+from magnav.planning.gaussian import BeliefPlanner, map_gradient, propagate
+
+__all__ = ["RecedingPlanner", "OFF_MAP_PENALTY"]
+
+#: Extra cost [m] of a sequence whose nominal path leaves the map.
+OFF_MAP_PENALTY = 1e6
+
+
+class RecedingPlanner(BeliefPlanner):
+    """MPC over action sequences (module docstring).
+
+    Parameters
+    ----------
+    field : GridMap
+        The magnetic map [nT].
+    lam : float
+        Weight of the log-det integral (dimensionless, 0.25, as the roadmap's).
+    segments : int
+        Held actions per sequence (3).
+    segment_steps : int
+        Steps per held action (10, 1 s).
+    logdet_floor : float, optional
+        :math:`\\ell_f` [log m^4]; default the one-step motion noise.
+    goal_tolerance : float
+        Arrival distance [m] (0.15).
+    **base
+        ``v``, ``omegas_deg``, ``dt``, ``motion_std``, ``sigma``.
+    """
+
+    name = "receding"
+
+    def __init__(self, field, *, lam: float = 0.25, segments: int = 3, segment_steps: int = 10,
+                 logdet_floor: float | None = None, goal_tolerance: float = 0.15,
+                 **base) -> None:
+        super().__init__(field, **base)
+        if not (math.isfinite(lam) and lam >= 0):
+            raise ValueError(f"lam must be a non-negative number; got {lam!r}")
+        for nm, val in (("segments", segments), ("segment_steps", segment_steps)):
+            if int(val) != val or val < 1:
+                raise ValueError(f"{nm} must be an integer >= 1; got {val!r}")
+        self.lam, self.segments, self.segment_steps = float(lam), int(segments), int(segment_steps)
+        self.goal_tolerance = float(goal_tolerance)
+        q = self.motion_std
+        self.logdet_floor = (float(np.log(q[0] ** 2 * q[1] ** 2)) if logdet_floor is None
+                             else float(logdet_floor))
+        seqs = np.array(list(product(range(self.omegas.size), repeat=self.segments)))
+        self.sequences = seqs  # (S, segments) action indexes
+        # per step turn rate of every sequence, (S, K)
+        self._omega = np.repeat(self.omegas[seqs], self.segment_steps, axis=1)
+
+    def params(self) -> dict:
+        return {"lam": self.lam, "segments": self.segments, "segment_steps": self.segment_steps,
+                "logdet_floor": self.logdet_floor}
+
+    def rollout(self, mean: NDArray) -> tuple[NDArray, NDArray, NDArray]:
+        """Nominal headings at each step's start (S, K) [rad] and positions after each step
+        (S, K) x, y [m] of every sequence from ``mean`` (x, y, theta)."""
+        th_before, px, py, _ = self._rollout(mean)
+        return th_before, px, py
+
+    def _rollout(self, mean: NDArray) -> tuple[NDArray, NDArray, NDArray, tuple]:
+        om = self._omega
+        th_after = mean[2] + np.cumsum(om * self.dt, axis=1)
+        th_before = np.concatenate([np.full((om.shape[0], 1), mean[2]), th_after[:, :-1]],
+                                   axis=1)
+        vdt = self.v * self.dt
+        cs, sn = np.cos(th_before), np.sin(th_before)
+        px = mean[0] + np.cumsum(vdt * cs, axis=1)
+        py = mean[1] + np.cumsum(vdt * sn, axis=1)
+        return th_before, px, py, (sn, cs)
+
+    def sequence_costs(self, mean: NDArray, cov: NDArray, goal: NDArray) -> NDArray:
+        """J of every sequence (S,) (module docstring)."""
+        th, px, py, sin_cos = self._rollout(mean)
+        gx, gy = map_gradient(self.field, px, py)
+        ld, _ = propagate(cov, th, np.stack([gx, gy], axis=-1), v=self.v, dt=self.dt,
+                          motion_std=self.motion_std, sigma=self.sigma, sin_cos=sin_cos)
+        ex = np.maximum(ld - self.logdet_floor, 0.0)
+        dist = np.hypot(px - goal[0], py - goal[1])
+        s, k = dist.shape
+        arrived = dist < self.goal_tolerance
+        kstar = np.where(arrived.any(axis=1), np.argmax(arrived, axis=1), k - 1)
+        rows = np.arange(s)
+        upto = np.arange(k)[None, :] <= kstar[:, None]
+        rest = np.where(arrived.any(axis=1), 0.0, dist[rows, kstar])
+        step = self.v * self.dt
+        j = (step * (kstar + 1) + self.lam * step * (ex * upto).sum(axis=1)
+             + rest * (1.0 + self.lam * ex[rows, kstar]))
+        off = ~self.field.contains(px, py).all(axis=1)
+        return j + OFF_MAP_PENALTY * off
+
+    def _costs(self, mean: NDArray, cov: NDArray, goal: NDArray) -> tuple[NDArray, NDArray]:
+        j = self.sequence_costs(mean, cov, goal)
+        first = self.sequences[:, 0]
+        cost = np.full(self.omegas.size, np.max(j))
+        np.minimum.at(cost, first, j)
+        nxt = self.expected_step(mean)
+        return cost, np.hypot(nxt[:, 0] - goal[0], nxt[:, 1] - goal[1])

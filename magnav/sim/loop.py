@@ -1,0 +1,302 @@
+r"""The 10 Hz closed loop shared by the simulation and the emulated lab, and its set-up.
+
+Each step k = 1, 2, ... of :func:`closed_loop`:
+
+1. the planner picks :math:`a_k = [V, \omega_k]` from the current belief;
+2. the true robot moves with the unicycle model and motion noise;
+3. ``measure`` gives the filter's reading (in simulation the map plus
+   :math:`\mathcal N(0, \sigma^2)` noise, :func:`magnav.sim.episode.run_episode`; in the lab the
+   TL-compensated emulated magnetometer, :func:`magnav.lab.experiment.run_lab_episode`);
+4. the filter predicts, updates (Boers entropy before resampling), estimates, and resamples
+   when ESS < N/2;
+5. the run stops when the *estimated* position is within ``goal_tolerance`` of the goal
+   (the robot does not know the truth; ``stop_on="truth"`` changes that), when the true robot
+   leaves the map, or at ``max_steps``.
+
+Random streams (:func:`episode_rngs`): one :class:`numpy.random.SeedSequence` from the seed is
+split into independent generators for the true motion, the sensor, the filter and the planner,
+so that the same seed gives an identical frame, and changing the planner does not change the
+sensor noise.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from dataclasses import field as dc_field
+
+import numpy as np
+import pandas as pd
+
+from magnav._numba.predictive import compute_backend
+from magnav.estimation.entropy import LN2, gaussian_entropy
+from magnav.estimation.models import MeasurementModel, MotionModel
+from magnav.estimation.particle_filter import ParticleFilter
+from magnav.estimation.robust import robust_options
+from magnav.params import PAPER_DEFAULTS
+from magnav.planning.base import make_planner
+from magnav.planning.eer import EERPlanner
+from magnav.sim.faults import check_faults, kidnap_offset, reading_fault
+from magnav.validate import check_episode, check_int, check_units, check_vector
+
+__all__ = ["closed_loop", "LoopResult", "LOOP_KEYS", "COLUMNS", "prepare_episode",
+           "episode_rngs", "default_max_steps", "build_filter_and_planner", "episode_attrs"]
+
+#: Keys of every record of :func:`closed_loop` (before the ``measure`` extras), which are also
+#: the columns of the frame of :func:`magnav.sim.episode.run_episode`.
+COLUMNS = ("step", "t", "x", "y", "theta", "x_est", "y_est", "theta_est", "cov_xx", "cov_xy",
+           "cov_yy", "cov_tt", "det_cov", "det_cov_full", "entropy", "entropy_printed",
+           "entropy_gauss", "omega", "v", "z", "eer", "ess", "resampled", "update_skipped",
+           "err", "filter_status", "plan_fallback")
+LOOP_KEYS = COLUMNS
+
+
+def default_max_steps(start, goal, v: float, dt: float) -> int:
+    """Default step cap: 3x the straight-line start-goal distance in steps, plus 50."""
+    dist = math.hypot(goal[0] - start[0], goal[1] - start[1])
+    return int(math.ceil(3.0 * dist / (v * dt))) + 50
+
+
+def prepare_episode(field, start, goal, params: Mapping, defaults: Mapping = PAPER_DEFAULTS,
+                    max_steps: int | None = None
+                    ) -> tuple[dict, np.ndarray, np.ndarray, int]:
+    """Check the arguments of a closed-loop episode and fill in the defaults.
+
+    Returns ``(cfg, start, goal, max_steps)``: ``cfg`` is ``defaults`` updated with
+    ``params`` (every key must be one of :data:`magnav.params.PAPER_DEFAULTS`), ``start`` (3,)
+    and ``goal`` (2,) as float arrays, ``max_steps`` the given cap or :func:`default_max_steps`.
+    The values are checked by :func:`magnav.validate.check_episode` (numbers as strings, v <= 0,
+    a heading in degrees, a goal at the start, ...) and :func:`magnav.validate.check_units`
+    (a map in millimetres).
+    """
+    unknown = set(params) - set(PAPER_DEFAULTS)
+    if unknown:
+        raise TypeError(f"unknown parameter(s) {sorted(unknown)}; known: {sorted(PAPER_DEFAULTS)}")
+    cfg = {**defaults, **params}
+    cfg["backend"] = compute_backend(cfg["backend"], field)  # "auto" -> what the run used
+    start = check_vector("start", start, 3)
+    goal = check_vector("goal", goal, 2)
+    check_episode(cfg, start, goal)
+    for name, p in (("start", start[:2]), ("goal", goal)):
+        if not field.contains(p[0], p[1]):
+            x0, x1, y0, y1 = field.extent
+            raise ValueError(f"{name} ({p[0]:g}, {p[1]:g}) is not on the map: x in [{x0:g}, "
+                             f"{x1:g}], y in [{y0:g}, {y1:g}] m")
+    if cfg["stop_on"] not in ("estimate", "truth"):
+        raise ValueError(f"stop_on must be 'estimate' or 'truth'; got {cfg['stop_on']!r}")
+    if max_steps is None:
+        max_steps = default_max_steps(start, goal, cfg["v"], cfg["dt"])
+        check_units(field, cfg["v"], cfg["dt"], max_steps)
+    else:
+        max_steps = check_int("max_steps", max_steps, minimum=1)
+        check_units(field, cfg["v"], cfg["dt"])
+    return cfg, start, goal, int(max_steps)
+
+
+def episode_rngs(seed: int) -> tuple[np.random.Generator, ...]:
+    """The four independent streams of an episode: ``(truth, sensor, filter, planner)``.
+
+    ``SeedSequence(seed).spawn(4)`` in this order, so that the same seed gives the same run and
+    changing, e.g., the sensor does not change the motion noise.
+    """
+    return tuple(np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(4))
+
+
+@dataclass
+class LoopResult:
+    """Output of :func:`closed_loop`.
+
+    Attributes
+    ----------
+    records : list of dict
+        One per completed step, keys :data:`COLUMNS` plus the ``measure`` extras.
+    termination : str
+        ``"goal"``, ``"left_map"`` or ``"max_steps"``.
+    final_xy : ndarray (2,)
+        True position of the last recorded step (the start when no step was recorded).
+    cycle_s : list of float
+        Wall time of every recorded cycle, planning to resampling [s].
+    wall_s : float
+        Wall time of the whole loop [s].
+    """
+
+    records: list[dict]
+    termination: str
+    final_xy: np.ndarray
+    cycle_s: list[float] = dc_field(default_factory=list)
+    wall_s: float = float("nan")
+
+    def frame(self, columns: Sequence[str], aliases: Mapping[str, str] | None = None
+              ) -> pd.DataFrame:
+        """The records as a frame with ``columns`` (in order); ``aliases`` maps a column name
+        to the record key it is taken from (e.g. ``{"v_cmd": "v"}``)."""
+        aliases = {} if aliases is None else aliases
+        return pd.DataFrame({c: [r[aliases.get(c, c)] for r in self.records] for c in columns},
+                            columns=list(columns))
+
+
+Measure = Callable[[np.ndarray, float, float, np.random.Generator], tuple[float, dict]]
+
+
+def closed_loop(field, pf: ParticleFilter, planner: EERPlanner, *, start, goal, w_h: float,
+                max_steps: int, cfg: Mapping, rng_truth: np.random.Generator,
+                rng_sensor: np.random.Generator, rng_plan: np.random.Generator,
+                measure: Measure, faults: Sequence = ()) -> LoopResult:
+    r"""The 10 Hz closed loop shared by :func:`run_episode` and :func:`magnav.lab.experiment.run_lab_episode`.
+
+    Per step k = 1 .. ``max_steps``: ``planner.plan`` from the current belief; the true pose
+    moves with ``pf.motion`` (noise from ``rng_truth``); stop with ``"left_map"`` if it left
+    ``field``; ``z, extra = measure(truth, v, omega, rng_sensor)``; ``pf.predict``,
+    ``pf.update(z)``, ``pf.estimate``, ``pf.ess``, ``pf.resample_if_needed``; record; stop with
+    ``"goal"`` when the estimated (``cfg["stop_on"] == "estimate"``) or true position is within
+    ``cfg["goal_tolerance"]`` of ``goal``.
+
+    Parameters
+    ----------
+    field : GridMap
+        The true field (for the map-exit test).
+    pf, planner : ParticleFilter, EERPlanner
+        Initialised filter and planner (:func:`build_filter_and_planner`).
+    start : (3,) array
+        True start pose.
+    goal : (2,) array
+        Goal position [m].
+    w_h : float
+        EER weight.
+    max_steps : int
+        Step cap.
+    cfg : mapping
+        Uses ``dt``, ``stop_on`` and ``goal_tolerance``.
+    rng_truth, rng_sensor, rng_plan : numpy.random.Generator
+        Streams of the true motion, the sensor (passed to ``measure``) and the planner.
+    measure : callable
+        ``measure(truth, v, omega, rng_sensor) -> (z, extra)``: the filter's reading ``z``
+        [nT] at the true pose ``truth`` (x, y, theta) after the commanded ``(v, omega)``, and a
+        dict of further per-step values to record.
+    faults : sequence of magnav.sim.faults faults
+        Applied at their steps: a :class:`~magnav.sim.faults.Kidnap` moves the true pose after its
+        motion, the reading faults change ``z`` after ``measure`` (NaN for a dropout).
+
+    Returns
+    -------
+    LoopResult
+        Record keys (:data:`LOOP_KEYS`): truth ``x, y, theta``; estimate (before resampling)
+        and its covariance; ``det_cov`` (position) and ``det_cov_full``; ``entropy``,
+        ``entropy_printed`` (bits, of the set propagated from step k-1, before resampling at
+        step k), ``entropy_gauss`` (bits); ``omega, v``; ``z``; ``eer``; ``ess`` (before
+        resampling); ``resampled`` (at step k, after the entropy); ``update_skipped``; ``err``;
+        ``filter_status`` (:data:`magnav.estimation.robust.STATUSES`); ``plan_fallback`` (no action was
+        feasible, :attr:`magnav.planning.eer.PlanResult.fallback`).
+    """
+    faults = check_faults(faults)
+    motion = pf.motion
+    truth = np.array(start, dtype=float)
+    records: list[dict] = []
+    cycle_s: list[float] = []
+    termination = "max_steps"
+    dt, tol, stop_on = cfg["dt"], cfg["goal_tolerance"], cfg["stop_on"]
+    t_start = time.perf_counter()
+    # the belief at k = 0 is the Gaussian N(start, diag(init_std^2)): its exact entropy stands in
+    # for the filter's (undefined before the first propagation) when reference="filter"
+    h_initial = (gaussian_entropy(np.diag(np.square(np.asarray(cfg["init_std"], dtype=float))))
+                 if getattr(planner, "reference", None) == "filter" else None)
+    for k in range(1, max_steps + 1):
+        t0 = time.perf_counter()
+        plan = planner.plan(pf.particles, pf.weights, goal, w_h=w_h, rng=rng_plan,
+                            filter_entropy=pf.entropy if k > 1 else h_initial)
+        truth = motion.sample(truth, plan.v, plan.omega, rng_truth)
+        if faults:
+            jump = kidnap_offset(faults, k)
+            truth = truth + np.array([jump[0], jump[1], 0.0])
+        if not field.contains(truth[0], truth[1]):
+            termination = "left_map"
+            break
+        z, extra = measure(truth, plan.v, plan.omega, rng_sensor)
+        if faults:
+            z = reading_fault(faults, k, z)
+        pf.predict(plan.v, plan.omega)
+        pf.update(z)
+        est = pf.estimate()
+        ess = pf.ess()
+        resampled = pf.resample_if_needed()
+        cycle_s.append(time.perf_counter() - t0)
+        c = est.cov
+        records.append({
+            "step": k, "t": k * dt, "x": truth[0], "y": truth[1], "theta": truth[2],
+            "x_est": est.mean[0], "y_est": est.mean[1], "theta_est": est.mean[2],
+            "cov_xx": c[0, 0], "cov_xy": c[0, 1], "cov_yy": c[1, 1], "cov_tt": c[2, 2],
+            "det_cov": est.det_pos_cov, "det_cov_full": est.det_cov,
+            "entropy": pf.entropy / LN2, "entropy_printed": pf.entropy_printed / LN2,
+            "entropy_gauss": _gauss_bits(c), "omega": plan.omega, "v": plan.v, "z": z,
+            "eer": plan.eer, "ess": ess, "resampled": resampled,
+            "update_skipped": pf.last_update_skipped,
+            "err": math.hypot(truth[0] - est.mean[0], truth[1] - est.mean[1]),
+            "filter_status": pf.last_status, "plan_fallback": plan.fallback, **extra})
+        ref = truth[:2] if stop_on == "truth" else est.mean[:2]
+        if math.hypot(ref[0] - goal[0], ref[1] - goal[1]) < tol:
+            termination = "goal"
+            break
+    final = (np.array([records[-1]["x"], records[-1]["y"]]) if records
+             else np.array(start, dtype=float)[:2])
+    return LoopResult(records=records, termination=termination, final_xy=final,
+                      cycle_s=cycle_s, wall_s=time.perf_counter() - t_start)
+
+
+def episode_attrs(cfg: Mapping, loop: LoopResult, *, w_h: float, seed: int, start: np.ndarray,
+                  goal: np.ndarray, max_steps: int, init_mean: Sequence[float] | None = None
+                  ) -> dict:
+    """The ``df.attrs`` of an episode frame: every parameter, the seed and how the run ended.
+
+    ``cfg`` items (tuples as lists), ``w_h``, ``seed``, ``start``, ``goal``, ``max_steps``,
+    ``init_mean`` (``start`` when None), ``termination``, ``reached_goal`` (the *true* final
+    position within ``goal_tolerance``), ``stopped_at_goal`` (the loop stopped on its goal rule),
+    ``cycle_ms_median`` / ``cycle_ms_max`` (wall time of a cycle [ms]; NaN for an empty run),
+    ``wall_s``. Shared by :func:`magnav.sim.episode.run_episode` and
+    :func:`magnav.lab.experiment.run_lab_episode`.
+    """
+    final, cycle_s = loop.final_xy, loop.cycle_s
+    attrs = {k: (list(v) if isinstance(v, tuple) else v) for k, v in cfg.items()}
+    attrs.update({
+        "w_h": float(w_h), "seed": int(seed), "start": start.tolist(), "goal": goal.tolist(),
+        "max_steps": int(max_steps),
+        "init_mean": (start if init_mean is None else np.asarray(init_mean)).tolist(),
+        "termination": loop.termination,
+        "reached_goal": bool(math.hypot(final[0] - goal[0], final[1] - goal[1])
+                             < cfg["goal_tolerance"]),
+        "stopped_at_goal": loop.termination == "goal",
+        "cycle_ms_median": float(np.median(cycle_s) * 1e3) if cycle_s else float("nan"),
+        "cycle_ms_max": float(np.max(cycle_s) * 1e3) if cycle_s else float("nan"),
+        "wall_s": loop.wall_s,
+    })
+    return attrs
+
+
+def build_filter_and_planner(field, cfg: Mapping, rng_filter: np.random.Generator
+                             ) -> tuple[ParticleFilter, EERPlanner]:
+    """The particle filter and the planner of a closed-loop run, from a parameter mapping.
+
+    ``cfg`` holds every key of :data:`PAPER_DEFAULTS`; the filter draws from ``rng_filter``
+    and skips (rather than raises on) a measurement that every particle finds impossible,
+    recording it in ``update_skipped``. The planner is ``cfg["planner"]``: a name of
+    :data:`magnav.planning.base.PLANNERS` or a planner object (:func:`magnav.planning.base.make_planner`).
+    """
+    motion = MotionModel(dt=cfg["dt"], noise_std=tuple(cfg["motion_std"]))
+    sensor = MeasurementModel(sigma=cfg["sigma"])
+    pf = ParticleFilter(field, n_particles=cfg["n_particles"], motion=motion,
+                        measurement=sensor, resample_threshold=cfg["resample_threshold"],
+                        resampling=cfg["resampling"], rng=rng_filter, on_degenerate="skip",
+                        entropy_method=cfg["entropy_method"], backend=cfg["backend"],
+                        robust=robust_options(cfg))
+    planner = make_planner(cfg.get("planner", "eer"), field, cfg)
+    return pf, planner
+
+
+def _gauss_bits(cov: np.ndarray) -> float:
+    try:
+        return gaussian_entropy(cov) / LN2
+    except ValueError:  # a collapsed (singular) particle cloud
+        return float("-inf")
+
+
