@@ -47,7 +47,7 @@ from magnav.cli import time_sweep  # noqa: E402
 from magnav.estimation import predictive as kernels
 from magnav.estimation.models import MeasurementModel, MotionModel  # noqa: E402
 from magnav.estimation.particle_filter import ParticleFilter  # noqa: E402
-from magnav.maps.grid import gaussian_peak_map  # noqa: E402
+from magnav.maps.synthetic import gaussian_peak_map  # noqa: E402
 from magnav.planning.eer import EERPlanner  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -288,7 +288,7 @@ def plot(summary: dict, path: Path) -> None:
     axes[1].legend(fontsize=7)
     fig.tight_layout()
     try:
-        from magnav.viz.plotting import save_figure
+        from magnav.viz.figures import save_figure
 
         save_figure(fig, path.parents[1], path.stem, formats=("png",))
     except ImportError:

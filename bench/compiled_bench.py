@@ -35,7 +35,7 @@ from magnav._numba import jit
 from magnav._numba import predictive as compiled  # noqa: E402
 from magnav.estimation.models import MeasurementModel, MotionModel  # noqa: E402
 from magnav.estimation.particle_filter import ParticleFilter  # noqa: E402
-from magnav.maps.grid import gaussian_peak_map  # noqa: E402
+from magnav.maps.synthetic import gaussian_peak_map  # noqa: E402
 from magnav.planning.eer import EERPlanner  # noqa: E402
 
 TARGETS = {"cycle_ms": 0.25, "cycle_ms_n10000": 20.0, "entropy_ms.10000": 5.0,
@@ -192,7 +192,7 @@ def episodes_per_s(field, n_episodes: int = 16, n_jobs: int | None = None) -> di
     (default all), and the same episodes on one (``episodes_per_s_1job``): their ratio
     ``parallel_speedup`` is what the machine's cores deliver together (2 for two free
     cores). The workers' first episodes load the JIT cache (a warm-up sweep first)."""
-    from magnav.sim.episode import run_sweep
+    from magnav.sim.sweep import run_sweep
 
     n_jobs = n_jobs or os.cpu_count() or 1
     grid = {"w_h": [5.0], "seed": list(range(n_jobs)), "backend": ["numba"]}

@@ -1,28 +1,79 @@
 """magnav: uncertainty-aware magnetic navigation.
 
 Particle-filter localisation on a known scalar magnetic anomaly map, Boers-type entropy
-estimates of the belief, and an expected-entropy-reduction (EER) motion planner, after
+estimates of the belief, and planners that trade information against distance, after
 Penumarti et al., "Real-time Uncertainty-Aware Motion Planning for Magnetic-based Navigation".
-The package layout is in the README ("Layout"); the corrections to the paper's printed
-equations are in ``docs/corrections.md``; every paper value and inferred default is in
-:mod:`magnav.params`.
+The subpackages are the layers, lowest first: :mod:`magnav.maps`, :mod:`magnav.calibration`,
+:mod:`magnav.io`, :mod:`magnav.estimation`, :mod:`magnav.planning`, :mod:`magnav.sim`,
+:mod:`magnav.lab`, :mod:`magnav.analysis`, :mod:`magnav.viz`, :mod:`magnav.repro`; every paper
+value and inferred default is in :mod:`magnav.params`; the corrections to the paper's printed
+equations are ``docs/corrections.md``.
 
-The main API is importable from here::
+The names a user calls are importable from here; they are loaded on first use, so that
+``import magnav`` imports neither numba nor matplotlib nor Dask::
 
-    from magnav import GridMap, load_field, run_episode
-    field = load_field("synthetic")
-    df = run_episode(field, w_h=5.0, seed=0)
+    import magnav
+    field = magnav.load_field("synthetic")
+    df = magnav.run_episode(field, w_h=5.0, seed=0)
 """
 
-from magnav.calibration.tolles_lawson import TollesLawson
-from magnav.estimation.particle_filter import ParticleFilter
-from magnav.io.datasets import load_field
-from magnav.maps.grid import GridMap, gaussian_peak_map
-from magnav.planning.eer import EERPlanner
-from magnav.sim.episode import run_episode, run_sweep
-from magnav.sim.metrics import summarize_episode
+from __future__ import annotations
 
-__version__ = "0.1.0"
+import importlib
 
-__all__ = ["GridMap", "gaussian_peak_map", "load_field", "ParticleFilter", "EERPlanner",
-           "TollesLawson", "run_episode", "run_sweep", "summarize_episode", "__version__"]
+from magnav import _compat
+
+__version__ = "0.2.0"
+
+#: Public name -> the module that defines it.
+_PUBLIC = {
+    "GridMap": "magnav.maps.grid",
+    "gaussian_peak_map": "magnav.maps.synthetic",
+    "random_anomaly_map": "magnav.maps.random_maps",
+    "load_field": "magnav.io.datasets",
+    "load_log": "magnav.io.logs",
+    "write_log": "magnav.io.logs",
+    "MotionModel": "magnav.estimation.models",
+    "MeasurementModel": "magnav.estimation.models",
+    "ParticleFilter": "magnav.estimation.particle_filter",
+    "RobustOptions": "magnav.estimation.robust",
+    "pcrb": "magnav.estimation.information",
+    "EERPlanner": "magnav.planning.eer",
+    "PlanResult": "magnav.planning.base",
+    "Planner": "magnav.planning.base",
+    "make_planner": "magnav.planning.base",
+    "PLANNERS": "magnav.planning.base",
+    "TollesLawson": "magnav.calibration.tolles_lawson",
+    "run_episode": "magnav.sim.episode",
+    "StepCapWarning": "magnav.sim.episode",
+    "run_sweep": "magnav.sim.sweep",
+    "summarize_episode": "magnav.sim.metrics",
+    "Outlier": "magnav.sim.faults",
+    "Bias": "magnav.sim.faults",
+    "Dropout": "magnav.sim.faults",
+    "Kidnap": "magnav.sim.faults",
+    "run_benchmark": "magnav.analysis.benchmark",
+    "PAPER_DEFAULTS": "magnav.params",
+    "ROBUST_DEFAULTS": "magnav.params",
+    "SURVEY_PRESET": "magnav.params",
+}
+_SUBPACKAGES = ("maps", "calibration", "io", "estimation", "planning", "sim", "lab", "analysis",
+                "viz", "repro", "params", "validate", "cli")
+
+__all__ = sorted(_PUBLIC) + ["__version__"]
+
+_compat.install()
+
+
+def __getattr__(name: str):
+    if name in _PUBLIC:
+        value = getattr(importlib.import_module(_PUBLIC[name]), name)
+        globals()[name] = value
+        return value
+    if name in _SUBPACKAGES or f"magnav.{name}" in _compat.MOVED:
+        return importlib.import_module(f"magnav.{name}")
+    raise AttributeError(f"module 'magnav' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(__all__) | set(_SUBPACKAGES))

@@ -1,4 +1,4 @@
-"""Command line: ``python -m magnav sweep CONFIG.toml --store DIR [backend] [--retry-failed]``.
+"""Command line: ``python -m magnav sweep CONFIG.toml --store DIR [executor] [--retry-failed]``.
 
 CONFIG.toml (see docs/sweeps.md and data/sweeps/*.toml)::
 
@@ -21,6 +21,7 @@ line ``error: [table] key: problem`` and exit status 2.
 from __future__ import annotations
 
 import argparse
+import logging
 import math
 import sys
 import tempfile
@@ -32,7 +33,9 @@ from pathlib import Path
 
 import numpy as np
 
-from magnav.sim.episode import PAPER_DEFAULTS, build_filter_and_planner, prepare_episode, run_sweep
+from magnav.params import PAPER_DEFAULTS
+from magnav.sim.loop import build_filter_and_planner, prepare_episode
+from magnav.sim.sweep import run_sweep
 
 __all__ = ["SweepConfig", "ConfigError", "load_config", "check_config", "sweep", "main",
            "time_sweep", "EPISODE_KEYS"]
@@ -228,16 +231,16 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
-def _backend(args) -> dict:
+def _executor(args) -> dict:
     if args.scheduler:
-        return {"backend": "scheduler", "scheduler": args.scheduler}
+        return {"executor": "scheduler", "scheduler": args.scheduler}
     if args.local_cluster is not None:
-        return {"backend": "local-cluster", "n_jobs": args.local_cluster}
-    return {"backend": "joblib", "n_jobs": 2 if args.n_jobs is None else args.n_jobs}
+        return {"executor": "local-cluster", "n_jobs": args.local_cluster}
+    return {"executor": "joblib", "n_jobs": 2 if args.n_jobs is None else args.n_jobs}
 
 
 def sweep(cfg: SweepConfig, store: str | Path, *, progress: bool = True,
-          retry_failed: bool = False, **backend):
+          retry_failed: bool = False, **executor):
     """Run ``cfg`` into ``store`` (:func:`magnav.sim.episode.run_sweep` with the store, the
     per-step frames kept, and ``cfg.raw`` recorded as the store's configuration)."""
     from magnav.io.datasets import load_field
@@ -249,23 +252,23 @@ def sweep(cfg: SweepConfig, store: str | Path, *, progress: bool = True,
     check_config(cfg, field)
     return run_sweep(field, cfg.run_sweep_grid(), store=store, keep_steps=True,
                      progress=progress, retry_failed=retry_failed, config=cfg.raw,
-                     name=Path(store).name, **backend, **cfg.episode_kw())
+                     name=Path(store).name, **executor, **cfg.episode_kw())
 
 
-def time_sweep(config: str | Path, *, backend: str = "joblib", n_jobs: int = 2,
+def time_sweep(config: str | Path, *, executor: str = "joblib", n_jobs: int = 2,
                scheduler: str | None = None) -> dict:
     """Time a whole sweep of ``config`` into a fresh temporary store (for the benchmark).
 
-    Returns ``{"backend", "n_jobs", "episodes", "seconds", "sweep_episodes_per_s"}``; the
+    Returns ``{"executor", "n_jobs", "episodes", "seconds", "sweep_episodes_per_s"}``; the
     time [s] includes starting and closing the workers (a LocalCluster's too).
     """
     cfg = load_config(config)
     with tempfile.TemporaryDirectory(prefix="magnav-sweep-") as tmp:
         t0 = time.perf_counter()
-        runs, _ = sweep(cfg, Path(tmp) / "store", progress=False, backend=backend,
+        runs, _ = sweep(cfg, Path(tmp) / "store", progress=False, executor=executor,
                         n_jobs=n_jobs, scheduler=scheduler)
         seconds = time.perf_counter() - t0
-    return {"backend": backend, "n_jobs": n_jobs, "episodes": len(runs), "seconds": seconds,
+    return {"executor": executor, "n_jobs": n_jobs, "episodes": len(runs), "seconds": seconds,
             "sweep_episodes_per_s": len(runs) / seconds}
 
 
@@ -280,16 +283,25 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"error: --local-cluster must be >= 1; got {args.local_cluster!r}",
               file=sys.stderr)
         return 2
+    handler = logging.StreamHandler(sys.stdout)  # the sweep's "N to run, M already stored"
+    handler.setFormatter(logging.Formatter("%(message)s"))
+    log = logging.getLogger("magnav")
+    log.addHandler(handler)
+    level = log.level
+    log.setLevel(logging.INFO)
     try:
         cfg = load_config(args.config)
         runs, _ = sweep(cfg, args.store, progress=not args.no_progress,
-                        retry_failed=args.retry_failed, **_backend(args))
+                        retry_failed=args.retry_failed, **_executor(args))
     except ConfigError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     except ValueError as exc:  # e.g. a store made by another configuration
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    finally:
+        log.removeHandler(handler)
+        log.setLevel(level)
     n_failed = int((runs.status == "failed").sum())
     print(f"{len(runs)} runs in {args.store} ({n_failed} failed)")
     return 1 if n_failed else 0

@@ -24,7 +24,8 @@ __all__ = ["PAPER_START", "PAPER_GOAL", "PAPER_PEAK", "SYNTHETIC_BASE_NT",
            "EPISODE_PROVENANCE", "ROBUST_DEFAULTS", "ROBUST_PROVENANCE",
            "LAB_HEADINGS_DEG", "LAB_EXTENT", "LAB_START", "LAB_GOAL", "LAB_WH",
            "LAB_PLANNER_DEFAULTS", "PAPER_W_D", "CALIBRATION_TERMS", "OWNSHIP_DEFAULTS",
-           "SURVEY_PRESET", "SURVEY_PROVENANCE", "PROVENANCE"]
+           "SURVEY_PRESET", "SURVEY_PROVENANCE", "PROVENANCE", "ROADMAP_DEFAULTS",
+           "RECEDING_DEFAULTS", "PLANNER_PROVENANCE"]
 
 # ---------------------------------------------------------------------------- synthetic map
 #: Start position (x, y) [m] of the paper's synthetic runs.
@@ -174,6 +175,45 @@ ROBUST_PROVENANCE: MappingProxyType = MappingProxyType({
                     "over the map does not scale to a 7 km survey)",
 })
 
+# ---------------------------------------------------------------------------- belief planners
+#: Defaults of the roadmap planner's own parameters (:class:`magnav.planning.roadmap.
+#: RoadmapPlanner`); lengths in steps of v dt, so that the lattice scales with the scenario.
+ROADMAP_DEFAULTS: MappingProxyType = MappingProxyType({
+    "lam": 0.25,
+    "objective": "integral",
+    "lam_goal": 0.5,
+    "replan_every": 20,
+    "spacing_steps": 12.5,
+    "margin_steps": 12.5,
+    "corridor_steps": 15.0,
+    "lookahead_steps": 20.0,
+    "band": 2.0,
+})
+#: Defaults of the receding-horizon planner's own parameters (:class:`magnav.planning.
+#: receding.RecedingPlanner`).
+RECEDING_DEFAULTS: MappingProxyType = MappingProxyType({
+    "lam": 0.25,
+    "segments": 3,
+    "segment_steps": 10,
+})
+#: Where every value of :data:`ROADMAP_DEFAULTS` and :data:`RECEDING_DEFAULTS` comes from.
+PLANNER_PROVENANCE: MappingProxyType = MappingProxyType({
+    "lam": "implementation choice: 0.25 m of path per unit of log det held over a metre, tuned "
+           "on the planner benchmark so that the roadmap detours over the synthetic map's peak "
+           "and still arrives (notebooks/fig11_planner_benchmark.ipynb)",
+    "objective": "implementation choice: the time-integral of the log det (Prentice & Roy "
+                 "2009's belief roadmap trades the covariance along the way)",
+    "lam_goal": "implementation choice: weight of the goal's log det for objective='goal'",
+    "replan_every": "implementation choice: a new plan every 2 s at 10 Hz",
+    "spacing_steps": "implementation choice: lattice every 12.5 steps (0.25 m in the lab)",
+    "margin_steps": "implementation choice: lattice 12.5 steps inside the map's border",
+    "corridor_steps": "implementation choice: replan when the estimate is 15 steps off the path",
+    "lookahead_steps": "implementation choice: pure pursuit 20 steps ahead (0.4 m in the lab)",
+    "band": "implementation choice: labels within 2 spacings of the best expanded together",
+    "segments": "implementation choice: three held segments (216 sequences, 3 s ahead)",
+    "segment_steps": "implementation choice: 1 s segments at 10 Hz",
+})
+
 # ---------------------------------------------------------------------------- UF lab
 #: Headings [deg] at which the UF lab floor was surveyed.
 LAB_HEADINGS_DEG = (0, 90, 180, 270)
@@ -287,6 +327,9 @@ PROVENANCE: MappingProxyType = MappingProxyType({
     "SURVEY_PROVENANCE": "this module",
     "SURVEY_START": "inferred: 40 km west-east crossing through the middle of the MagNav.jl map",
     "SURVEY_GOAL": "inferred: see SURVEY_START",
+    "ROADMAP_DEFAULTS": "per key: PLANNER_PROVENANCE",
+    "RECEDING_DEFAULTS": "per key: PLANNER_PROVENANCE",
+    "PLANNER_PROVENANCE": "this module",
     "CALIBRATION_TERMS": "inferred: the paper's augmented TL model is collinear for a ground "
                          "robot; 3 permanent + 5 induced + bias + velocity is well conditioned "
                          f"({_CORR}#tolles-lawson)",

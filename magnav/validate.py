@@ -1,31 +1,21 @@
 """Checks of user input at the public boundary, with errors that name the parameter.
 
-Two kinds of input, one module:
-
-* the public constructors and the closed loop (:func:`check_number`, :func:`check_int`,
-  :func:`check_seed`, :func:`check_vector`, :func:`check_episode`, :func:`check_units`): each
-  raises :class:`TypeError` (wrong kind: a string where a number is due) or
-  :class:`ValueError` (out of range), naming the parameter and showing the value with
-  ``!r``, so that a mistake is reported by magnav rather than from deep inside numpy or
-  pandas; :func:`check_episode` is the closed loop's check
-  (:func:`magnav.sim.loop.prepare_episode`);
-* notebook parameters, checked in the parent process before any work starts
-  (:func:`check_parameters`, :data:`SCHEMA`; :func:`check_episode_inputs` for a start and
-  goal against a map, used by :func:`magnav.sim.episode.run_sweep` before dispatching to its
-  workers).
-
-A notebook's parameters arrive from its ``parameters`` cell, from papermill (``-p name value``
-passes text unless it reads as a number or a boolean: ``-p goal '[4.0,2.0]'`` gives the
-*string* ``'[4.0,2.0]'``; ``-y``/``-r`` give real lists) or from a widget. :func:`check_parameters`
-converts what can be converted without guessing (a whole float where an integer goes, a tuple
-or NumPy array where a list goes, NumPy scalars) and refuses everything else with a
-:class:`ParameterError` whose message is one line naming the parameter and showing the value.
-Usage in a notebook, in the cell right after the ``parameters`` cell::
+* The public constructors and the closed loop (:func:`check_number`, :func:`check_int`,
+  :func:`check_seed`, :func:`check_vector`, :func:`check_episode`, :func:`check_units`) raise
+  :class:`TypeError` (a string where a number is due) or :class:`ValueError` (out of range),
+  naming the parameter and showing the value with ``!r``, so that a mistake is reported by
+  magnav rather than from deep inside numpy or pandas.
+* Notebook parameters are checked in the parent process before any work starts
+  (:func:`check_parameters` with :data:`SCHEMA`; :func:`check_episode_inputs` for a start and
+  goal against a map, also used by :func:`magnav.sim.sweep.run_sweep` before it dispatches).
+  They arrive from the ``parameters`` cell, from papermill (``-p goal '[4.0,2.0]'`` passes the
+  *string* ``'[4.0,2.0]'``; ``-y``/``-r`` give real lists) or from a widget; what converts
+  without guessing (a whole float where an integer goes, a tuple or array where a list goes,
+  NumPy scalars) is converted, everything else refused with a one-line
+  :class:`ParameterError`. In a notebook, the cell after ``parameters``::
 
     from magnav.validate import check_parameters
     globals().update(check_parameters(globals()))
-
-Only the names of :data:`SCHEMA` found in the mapping are checked and returned.
 """
 
 from __future__ import annotations

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from bench.reference import fast_cycle, make_state, naive_boers_entropy, naive_cycle, naive_plan
-from magnav.estimation.predictive import boers_entropy_fast
-from magnav.maps.grid import gaussian_peak_map
+from magnav.estimation.predictive import boers_entropy_by_method as boers_entropy_fast
+from magnav.maps.synthetic import gaussian_peak_map
 
 REL = 1e-9  # relative tolerance on entropies and EER (rounding only)
 

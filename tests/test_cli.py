@@ -10,7 +10,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-import magnav.sim.episode as sim
+import magnav.sim.sweep as sim
 from magnav.cli import ConfigError, load_config, main, time_sweep
 from magnav.io.store import SweepStore
 

@@ -16,7 +16,8 @@ from magnav._numba import predictive as compiled
 from magnav.estimation import predictive as kernels
 from magnav.estimation.models import MeasurementModel, MotionModel
 from magnav.estimation.particle_filter import ParticleFilter
-from magnav.maps.grid import GridMap, gaussian_peak_map
+from magnav.maps.grid import GridMap
+from magnav.maps.synthetic import gaussian_peak_map
 from magnav.planning.eer import EERPlanner
 from magnav.sim.episode import run_episode
 

@@ -10,7 +10,7 @@ import pytest
 from magnav._numba import summary as compiled_filter
 from magnav._numba.base import _sources_key, cache_dir
 from magnav.estimation.entropy import boers_from_log_predictive, printed_entropy_from_log_pred
-from magnav.estimation.particle_filter import weighted_estimate
+from magnav.estimation.estimate import weighted_estimate
 from magnav.estimation.resampling import effective_sample_size
 
 

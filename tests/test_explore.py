@@ -9,7 +9,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from magnav.maps.grid import gaussian_peak_map
+from magnav.maps.synthetic import gaussian_peak_map
 from magnav.sim.episode import run_episode
 from magnav.sim.loop import build_filter_and_planner
 from magnav.validate import ParameterError

@@ -16,7 +16,7 @@ from magnav.estimation.robust import (
     mixture_log_likelihood,
     robust_options,
 )
-from magnav.maps.grid import gaussian_peak_map
+from magnav.maps.synthetic import gaussian_peak_map
 from magnav.params import PAPER_DEFAULTS, ROBUST_DEFAULTS
 from magnav.sim.episode import run_episode
 from magnav.sim.faults import Bias, Dropout, Kidnap, Outlier, check_faults, reading_fault

@@ -5,9 +5,10 @@ import hashlib
 import matplotlib.pyplot as plt
 import pytest
 
-from magnav.maps.grid import gaussian_peak_map
+from magnav.maps.synthetic import gaussian_peak_map
 from magnav.viz.figures import format_params, save_figure
-from magnav.viz.plotting import plot_frames_schematic, plot_map, plot_trajectory, wh_colors
+from magnav.viz.plotting import plot_map, plot_trajectory, wh_colors
+from magnav.viz.schematic import plot_frames_schematic
 from tests.helpers import fake_episode
 
 

@@ -4,14 +4,12 @@ import numpy as np
 import pytest
 
 from magnav.estimation.entropy import boers_entropy
+from magnav.estimation.estimate import weighted_estimate
 from magnav.estimation.models import MotionModel
-from magnav.estimation.particle_filter import (
-    FilterDegeneracyError,
-    ParticleFilter,
-    weighted_estimate,
-)
+from magnav.estimation.particle_filter import FilterDegeneracyError, ParticleFilter
 from magnav.estimation.robust import RobustOptions
-from magnav.maps.grid import GridMap, gaussian_peak_map
+from magnav.maps.grid import GridMap
+from magnav.maps.synthetic import gaussian_peak_map
 
 
 def plane_map(a=30000.0, bx=2000.0, by=-1500.0):

@@ -5,8 +5,8 @@ import pandas as pd
 import pytest
 
 from magnav.calibration.heading import fit_heading_model, heading_features
+from magnav.calibration.heading import fit_heading_model as lab_fit_heading_model
 from magnav.io.datasets import LAB_HEADINGS_DEG, lab_heading_fit, lab_survey, lab_surveys
-from magnav.lab.experiment import fit_heading_model as lab_fit_heading_model
 
 
 # ---------------------------------------------------------------- heading model

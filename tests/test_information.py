@@ -16,8 +16,10 @@ from magnav.estimation.information import (
     position_det,
 )
 from magnav.estimation.models import unicycle_mean
-from magnav.maps.grid import PAPER_START, GridMap, gaussian_peak_map
-from magnav.sim.episode import PAPER_DEFAULTS, run_episode
+from magnav.maps.grid import GridMap
+from magnav.maps.synthetic import gaussian_peak_map
+from magnav.params import PAPER_DEFAULTS, PAPER_START
+from magnav.sim.episode import run_episode
 from magnav.viz.plotting import plot_information_map
 
 SIGMA = 150.0

@@ -9,7 +9,7 @@ from magnav.estimation import predictive as kernels
 from magnav.estimation.entropy import boers_entropy_log
 from magnav.estimation.models import MeasurementModel, MotionModel
 from magnav.estimation.particle_filter import ParticleFilter
-from magnav.maps.grid import gaussian_peak_map
+from magnav.maps.synthetic import gaussian_peak_map
 from magnav.planning.eer import EERPlanner
 
 MOTION = MotionModel()

@@ -6,21 +6,21 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from magnav.calibration.tolles_lawson import TLConditioningWarning
+from magnav.analysis.report import run_table
+from magnav.calibration.design import TLConditioningWarning
 from magnav.io.datasets import lab_map
 from magnav.io.logs import REQUIRED_COLUMNS, load_log
 from magnav.lab.experiment import (
     LAB_START,
-    PAPER_W_D,
     OwnshipModel,
     calibrate_tl,
     emulate_calibration_run,
     run_lab_episode,
     run_lab_experiment,
     run_lab_runs,
-    run_table,
     wh_label,
 )
+from magnav.params import PAPER_W_D
 
 SMALL = {"n_particles": 60, "n_hypotheses": 8}
 

@@ -3,7 +3,8 @@
 import numpy as np
 import pandas as pd
 
-from magnav.maps.grid import PAPER_GOAL, PAPER_START, gaussian_peak_map
+from magnav.maps.synthetic import gaussian_peak_map
+from magnav.params import PAPER_GOAL, PAPER_START
 from magnav.sim.episode import run_episode
 from magnav.sim.loop import (
     COLUMNS,

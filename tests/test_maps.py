@@ -5,7 +5,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from magnav.maps.grid import PAPER_GOAL, PAPER_PEAK, PAPER_START, GridMap, gaussian_peak_map
+from magnav.maps.grid import GridMap
+from magnav.maps.synthetic import gaussian_peak_map
+from magnav.params import PAPER_GOAL, PAPER_PEAK, PAPER_START
 
 
 def _grid(f, nx=13, ny=9, x=(-1.0, 2.0), y=(0.5, 3.0), **kw):

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from magnav.maps.grid import gaussian_peak_map
+from magnav.maps.synthetic import gaussian_peak_map
 from magnav.sim.episode import run_episode
 from magnav.sim.metrics import summarize_episode
 

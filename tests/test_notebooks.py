@@ -11,7 +11,7 @@ import nbformat
 import pytest
 
 from magnav.repro import notebooks as runner
-from magnav.viz.plotting import FIGURE_NAME_PATTERNS
+from magnav.viz.figures import FIGURE_NAME_PATTERNS
 from tests.helpers import clean_notebook
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -7,9 +7,10 @@ import math
 import pandas as pd
 import pytest
 
-from magnav.maps.grid import gaussian_peak_map
-from magnav.sim.episode import run_sweep
-from magnav.sim.executors import Outcome, resolve_backend, run_tasks
+from magnav.maps.synthetic import gaussian_peak_map
+from magnav.sim.executors import Outcome, run_tasks
+from magnav.sim.executors import resolve_executor as resolve_backend
+from magnav.sim.sweep import run_sweep
 
 FIELD = gaussian_peak_map()
 TINY = {"n_particles": 40, "n_hypotheses": 6, "horizon": 5, "max_steps": 15, "progress": False}

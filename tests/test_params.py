@@ -8,9 +8,9 @@ import pytest
 from magnav import params
 from magnav.estimation.models import MeasurementModel, MotionModel
 from magnav.lab.emulator import OwnshipModel
-from magnav.maps.grid import gaussian_peak_map
+from magnav.maps.synthetic import gaussian_peak_map
+from magnav.params import PAPER_DEFAULTS
 from magnav.planning.eer import EERPlanner
-from magnav.sim.episode import PAPER_DEFAULTS
 
 
 def test_every_constant_has_a_provenance():

@@ -4,8 +4,10 @@ import numpy as np
 import pytest
 
 from magnav.estimation.entropy import LN2, boers_entropy
-from magnav.maps.grid import GridMap, gaussian_peak_map
-from magnav.planning.eer import EERPlanner, systematic_indexes
+from magnav.estimation.resampling import systematic_indexes
+from magnav.maps.grid import GridMap
+from magnav.maps.synthetic import gaussian_peak_map
+from magnav.planning.eer import EERPlanner
 
 GOAL = (5.5, 2.25)
 

@@ -8,7 +8,8 @@ import pytest
 
 from magnav._numba import eer as compiled_eer
 from magnav.estimation.models import MotionModel
-from magnav.maps.grid import GridMap, gaussian_peak_map
+from magnav.maps.grid import GridMap
+from magnav.maps.synthetic import gaussian_peak_map
 from magnav.planning.eer import EERPlanner
 
 X = np.linspace(0.0, 5.0, 51)

@@ -6,9 +6,10 @@ import numpy as np
 import pytest
 
 from magnav.estimation.information import episode_pcrb, mse_bound_ratio, pcrb, position_det
-from magnav.maps.grid import GridMap, gaussian_peak_map
+from magnav.maps.grid import GridMap
+from magnav.maps.synthetic import gaussian_peak_map
 from magnav.params import PAPER_DEFAULTS
-from magnav.planning.base import PLANNERS, StraightPlanner, make_planner
+from magnav.planning.base import PLANNERS, make_planner
 from magnav.planning.eer import EERPlanner
 from magnav.planning.gaussian import (
     apply_transfer,
@@ -20,6 +21,7 @@ from magnav.planning.gaussian import (
 )
 from magnav.planning.receding import RecedingPlanner
 from magnav.planning.roadmap import RoadmapPlanner
+from magnav.planning.straight import StraightPlanner
 from magnav.sim.episode import run_episode
 from magnav.sim.metrics import summarize_episode
 

@@ -5,7 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from magnav.maps.grid import GridMap, gaussian_peak_map
+from magnav.maps.grid import GridMap
+from magnav.maps.synthetic import gaussian_peak_map
 from magnav.planning.receding import OFF_MAP_PENALTY, RecedingPlanner
 
 X = np.linspace(0.0, 6.0, 61)

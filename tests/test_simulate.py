@@ -5,16 +5,12 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from magnav.maps.grid import gaussian_peak_map
-from magnav.sim.episode import (
-    COLUMNS,
-    PAPER_DEFAULTS,
-    default_max_steps,
-    run_episode,
-    run_sweep,
-    split_runs,
-    summarize_episode,
-)
+from magnav.maps.synthetic import gaussian_peak_map
+from magnav.params import PAPER_DEFAULTS
+from magnav.sim.episode import COLUMNS, run_episode
+from magnav.sim.loop import default_max_steps
+from magnav.sim.metrics import summarize_episode
+from magnav.sim.sweep import run_sweep, split_runs
 
 FIELD = gaussian_peak_map()
 SMALL = {"n_particles": 100, "n_hypotheses": 10}

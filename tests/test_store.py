@@ -6,9 +6,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-import magnav.sim.episode as sim
+import magnav.sim.sweep as sim
 from magnav.io.store import SweepStore, canonical_json, normalize_values, run_key, to_toml
-from magnav.maps.grid import gaussian_peak_map
+from magnav.maps.synthetic import gaussian_peak_map
 
 FIELD = gaussian_peak_map()
 TINY = {"n_particles": 40, "n_hypotheses": 6, "horizon": 5, "max_steps": 15, "progress": False}

@@ -7,8 +7,8 @@ import pytest
 import scipy.io
 import scipy.signal
 
+from magnav.calibration.design import TLConditioningWarning
 from magnav.calibration.tolles_lawson import (
-    TLConditioningWarning,
     TollesLawson,
     column_names,
     design_matrix,
@@ -16,7 +16,7 @@ from magnav.calibration.tolles_lawson import (
     fit_details,
 )
 from magnav.io.datasets import lab_path
-from magnav.lab.experiment import drive_path
+from magnav.lab.emulator import drive_path
 from tests.helpers import magnavjl_tl, magnavjl_tl_params
 
 # --------------------------------------------------------------------------------------------

@@ -12,9 +12,10 @@ from magnav.calibration.tolles_lawson import fit_details
 from magnav.estimation.models import MeasurementModel
 from magnav.estimation.particle_filter import Estimate, ParticleFilter
 from magnav.io.logs import load_log
-from magnav.maps.grid import GridMap, gaussian_peak_map
+from magnav.maps.grid import GridMap
+from magnav.maps.synthetic import gaussian_peak_map
 from magnav.planning.eer import EERPlanner
-from magnav.sim import episode as simulate
+from magnav.sim import sweep as simulate
 from magnav.sim.episode import StepCapWarning, run_episode
 from magnav.sim.metrics import trajectory_metrics
 from magnav.validate import (

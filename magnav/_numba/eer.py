@@ -1,7 +1,8 @@
-r"""Compiled (numba) expected entropy reduction: the fused horizon-end EER of
-:class:`magnav.planning.eer.EERPlanner` with ``backend="numba"``.
+r"""Compiled (numba) expected entropy reduction: the fused horizon-end EER, the twin of
+:func:`magnav.estimation.eer.expected_entropy_reduction` (reached through
+:mod:`magnav.estimation.backend`).
 
-Same draws as :meth:`~magnav.planning.eer.EERPlanner.expected_entropy_reduction` (hypothesis indexes
+Same draws as the reference (hypothesis indexes
 by systematic resampling, then standard-normal motion noise (H, M, 3), from the caller's
 generator), then per action a, one pass:
 
@@ -28,14 +29,15 @@ generator), then per action a, one pass:
    :math:`q_{hh} = 0`, the minimum, and from :data:`CELLS_MIN_M` hypotheses on, :math:`S_h`
    and the sum in the second term come from the clustered Taylor series of
    :mod:`magnav._numba.gauss` (O(M P) instead of O(M^2), relative error about 1e-13);
-4. :math:`\mathrm{EER}_a = (H_{ref} - \tfrac1M\sum_h H^{(h)}_{post}) / \ln 2` [bits], with
+4. :math:`\mathrm{EER}_a = H_{ref} - \tfrac1M\sum_h H^{(h)}_{post}` [nats; the seam divides
+   by ln 2 for bits], with
    :math:`H_{ref} = -\tfrac1M\sum_i \ell_i` ("predicted") or the filter's entropy.
 
 Off-map particles are dropped as in the reference (prior, H_ref and posteriors over the inside
 set I, mean over the hypotheses in I); an action with no particle on the map is infeasible
 (EER 0, ``feasible`` False). Supported: horizon-end update, corrected and paper weighting,
-both references, noise-free hypotheses, both ``off_map`` modes, bilinear maps; :func:`supported`
-says whether a planner qualifies (else the planner uses numpy).
+both references, noise-free hypotheses, both ``off_map`` modes, bilinear maps (the seam uses
+the numpy reference for the other options).
 """
 
 from __future__ import annotations
@@ -44,25 +46,15 @@ import math
 
 import numpy as np
 from numba import njit
-from numpy.typing import ArrayLike, NDArray
 
-from magnav._numba.base import _cos_sin, needs_wrap
+from magnav._numba.base import FASTMATH, TWO_PI, _cos_sin, _exp, _wrap, needs_wrap
 from magnav._numba.cells import DEFAULT_SIDE, column_sums
 from magnav._numba.gauss import posterior_sums
-from magnav._numba.predictive import (
-    FASTMATH,
-    TWO_PI,
-    _bilinear,
-    _exp,
-    _row_sum,
-    _wrap,
-    map_args,
-    supports_map,
-)
+from magnav._numba.predictive import _row_sum
+from magnav._numba.step import bilinear
 
-__all__ = ["expected_entropy_reduction", "eer_and_distance", "supported", "eer_kernel"]
+__all__ = ["eer_kernel", "systematic", "distance", "CELLS_MIN_M", "CUTOFF", "ROW_TOL"]
 
-LN2 = math.log(2.0)
 #: from this many hypotheses on, the transition sums use the cell list of
 #: :mod:`magnav._numba.cells` (cutoff CUTOFF noise sigmas); rows whose bound exceeds ROW_TOL
 #: [nats] are summed over every mean, so each l_i is within ROW_TOL of the full sum
@@ -74,8 +66,9 @@ ROW_TOL = 1e-10
 @njit(cache=True)
 def eer_kernel(x0, noise, omegas, v, dt, std, log_norm, x_lo, x_hi, y_lo, y_hi, dx, dy, nx,
                ny, vflat, sigma, reject, h_filter, use_filter, paper=False):
-    """EER [bits] (A,) of every action; ``noise`` is (H, M, 3) already multiplied by std;
-    ``paper``: the paper's density weighting of the hypotheses instead of their mean."""
+    """(EER [nats] (A,), feasible (A,)) of every action (the seam converts to bits);
+    ``noise`` is (H, M, 3) already multiplied by std; ``paper``: the paper's density weighting
+    of the hypotheses instead of their mean."""
     n_a, m, hzn = omegas.size, x0.shape[0], noise.shape[0]
     period = TWO_PI / std[2]
     c = -math.log(sigma) - 0.5 * math.log(TWO_PI)
@@ -108,7 +101,7 @@ def eer_kernel(x0, noise, omegas, v, dt, std, log_norm, x_lo, x_hi, y_lo, y_hi, 
             m0[h] = (qx + v * qc * dt) / std[0]
             m1[h] = (qy + v * qs * dt) / std[1]
             m2[h] = _wrap(qt + om * dt) / std[2]
-            val[h], inside[h] = _bilinear(px, py, x_lo, x_hi, y_lo, y_hi, dx, dy, nx, ny,
+            val[h], inside[h] = bilinear(px, py, x_lo, x_hi, y_lo, y_hi, dx, dy, nx, ny,
                                           vflat)
         if reject and not inside.any():
             eer[a] = 0.0
@@ -121,7 +114,7 @@ def eer_kernel(x0, noise, omegas, v, dt, std, log_norm, x_lo, x_hi, y_lo, y_hi, 
         # corrected: the mean over the hypotheses; paper: each weighted by its density
         # p(z_h | x_h) = e^c (noise-free readings)
         h_post = math.exp(c) * h_sum if paper else h_sum / n_in
-        eer[a] = ((h_filter if use_filter else h_ref) - h_post) / LN2
+        eer[a] = (h_filter if use_filter else h_ref) - h_post
     return eer, feasible
 
 
@@ -214,14 +207,8 @@ def _action_sums(y0, y1, y2, m0, m1, m2, val, inside, lp, period, c, log_norm, s
     return h_ref, acc_h, n_in
 
 
-def supported(planner) -> bool:
-    """Whether the kernel reproduces ``planner``'s options (else the numpy path is used)."""
-    return (planner.update == "horizon_end" and planner.weighting in ("corrected", "paper")
-            and not planner.hypothesis_noise and supports_map(planner.field))
-
-
 @njit(cache=True)
-def _systematic(w, m, u):
+def systematic(w, m, u):
     """:func:`magnav.estimation.resampling.systematic_indexes` with the uniform ``u`` given (the same
     operations: the same indexes)."""
     cum = np.cumsum(w)
@@ -230,8 +217,8 @@ def _systematic(w, m, u):
 
 
 @njit(cache=True)
-def _distance(p, w, gx, gy, omegas, v, dt):
-    """d(a_j) [m] of :meth:`magnav.planning.eer.EERPlanner.expected_distance`: one step from the
+def distance(p, w, gx, gy, omegas, v, dt):
+    """d(a_j) [m] of :func:`magnav.estimation.eer.expected_distance`: one step from the
     weighted mean position with the circular-mean heading, to the goal."""
     x, y, s, c = 0.0, 0.0, 0.0, 0.0
     for i in range(w.size):
@@ -246,65 +233,3 @@ def _distance(p, w, gx, gy, omegas, v, dt):
         d[a] = math.hypot(x + step * math.cos(th + omegas[a] * dt) - gx,
                           y + step * math.sin(th + omegas[a] * dt) - gy)
     return d
-
-
-def _checked(planner, particles, weights, filter_entropy):
-    p = np.asarray(particles, dtype=float)
-    w = np.asarray(weights, dtype=float)
-    if p.ndim != 2 or p.shape[1] != 3 or w.shape != (p.shape[0],):
-        raise ValueError(f"particles must be (N, 3) and weights (N,); got {p.shape}, {w.shape}")
-    use_filter = planner.reference == "filter"
-    if use_filter and (filter_entropy is None or not np.isfinite(filter_entropy)):
-        raise ValueError("reference='filter' needs the filter's finite entropy; "
-                         f"got {filter_entropy!r}")
-    return p, w, use_filter
-
-
-def _eer(planner, p, w, rng, filter_entropy, use_filter):
-    """The draws (one uniform for the hypotheses, then the (H, M, 3) noise), then the kernel."""
-    motion = planner.motion
-    x0 = p[_systematic(w, planner.m, rng.random())]
-    noise = rng.standard_normal((planner.horizon, planner.m, 3)) * motion.std
-    return eer_kernel(x0, noise, planner.omegas, planner.v, motion.dt, motion.std,
-                      motion.log_norm, *map_args(planner.field), planner.measurement.sigma,
-                      planner.measurement.off_map == "reject",
-                      float(filter_entropy) if use_filter else 0.0, use_filter,
-                      planner.weighting == "paper")
-
-
-def expected_entropy_reduction(planner, particles: ArrayLike, weights: ArrayLike,
-                               rng: np.random.Generator,
-                               filter_entropy: float | None = None,
-                               return_feasible: bool = False
-                               ) -> NDArray | tuple[NDArray, NDArray]:
-    """EER [bits] (n_actions,) as :meth:`magnav.planning.eer.EERPlanner.expected_entropy_reduction`
-    (same draws from ``rng``; with ``return_feasible`` also the feasibility mask); when
-    :func:`supported` is False, the numpy
-    :meth:`~magnav.planning.eer.EERPlanner.expected_entropy_reduction_fast`."""
-    if not supported(planner):  # the numpy path that plan(fast=True) takes
-        return planner.expected_entropy_reduction_fast(particles, weights, rng, filter_entropy,
-                                                       return_feasible)
-    p, w, use_filter = _checked(planner, particles, weights, filter_entropy)
-    eer, feasible = _eer(planner, p, w, rng, filter_entropy, use_filter)
-    return (eer, feasible) if return_feasible else eer
-
-
-def eer_and_distance(planner, particles: ArrayLike, weights: ArrayLike, goal: ArrayLike,
-                     rng: np.random.Generator, filter_entropy: float | None = None
-                     ) -> tuple[NDArray, NDArray, NDArray]:
-    """(EER [bits], feasible, d [m]) of every action, for :meth:`EERPlanner.plan` on numba
-    (``planner`` must be :func:`supported`); same draws as the numpy path."""
-    p, w, use_filter = _checked(planner, particles, weights, filter_entropy)
-    eer, feasible = _eer(planner, p, w, rng, filter_entropy, use_filter)
-    g = np.asarray(goal, dtype=float)
-    d = _distance(p, w, float(g[0]), float(g[1]), planner.omegas, planner.v, planner.motion.dt)
-    return eer, feasible, d
-
-
-def warm(field, motion, measurement) -> None:
-    """Compile the kernel (one small call)."""
-    rng = np.random.default_rng(0)
-    x0 = np.array([0.5, 2.25, 0.0]) + 0.05 * rng.standard_normal((4, 3))
-    eer_kernel(x0, rng.standard_normal((2, 4, 3)) * motion.std, np.array([0.1, -0.1]), 0.2,
-               motion.dt, motion.std, motion.log_norm, *map_args(field), measurement.sigma,
-               True, 0.0, False)

@@ -1,30 +1,22 @@
 """Compile every numba kernel once (or load it from the cache) and report how long that took.
 
-The cache folder is :func:`magnav._numba.predictive.cache_dir`; the first :func:`warmup` of a process
-with a fresh cache is the JIT compile time (``jit_compile_s`` of ``make bench``).
+The calls use small inputs of the types the closed loop passes (float64 arrays, a bilinear
+map as plain numbers, a motion model's ``dt``, ``std`` and ``log_norm``), so that every
+signature the experiments use is compiled into the cache (:func:`magnav._numba.base.cache_dir`).
+The first :func:`warmup` of a process with a fresh cache is the JIT compile time
+(``jit_compile_s`` of ``make bench``). Reached through :func:`magnav.estimation.backend.warmup`.
 """
 
 from __future__ import annotations
 
 import math
 import time
+from types import SimpleNamespace
 
 import numpy as np
 
-from magnav._numba import eer as compiled_eer
-from magnav._numba import summary as compiled_filter
-from magnav._numba.eer import warm as warm_eer
-from magnav._numba.predictive import (
-    fast_exp,
-    log_predictive_all,
-    log_predictive_cells,
-    log_predictive_slab,
-    propagate,
-    update_terms,
-)
-from magnav.estimation.models import MeasurementModel, MotionModel
-from magnav.maps.grid import gaussian_peak_map
-from magnav.planning.gaussian import propagate as propagate_cov
+from magnav._numba import covariance, eer, predictive, step, summary
+from magnav._numba.base import fast_exp
 
 __all__ = ["warmup", "jit_compile_seconds"]
 
@@ -33,32 +25,42 @@ _jit_seconds: float | None = None
 
 def _warm_calls() -> None:
     rng = np.random.default_rng(0)
-    field, motion, sensor = gaussian_peak_map(), MotionModel(), MeasurementModel()
+    std = np.array([0.01, 0.01, math.radians(0.15)])
+    motion = SimpleNamespace(dt=0.1, std=std, log_norm=float(-1.5 * math.log(2 * math.pi)
+                                                             - np.log(std).sum()))
+    xs, ys = np.linspace(0.0, 6.0, 13), np.linspace(0.0, 4.5, 10)
+    values = 25000.0 + 1000.0 * np.exp(-0.5 * ((xs[None, :] - 3.0) ** 2 + ys[:, None] ** 2))
+    field = (0.0, 6.0, 0.0, 4.5, 0.5, 0.5, 13, 10, np.ascontiguousarray(values).ravel())
     p = np.array([0.5, 2.25, 0.0]) + rng.standard_normal((40, 3)) * (0.1, 0.1, 0.1)
     lw = np.full(40, -math.log(40))
-    x = propagate(p, rng.standard_normal((40, 3)), 0.2, 0.1, motion)
-    update_terms(x, lw, 25000.0, field, sensor)
-    lp = log_predictive_all(x, p, lw, motion=motion, v=0.2, omega=0.1)
-    log_predictive_cells(x, p, lw, motion=motion, v=0.2, omega=0.1)
-    log_predictive_slab(x, p, lw, motion=motion, v=0.2, omega=0.1)
+    x = step.propagate(p, rng.standard_normal((40, 3)), 0.2, 0.1, motion)
+    step.update_terms(x, lw, 25000.0, field, 150.0, True)
+    lp = predictive.log_predictive_all(x, p, lw, motion=motion, v=0.2, omega=0.1)
+    predictive.log_predictive_cells(x, p, lw, motion=motion, v=0.2, omega=0.1)
+    predictive.log_predictive_slab(x, p, lw, motion=motion, v=0.2, omega=0.1)
     fast_exp(np.array([-1.0]))
-    compiled_filter.entropies(lp, lw, lw)
-    compiled_filter.entropies(lp, lw, None)
-    compiled_filter.estimate(x, lw)
-    compiled_filter.ess(lw)
-    warm_eer(field, motion, sensor)
-    compiled_eer._distance(p, np.exp(lw), 5.0, 2.0, np.array([0.1, -0.1]), 0.2, 0.1)
-    compiled_eer._systematic(np.exp(lw), 7, 0.5)
-    th = np.zeros((2, 3))
-    propagate_cov(np.eye(3) * 1e-4, th, np.zeros((2, 3, 2)), v=0.2, dt=0.1,
-                  motion_std=(0.01, 0.01, 0.01), sigma=150.0)
+    summary.entropies(lp, lw, lw)
+    summary.entropies(lp, lw, None)
+    summary.estimate(x, lw)
+    summary.ess(lw)
+    x0 = np.array([0.5, 2.25, 0.0]) + 0.05 * rng.standard_normal((4, 3))
+    for paper in (False, True):
+        eer.eer_kernel(x0, rng.standard_normal((2, 4, 3)) * std, np.array([0.1, -0.1]), 0.2,
+                       0.1, std, motion.log_norm, *field, 150.0, True, 0.0, False, paper)
+    eer.distance(p, np.exp(lw), 5.0, 2.0, np.array([0.1, -0.1]), 0.2, 0.1)
+    eer.systematic(np.exp(lw), 7, 0.5)
+    b, k = 2, 3
+    covariance.covariance_steps(np.ascontiguousarray(np.tile([1e-4, 0, 0, 1e-4, 0, 1e-4],
+                                                             (b, 1)).T),
+                                *(np.zeros((b, k)) for _ in range(4)), 1e-4, 1e-4, 1e-4,
+                                150.0 ** 2)
 
 
 def warmup() -> float:
     """Compile (or load from the cache) every kernel; return the wall time [s] it took.
 
-    The first call in a process with a fresh cache is the JIT compile time
-    (``jit_compile_s`` of ``bench/compiled_bench.py``); later calls return about 0.
+    The first call in a process with a fresh cache is the JIT compile time; later calls
+    return about 0.
     """
     global _jit_seconds
     t0 = time.perf_counter()

@@ -1,13 +1,11 @@
-r"""Compiled (numba) kernels of the filter step and the Boers entropy; ``backend="numba"``.
+r"""Compiled (numba) predictive sums of the Boers entropy (the twin of
+:mod:`magnav.estimation.predictive`, reached through :mod:`magnav.estimation.backend`).
 
-The numpy implementations (:mod:`magnav.estimation.particle_filter`, :mod:`magnav.estimation.predictive`,
-:mod:`magnav.planning.eer`) stay the readable reference; these kernels compute the same numbers
-(tested to 1e-12 / 1e-9 nats in ``tests/test_compiled.py``). Random numbers never come from
-numba: the callers draw them from their :class:`numpy.random.Generator` with the same calls,
-in the same order and the same shapes as the numpy path, and pass them in.
-
-JIT cache and the vectorisable exponential: :mod:`magnav._numba.base` (the cache folder is
-``NUMBA_CACHE_DIR``, exported by the Makefile as ``.venv/numba-cache``; :func:`cache_dir`).
+:math:`\ell_i = \log\sum_j p(x_k^i\mid x_{k-1}^j)\,w_{k-1}^j` [nats] of every propagated
+particle: over every pair (:func:`log_predictive_all`), or truncated with a rigorous per-row
+bound (:func:`log_predictive_cells`, :func:`log_predictive_slab`); the same numbers as the
+numpy reference to rounding (tested to 1e-9 nats). JIT cache and the vectorisable
+exponential: :mod:`magnav._numba.base`.
 
 Cell list (:func:`log_predictive_cells`). The predicted means :math:`\mu_j = f(x_{k-1}^j, u)`
 and the particles are bucketed in noise-scaled coordinates
@@ -36,139 +34,17 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-from magnav._numba.base import (  # noqa: F401  (re-exported for compiled_eer and the tests)
-    _TINY,
-    FASTMATH,
-    NUMBA_VERSION,
-    TWO_PI,
-    _exp,
-    _wrap,
-    cache_dir,
-    fast_exp,
-    kernel_run,
-    needs_wrap,
-)
+from magnav._numba.base import _TINY, FASTMATH, TWO_PI, _wrap, kernel_run, needs_wrap
 from magnav._numba.cells import DEFAULT_SIDE, column_sums
 from magnav._numba.slab import slab_sums
-from magnav.params import DENSE_MAX_N
 
-__all__ = ["cache_dir", "propagate", "update_terms",
-           "log_predictive_cells", "log_predictive_slab", "log_predictive_all",
-           "log_predictive", "BACKENDS",
-           "check_backend", "compute_backend", "fast_exp"]
+__all__ = ["log_predictive_cells", "log_predictive_slab", "log_predictive_all", "log_predictive",
+           "SLAB_CUTOFF", "SLAB_ROW_TOL"]
 
-BACKENDS = ("numpy", "numba")
 #: cutoff [noise sigmas] and per-row tolerance [nats] of the slab ("auto" up to DENSE_MAX_N):
 #: rows with a bound above the tolerance are summed over every mean
 SLAB_CUTOFF = 9.0
 SLAB_ROW_TOL = 1e-10
-
-
-def check_backend(backend: str) -> str:
-    """Return ``backend`` if it is one of :data:`BACKENDS`, else raise ValueError."""
-    if backend not in BACKENDS:
-        raise ValueError(f"backend must be one of {BACKENDS}; got {backend!r}")
-    return backend
-
-
-def compute_backend(backend: str, field) -> str:
-    """``backend`` of an experiment: "numpy", "numba", or "auto" (the default of
-    :data:`magnav.params.PAPER_DEFAULTS`) = "numba" when the kernels support ``field`` (a
-    bilinear :class:`~magnav.maps.grid.GridMap`), else "numpy"."""
-    if backend == "auto":
-        return "numba" if supports_map(field) else "numpy"
-    if backend not in BACKENDS:
-        raise ValueError(f"backend must be 'auto' or one of {BACKENDS}; got {backend!r}")
-    return backend
-
-
-
-@njit(cache=True)
-def _propagate(p, noise, v, omega, dt, std, out):
-    """out = unicycle mean of p under (v, omega) + noise * std, heading wrapped."""
-    for i in range(p.shape[0]):
-        th = p[i, 2]
-        out[i, 0] = (p[i, 0] + v * math.cos(th) * dt) + noise[i, 0] * std[0]
-        out[i, 1] = (p[i, 1] + v * math.sin(th) * dt) + noise[i, 1] * std[1]
-        out[i, 2] = _wrap(_wrap(th + omega * dt) + noise[i, 2] * std[2])
-
-
-def propagate(particles: NDArray, noise: NDArray, v: float, omega: float, motion) -> NDArray:
-    r""":math:`x' = f(x, u) + \sigma\odot\epsilon` [m, m, rad] with standard-normal ``noise``
-    (N, 3) drawn by the caller, as :meth:`magnav.estimation.models.MotionModel.sample`."""
-    out = np.empty(particles.shape)
-    _propagate(particles, noise, float(v), float(omega), motion.dt, motion.std, out)
-    return out
-
-
-@njit(cache=True, inline="always")
-def _bilinear(px, py, x0, x1, y0, y1, dx, dy, nx, ny, vflat):
-    """(value [nT] at the point clamped onto the map, inside) as ``GridMap.evaluate_clamped``
-    (bilinear, no snapping)."""
-    cx = min(max(px, x0), x1)
-    cy = min(max(py, y0), y1)
-    inside = (cx == px) and (cy == py)
-    tx = (cx - x0) / dx
-    ty = (cy - y0) / dy
-    i = min(int(tx), nx - 2)
-    j = min(int(ty), ny - 2)
-    tx -= i
-    ty -= j
-    k = j * nx + i
-    gx = 1.0 - tx
-    a = gx * vflat[k] + tx * vflat[k + 1]
-    k += nx
-    b = (gx * vflat[k] + tx * vflat[k + 1]) * ty
-    return a * (-(ty - 1.0)) + b, inside
-
-
-@njit(cache=True)
-def _update_terms(p, lw, z, x0, x1, y0, y1, dx, dy, nx, ny, vflat, sigma, reject, ll, a):
-    """ll = log N(z; m(x_i), sigma^2) (-inf off the map if ``reject``), a = lw + ll; returns
-    log-sum-exp of a."""
-    amax = -np.inf
-    for i in range(p.shape[0]):
-        val, inside = _bilinear(p[i, 0], p[i, 1], x0, x1, y0, y1, dx, dy, nx, ny, vflat)
-        r = (z - val) / sigma
-        li = -0.5 * r * r - math.log(sigma) - 0.5 * math.log(TWO_PI)
-        if reject and not inside:
-            li = -np.inf
-        ll[i] = li
-        a[i] = lw[i] + li
-        amax = max(amax, a[i])
-    if not math.isfinite(amax):
-        return amax if amax == np.inf else -np.inf
-    s = 0.0
-    for i in range(p.shape[0]):
-        s += math.exp(a[i] - amax)
-    return math.log(s) + amax
-
-
-def map_args(field) -> tuple:
-    """The bilinear map as plain numbers and the flat node values (for the kernels)."""
-    x0, x1, y0, y1 = field.extent
-    return (x0, x1, y0, y1, field.dx, field.dy, field.shape[1], field.shape[0],
-            np.ascontiguousarray(field.values).ravel())
-
-
-def supports_map(field) -> bool:
-    """Whether the kernels can evaluate ``field`` (a bilinear :class:`~magnav.maps.grid.GridMap`)."""
-    return getattr(field, "method", None) == "linear" and hasattr(field, "dx")
-
-
-def update_terms(particles: NDArray, log_weights: NDArray, z: float, field, measurement
-                 ) -> tuple[NDArray, NDArray, float]:
-    r"""``(ll, a, total)``: :math:`\ell_i = \log\mathcal N(z; m(x_i), \sigma^2)` [log 1/nT]
-    (``-inf`` off the map with ``off_map="reject"``), :math:`a = \log w + \ell` and
-    :math:`\log\sum_i e^{a_i}`, as in :meth:`magnav.estimation.particle_filter.ParticleFilter.update`."""
-    z = float(z)
-    if not math.isfinite(z):
-        raise ValueError(f"measurement z must be a finite number of nT; got {z}")
-    n = particles.shape[0]
-    ll, a = np.empty(n), np.empty(n)
-    total = _update_terms(particles, log_weights, z, *map_args(field), measurement.sigma,
-                          measurement.off_map == "reject", ll, a)
-    return ll, a, float(total)
 
 
 @njit(cache=True)
@@ -335,20 +211,19 @@ def _checked(x_new, x_old, log_w_prev, cutoff_sigma):
 
 
 def log_predictive(x_new: NDArray, x_old: NDArray, log_w_prev: NDArray, *, motion, v: float,
-                   omega: float, method: str = "auto", cutoff_sigma: float = 7.0) -> NDArray:
-    """:math:`\\ell_i` as :func:`magnav.estimation.predictive.log_predictive`: "exact"/"dense" sum every
-    pair, "sweep"/"kdtree" use the cell list, "auto" the slab (:func:`log_predictive_slab`,
-    within 1e-10 nats of the exact sum) up to :data:`magnav.estimation.predictive.DENSE_MAX_N` particles and
-    the cell list above."""
-    if method == "auto" and np.shape(x_new)[0] <= DENSE_MAX_N:
+                   omega: float, method: str = "auto", cutoff_sigma: float = 7.0,
+                   dense_max_n: int = 500) -> NDArray:
+    r""":math:`\ell_i` [nats] by ``method`` (already checked by the backend seam): "exact" sums
+    every pair, "truncated" uses the cell list, "auto" the slab (:func:`log_predictive_slab`,
+    within 1e-10 nats of the exact sum) up to ``dense_max_n`` particles and the cell list
+    above."""
+    if method == "auto" and np.shape(x_new)[0] <= dense_max_n:
         if not _cutoff_fits(SLAB_CUTOFF, motion):  # heading noise too large for the slab
             return log_predictive_all(x_new, x_old, log_w_prev, motion=motion, v=v,
                                       omega=omega)
         return log_predictive_slab(x_new, x_old, log_w_prev, motion=motion, v=v,
                                    omega=omega)[0]
-    if method in ("exact", "dense"):
+    if method == "exact":
         return log_predictive_all(x_new, x_old, log_w_prev, motion=motion, v=v, omega=omega)
     return log_predictive_cells(x_new, x_old, log_w_prev, motion=motion, v=v, omega=omega,
                                 cutoff_sigma=cutoff_sigma)[0]
-
-

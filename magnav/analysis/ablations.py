@@ -15,7 +15,7 @@ from typing import Any
 import pandas as pd
 
 from magnav.analysis.claims import metrics_table
-from magnav.sim.episode import run_sweep
+from magnav.sim.sweep import run_sweep
 
 __all__ = ["ABLATIONS", "ABLATION_METRICS", "ablation_table"]
 

@@ -37,7 +37,7 @@ from magnav.params import (
     SURVEY_PRESET,
     SURVEY_START,
 )
-from magnav.sim.episode import run_sweep
+from magnav.sim.sweep import run_sweep
 
 __all__ = ["scenario", "run_benchmark", "aggregate", "run_metrics", "METRICS",
            "DEFAULT_WEIGHTS", "bootstrap_ci"]

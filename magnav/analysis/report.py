@@ -17,7 +17,7 @@ import pandas as pd
 from magnav.params import LAB_GOAL, LAB_PLANNER_DEFAULTS, LAB_START, PAPER_DEFAULTS, PAPER_W_D
 from magnav.sim.metrics import final_dist_goal, mean_log_det, position_rmse
 
-__all__ = ["wh_label", "w_d_text", "w_d_source", "w_d_title", "RUN_TABLE_COLUMNS",
+__all__ = ["w_d_text", "w_d_source", "w_d_title", "RUN_TABLE_COLUMNS",
            "run_summary", "run_table", "run_table_text", "outlier_text"]
 
 
@@ -66,11 +66,6 @@ def w_d_text(w_d: float, *, tex: bool = False) -> str:
 def w_d_title(w_ds: Iterable[float], *, tex: bool = True) -> str:
     """:func:`w_d_text` of several runs' distance weights, each distinct label once."""
     return ", ".join(dict.fromkeys(w_d_text(w, tex=tex) for w in w_ds))
-
-
-def wh_label(w_h: float) -> str:
-    """File-name label of an entropy weight: 0 -> "0", 0.5 -> "0p5", 5 -> "5"."""
-    return f"{float(w_h):g}".replace(".", "p").replace("-", "m")
 
 
 #: Columns of :func:`run_table`.

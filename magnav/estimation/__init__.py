@@ -1,1 +1,9 @@
-"""magnav.estimation."""
+"""Estimation: the motion and measurement models (:mod:`~magnav.estimation.models`), the
+particle filter (:mod:`~magnav.estimation.particle_filter`) with its resampling, estimate,
+robust options and Boers entropy (:mod:`~magnav.estimation.resampling`,
+:mod:`~magnav.estimation.estimate`, :mod:`~magnav.estimation.robust`,
+:mod:`~magnav.estimation.entropy`, :mod:`~magnav.estimation.predictive`), the expected entropy
+reduction of an action (:mod:`~magnav.estimation.eer`), the EKF covariance recursion
+(:mod:`~magnav.estimation.ekf`), the Fisher information and the posterior Cramér-Rao bound
+(:mod:`~magnav.estimation.information`), and the backend seam between the numpy reference and
+the compiled kernels (:mod:`~magnav.estimation.backend`)."""

@@ -27,7 +27,8 @@ from magnav.estimation.angles import wrap_angle
 from magnav.params import PAPER_DT, PAPER_MOTION_STD, PAPER_SIGMA_NT
 from magnav.validate import check_number, check_vector
 
-__all__ = ["MotionModel", "MeasurementModel", "unicycle_mean", "evaluate_clamped"]
+__all__ = ["MotionModel", "MeasurementModel", "unicycle_mean", "expected_positions",
+           "evaluate_clamped", "LOG_2PI"]
 
 LOG_2PI = float(np.log(2.0 * np.pi))
 TWO_PI = 2.0 * np.pi
@@ -67,6 +68,22 @@ def unicycle_mean(states: ArrayLike, v: ArrayLike, omega: ArrayLike, dt: float) 
     t = wrap_angle(th + omega * dt)
     x, y, t = np.broadcast_arrays(x, y, t)
     return np.stack([x, y, t], axis=-1)
+
+
+def expected_positions(mean: ArrayLike, v: float, omegas: ArrayLike, dt: float) -> NDArray:
+    r"""Expected positions (A, 2) [m] after one step of each action from the pose ``mean``.
+
+    .. math:: \hat x_{k+1} = \bar x + V\Delta t \cos(\bar\theta + \omega_a\Delta t),\quad
+              \hat y_{k+1} = \bar y + V\Delta t \sin(\bar\theta + \omega_a\Delta t)
+
+    (paper eqs. 15-16 with the :math:`\Delta t` on V that is missing in print,
+    ``docs/corrections.md#expected-position``): ``mean`` = (x [m], y [m], theta [rad]),
+    ``omegas`` the actions' turn rates [rad/s], ``v`` [m/s], ``dt`` [s].
+    """
+    m = np.asarray(mean, dtype=float)
+    h = m[2] + np.asarray(omegas, dtype=float) * dt
+    step = v * dt
+    return np.column_stack([m[0] + step * np.cos(h), m[1] + step * np.sin(h)])
 
 
 @dataclass(frozen=True)

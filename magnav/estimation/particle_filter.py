@@ -8,30 +8,31 @@ One cycle of :class:`ParticleFilter`:
 2. :meth:`~ParticleFilter.update` adds the log-likelihood to the log-weights,
    :math:`\log w_k^i = \log w_{k-1}^i + \log p(z_k \mid x_k^i) - \log\sum_j(\cdot)` (log-sum-exp),
    and computes the Boers entropy of the belief *before* any resampling;
-3. :meth:`~ParticleFilter.resample_if_needed` resamples (filterpy's systematic scheme by
-   default, driven by the filter's own :class:`numpy.random.Generator`) when
+3. :meth:`~ParticleFilter.resample_if_needed` resamples (systematic by default, the scheme
+   of :mod:`magnav.estimation.resampling`, tested equal to filterpy's ``systematic_resample``,
+   driven by the filter's own :class:`numpy.random.Generator`) when
    :math:`\mathrm{ESS} = 1/\sum_i w_i^2 < \text{threshold}\cdot N`.
 
-Estimates (:meth:`~ParticleFilter.estimate`): weighted mean of x and y, circular mean of theta,
-weighted covariance :math:`\Sigma = \sum_i w_i d_i d_i^T` with :math:`d_i = x_i - \bar x` and the
-heading deviation wrapped to (-pi, pi].
+Estimates (:meth:`~ParticleFilter.estimate`): :mod:`magnav.estimation.estimate`.
+
+Every computation of the cycle (propagation, likelihood, predictive sums, entropies, estimate,
+ESS) goes through the backend chosen once (:func:`magnav.estimation.backend.get_backend`):
+the filter itself has no numpy/numba branch.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from magnav._numba import predictive as compiled
-from magnav._numba import summary as compiled_filter
-from magnav.estimation.angles import circular_mean, wrap_angle
-from magnav.estimation.entropy import logsumexp, printed_entropy_from_log_pred
+from magnav.estimation.angles import wrap_angle
+from magnav.estimation.backend import check_entropy_method, get_backend
+from magnav.estimation.entropy import logsumexp
+from magnav.estimation.estimate import Estimate
 from magnav.estimation.models import MeasurementModel, MotionModel
-from magnav.estimation.predictive import ENTROPY_METHODS, boers_from_log_predictive, log_predictive
-from magnav.estimation.resampling import METHODS, effective_sample_size, resample
+from magnav.estimation.resampling import METHODS, resample
 from magnav.estimation.robust import (
     EvidenceTracker,
     RobustOptions,
@@ -40,48 +41,11 @@ from magnav.estimation.robust import (
 )
 from magnav.validate import check_int, check_number
 
-__all__ = ["ParticleFilter", "Estimate", "FilterDegeneracyError"]
+__all__ = ["ParticleFilter", "FilterDegeneracyError"]
 
 
 class FilterDegeneracyError(RuntimeError):
     """Every particle has zero likelihood for a measurement (the filter has lost the robot)."""
-
-
-@dataclass(frozen=True)
-class Estimate:
-    """Point estimate and spread of the belief.
-
-    Attributes
-    ----------
-    mean : ndarray (3,)
-        (x [m], y [m], theta [rad]); theta is the weighted circular mean.
-    cov : ndarray (3, 3)
-        Weighted covariance [m^2, m rad, rad^2] with wrapped heading deviations.
-    """
-
-    mean: NDArray
-    cov: NDArray
-
-    @property
-    def det_pos_cov(self) -> float:
-        """Determinant of the 2x2 position covariance [m^4]."""
-        return float(np.linalg.det(self.cov[:2, :2]))
-
-    @property
-    def det_cov(self) -> float:
-        """Determinant of the full 3x3 covariance [m^4 rad^2]."""
-        return float(np.linalg.det(self.cov))
-
-
-def weighted_estimate(particles: NDArray, weights: NDArray) -> Estimate:
-    """:class:`Estimate` of a weighted particle set (weights normalised)."""
-    mean = np.empty(3)
-    mean[:2] = weights @ particles[:, :2]
-    mean[2] = circular_mean(particles[:, 2], weights)
-    d = particles - mean
-    d[:, 2] = wrap_angle(d[:, 2])
-    cov = (weights[:, None] * d).T @ d
-    return Estimate(mean=mean, cov=0.5 * (cov + cov.T))
 
 
 class ParticleFilter:
@@ -105,14 +69,15 @@ class ParticleFilter:
         Source of every random draw of the filter (propagation noise and resampling).
     compute_entropy : bool
         Compute the Boers entropy at every update (O(N^2)).
-    entropy_method : {"exact", "dense", "sweep", "kdtree", "auto"}
-        How the Boers entropy is computed: "exact" (default) builds the N x N log-transition
-        matrix; the others are the fast kernels of :mod:`magnav.estimation.predictive` ("dense" is exact to
-        rounding, "sweep"/"kdtree" truncate the kernel at ``entropy_cutoff`` noise standard
-        deviations with a bounded error, "auto" picks dense up to
-        :data:`magnav.estimation.predictive.DENSE_MAX_N` particles and sweep above).
+    entropy_method : {"exact", "truncated", "auto"}
+        How the Boers entropy's predictive sums are computed, the same computation on every
+        backend (:mod:`magnav.estimation.backend`): "exact" (default) sums every pair,
+        "truncated" the pairs within ``entropy_cutoff`` noise standard deviations with a
+        rigorous per-row bound, "auto" is within 1e-10 nats of exact up to
+        :data:`magnav.params.DENSE_MAX_N` particles and truncated above.
     entropy_cutoff : float
-        Truncation radius [noise standard deviations] of "sweep" and "kdtree".
+        Truncation radius [noise standard deviations] of "truncated" (and "auto" above
+        :data:`magnav.params.DENSE_MAX_N` particles).
     on_degenerate : {"raise", "skip"}
         What to do when every particle has zero likelihood: raise
         :class:`FilterDegeneracyError`, or skip the measurement (the weights stay as they were,
@@ -139,18 +104,12 @@ class ParticleFilter:
         if resampling not in METHODS:
             raise ValueError(f"unknown resampling {resampling!r}; choose from {sorted(METHODS)}")
         check_number("resample_threshold", resample_threshold, minimum=0.0, maximum=1.0)
-        if entropy_method not in ENTROPY_METHODS:
-            raise ValueError(f"entropy_method must be one of {ENTROPY_METHODS}; "
-                             f"got {entropy_method!r}")
+        entropy_method = check_entropy_method(entropy_method)
         if on_degenerate not in ("raise", "skip"):
             raise ValueError(f"on_degenerate must be 'raise' or 'skip'; got {on_degenerate!r}")
-        backend = compiled.compute_backend(backend, field)
-        self._compiled = None
-        if backend == "numba":
-            if not compiled.supports_map(field):
-                raise ValueError("backend='numba' needs a bilinear GridMap (method='linear')")
-            self._compiled = compiled
-        self.backend = backend
+        self._backend = get_backend(backend, field)
+        #: The backend in use, "numpy" or "numba" ("auto" resolved).
+        self.backend = self._backend.name
         self.field = field
         self.n = int(n_particles)
         self.motion = MotionModel() if motion is None else motion
@@ -228,22 +187,15 @@ class ParticleFilter:
 
     def ess(self) -> float:
         """Effective sample size :math:`1/\\sum_i w_i^2`."""
-        if self._compiled is not None:
-            self._require()
-            return compiled_filter.ess(self.log_weights)
-        return effective_sample_size(self.weights)
+        self._require()
+        return self._backend.ess(self.log_weights)
 
     # ------------------------------------------------------------------ the cycle
     def predict(self, v: float, omega: float) -> None:
         """Propagate the particles with control (v [m/s], omega [rad/s]) and motion noise."""
         self._require()
         self._prev = (self.particles, self.log_weights, float(v), float(omega))
-        if self._compiled is not None:
-            noise = self.rng.standard_normal(self.particles.shape)
-            self.particles = self._compiled.propagate(self.particles, noise, v, omega,
-                                                      self.motion)
-        else:
-            self.particles = self.motion.sample(self.particles, v, omega, self.rng)
+        self.particles = self._backend.propagate(self.particles, v, omega, self.motion, self.rng)
         self.last_resampled = False
         self.entropy = float("nan")  # set by update(), or by no_measurement_entropy()
 
@@ -259,26 +211,11 @@ class ParticleFilter:
             self.entropy_printed = float("nan")
             return float("nan")
         x_old, lw_old, v, omega = self._prev
-        if self._compiled is not None:
-            log_pred = self._compiled.log_predictive(self.particles, x_old, lw_old,
-                                                     motion=self.motion, v=v, omega=omega,
-                                                     method=self.entropy_method,
-                                                     cutoff_sigma=self.entropy_cutoff)
-        elif self.entropy_method == "exact":
-            lt = self.motion.log_transition(self.particles, x_old, v, omega)
-            log_pred = logsumexp(lt + lw_old[None, :], axis=-1)
-        else:
-            log_pred = log_predictive(self.particles, x_old, lw_old, motion=self.motion, v=v,
-                                      omega=omega, method=self.entropy_method,
-                                      cutoff_sigma=self.entropy_cutoff)
-        if self._compiled is not None:
-            h, self.entropy_printed = compiled_filter.entropies(log_pred, lw_old,
-                                                                log_likelihood)
-            return h
-        with np.errstate(over="ignore", invalid="ignore"):
-            self.entropy_printed = printed_entropy_from_log_pred(log_pred, lw_old,
-                                                                 log_likelihood)
-        return boers_from_log_predictive(log_pred, lw_old, log_likelihood)
+        log_pred = self._backend.log_predictive(self.particles, x_old, lw_old, motion=self.motion,
+                                                v=v, omega=omega, method=self.entropy_method,
+                                                cutoff_sigma=self.entropy_cutoff)
+        h, self.entropy_printed = self._backend.entropies(log_pred, lw_old, log_likelihood)
+        return h
 
     def update(self, z: float) -> float:
         """Weight the particles by the reading ``z`` [nT]; return the Boers entropy [nats].
@@ -303,14 +240,8 @@ class ParticleFilter:
         self._inject_p = 0.0
         if rob.on_missing == "predict" and (z is None or math.isnan(float(z))):
             return self._skip("no_reading")
-        if self._compiled is not None:
-            ll, a, total = self._compiled.update_terms(self.particles, self.log_weights, z,
-                                                       self.field, self.measurement)
-        else:
-            ll = self.measurement.log_likelihood(z, self.field, self.particles[:, 0],
-                                                 self.particles[:, 1])
-            a = self.log_weights + ll
-            total = logsumexp(a)
+        ll, a, total = self._backend.weigh(self.particles, self.log_weights, z, self.field,
+                                           self.measurement)
         self.last_update_skipped = False
         if rob.active and np.isfinite(total):
             if self._tracker is not None:
@@ -392,9 +323,7 @@ class ParticleFilter:
     def estimate(self) -> Estimate:
         """Weighted mean (circular for theta) and covariance of the current belief."""
         self._require()
-        if self._compiled is not None:
-            return Estimate(*compiled_filter.estimate(self.particles, self.log_weights))
-        return weighted_estimate(self.particles, self.weights)
+        return Estimate(*self._backend.estimate(self.particles, self.log_weights))
 
     def step(self, v: float, omega: float, z: float | None) -> dict:
         """predict, update (when ``z`` is not None), estimate, resample if needed.

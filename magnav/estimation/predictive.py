@@ -27,15 +27,13 @@ builds the full N x N log-matrix with about fifteen numpy passes. Two faster rou
   (measured: 1e-13 near heading 0, 2e-10 near +-3 rad), plus
   :math:`\epsilon\,(\Delta_{xy}/\sigma)^2` for an x-y spread :math:`\Delta_{xy}`.
   O(N^2) work but only three passes over memory; the fastest exact method at the paper's N.
-* :func:`log_predictive_kdtree` -- sums over neighbours only: a :class:`scipy.spatial.cKDTree`
-  over the noise-scaled predicted means :math:`\mu_j = f(x_{k-1}^j, u)/\sigma` and one over the
-  scaled particles; every pair with :math:`d_{ij} \le r` (``cutoff_sigma``) is found with
-  ``sparse_distance_matrix``. The heading is periodic with period :math:`2\pi/\sigma_\theta`
-  (about 2400 in scaled units, so wrap matters only near +-pi): query points within r of the
-  seam are duplicated shifted by one period (a pair cannot be found twice since the period
-  exceeds 2r).
+* :func:`log_predictive_truncated` -- sums over a window: the predicted means and the particles
+  are sorted along the axis (x, y or heading) on which the cloud is widest in noise-scaled
+  units, and each block of consecutive particles is summed (product form) over the contiguous
+  range of means within r (``cutoff_sigma``) of the block along that axis. Every omitted term
+  has a separation above r on that axis, hence :math:`d_{ij} > r`.
 
-Truncation bound (kd-tree). Let :math:`S_i` be the truncated sum, :math:`W_i` the weight of
+Truncation bound. Let :math:`S_i` be the truncated sum, :math:`W_i` the weight of
 the neighbours found and :math:`W` the total weight. Every omitted term has
 :math:`d_{ij} > r`, so the omitted mass is at most :math:`e^{-r^2/2}(W - W_i)` and
 
@@ -54,23 +52,23 @@ measured error is far smaller (below 1e-12 nats in the tests). A row with no nei
 whose bound exceeds ``row_tol``, is recomputed exactly (its bound is then 0), so the result is
 never -inf because of the truncation.
 
-Cost (kd-tree): O(N log N) plus the number of pairs within r, which is about
-N * (density of the cloud in noise-scaled units) * (4/3) pi r^3: small when the cloud is wide
-compared with the motion noise (the first steps, a lost filter), but a converged cloud only a
-few sigma across has every pair within r and the tree gives nothing over the dense kernel --
-:func:`log_predictive` with ``method="auto"`` picks the dense kernel up to ``DENSE_MAX_N``
-particles and the kd-tree above.
+Cost: O(N log N) plus the pairs in the windows; small when the cloud is wide compared with the
+motion noise (the first steps, a lost filter), but a converged cloud only a few sigma across
+has every pair in the window and gives nothing over the dense kernel. :func:`log_predictive`
+(the numpy backend of :mod:`magnav.estimation.backend`, which documents the methods) uses the
+log-transition matrix for "exact", the dense kernel for "auto" up to ``dense_max_n``
+particles, and the window above and for "truncated". (A kd-tree over the same pairs is a
+benchmark alternative: ``bench/kdtree.py``.)
 """
 
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.spatial import cKDTree
 
-from magnav._numba import predictive as compiled
 from magnav.estimation.entropy import (
     _xlogy_sum,
     boers_entropy_log,
@@ -78,24 +76,30 @@ from magnav.estimation.entropy import (
     logsumexp,
 )
 from magnav.estimation.models import MotionModel
-from magnav.params import DENSE_MAX_N
 
-__all__ = ["log_predictive", "log_predictive_dense", "log_predictive_kdtree",
-           "log_predictive_exact", "log_predictive_sweep", "boers_from_log_predictive",
-           "boers_entropy_fast", "boers_entropy_dense", "boers_entropy_kdtree",
-           "boers_entropy_sweep", "boers_entropy_exact", "DENSE_MAX_N", "ENTROPY_METHODS"]
+__all__ = ["log_predictive", "log_predictive_dense", "log_predictive_exact",
+           "log_predictive_truncated", "boers_entropy_by_method", "boers_entropy_dense",
+           "boers_entropy_truncated", "boers_entropy_exact", "ENTROPY_METHODS",
+           "check_entropy_method"]
 
-#: ``method="auto"`` uses the exact dense kernel up to this N, the kd-tree above.
-ENTROPY_METHODS = ("exact", "dense", "sweep", "kdtree", "auto")
+#: The entropy methods, the same computation on every backend (:mod:`magnav.estimation.backend`).
+ENTROPY_METHODS = ("exact", "truncated", "auto")
+_OLD_METHODS = {"dense": "exact", "sweep": "truncated", "kdtree": "truncated"}
 _TINY = 1e-280  # a truncated/dense row sum below this is recomputed with log-sum-exp
 _BLOCK_ELEMS = 1 << 15  # elements per block of the dense kernel (256 kB: stays in cache)
 
 
-def _scaled(x_new: NDArray, x_old: NDArray, v: float, omega: float, motion: MotionModel):
-    """Noise-scaled particles y and predicted means mu (heading still wrapped, scaled)."""
-    std = motion.std
-    mu = motion.mean(x_old, v, omega)
-    return x_new / std, mu / std
+def check_entropy_method(method: str) -> str:
+    """``method`` if it is one of :data:`ENTROPY_METHODS`; an old name ("dense", "sweep",
+    "kdtree") mapped to its computation with a DeprecationWarning; else ValueError."""
+    if method in _OLD_METHODS:
+        warnings.warn(f"entropy method {method!r} is deprecated; use {_OLD_METHODS[method]!r} "
+                      "(the same computation on every backend)", DeprecationWarning,
+                      stacklevel=3)
+        return _OLD_METHODS[method]
+    if method not in ENTROPY_METHODS:
+        raise ValueError(f"entropy_method must be one of {ENTROPY_METHODS}; got {method!r}")
+    return method
 
 
 def _row_exact(x_new: NDArray, x_old: NDArray, lw: NDArray, rows: NDArray, motion: MotionModel,
@@ -216,7 +220,7 @@ def _truncation_inputs(x_new, x_old, log_w_prev, cutoff_sigma):
             np.asarray(log_w_prev, dtype=float), r)
 
 
-def log_predictive_sweep(x_new: ArrayLike, x_old: ArrayLike, log_w_prev: ArrayLike, *,
+def log_predictive_truncated(x_new: ArrayLike, x_old: ArrayLike, log_w_prev: ArrayLike, *,
                          motion: MotionModel, v: float, omega: float,
                          cutoff_sigma: float = 7.0, row_tol: float = 1e-3, block: int = 64
                          ) -> tuple[NDArray, NDArray, dict]:
@@ -226,17 +230,30 @@ def log_predictive_sweep(x_new: ArrayLike, x_old: ArrayLike, log_w_prev: ArrayLi
     cloud is widest in noise-scaled units; each block of ``block`` consecutive particles is
     summed densely (product form of :func:`log_predictive_dense`) over the contiguous range of
     means within r of the block along that axis. Every omitted term has a separation above r
-    on that axis, hence :math:`d_{ij} > r`, so the kd-tree bound of the module docstring
-    holds with :math:`W_i` the weight of the block's window. Rows whose bound exceeds
+    on that axis, hence :math:`d_{ij} > r`, so the bound of the module docstring holds with
+    :math:`W_i` the weight of the block's window. Rows whose bound exceeds
     ``row_tol`` are summed over every mean (exact). Never slower than the dense kernel by
-    more than the sorting; returns ``(log_pred, delta, info)`` like
-    :func:`log_predictive_kdtree`.
+    more than the sorting; headings that do not fit in an arc shorter than
+    pi (a cloud spread round the circle) are summed exactly (every delta 0).
+
+    Returns
+    -------
+    log_pred : ndarray (N,)
+        Truncated :math:`\ell_i` [nats] (never above the exact value).
+    delta : ndarray (N,)
+        Per-row bound :math:`\delta_i \ge \ell_i^{exact} - \ell_i^{trunc} \ge 0` (module
+        docstring); 0 for rows recomputed exactly.
+    info : dict
+        ``pairs`` (number of pairs summed), ``exact_rows`` (rows recomputed), ``cutoff``,
+        ``axis``.
     """
     x_new, x_old, lw, r = _truncation_inputs(x_new, x_old, log_w_prev, cutoff_sigma)
     prep = _prepare(x_new, x_old, lw, motion, v, omega)
     if prep is None:
-        return log_predictive_kdtree(x_new, x_old, lw, motion=motion, v=v, omega=omega,
-                                     cutoff_sigma=r, row_tol=row_tol)
+        n = x_new.shape[0]
+        exact = log_predictive_exact(x_new, x_old, lw, motion=motion, v=v, omega=omega)
+        return exact, np.zeros(n), {"pairs": n * x_old.shape[0], "exact_rows": n,
+                                    "cutoff": r, "axis": "none"}
     y, bt, wt, lmax = prep
     n = y.shape[0]
     ax = int(np.argmax(np.ptp(bt[:3], axis=1)))
@@ -284,91 +301,23 @@ def log_predictive_sweep(x_new: ArrayLike, x_old: ArrayLike, log_w_prev: ArrayLi
     return out + motion.log_norm, delta, info
 
 
-def log_predictive_kdtree(x_new: ArrayLike, x_old: ArrayLike, log_w_prev: ArrayLike, *,
-                          motion: MotionModel, v: float, omega: float,
-                          cutoff_sigma: float = 7.0, row_tol: float = 1e-3
-                          ) -> tuple[NDArray, NDArray, dict]:
-    r""":math:`\ell_i` summed over neighbours within ``cutoff_sigma`` (noise-scaled distance).
-
-    Returns
-    -------
-    log_pred : ndarray (N,)
-        Truncated :math:`\ell_i` [nats] (never above the exact value).
-    delta : ndarray (N,)
-        Per-row bound :math:`\delta_i \ge \ell_i^{exact} - \ell_i^{trunc} \ge 0` (module
-        docstring); 0 for rows recomputed exactly.
-    info : dict
-        ``pairs`` (number of pairs summed), ``exact_rows`` (rows recomputed), ``cutoff``.
-    """
-    x_new, x_old, lw, r = _truncation_inputs(x_new, x_old, log_w_prev, cutoff_sigma)
-    n = x_new.shape[0]
-    y, mu = _scaled(x_new, x_old, v, omega, motion)
-    period = 2.0 * np.pi / motion.std[2]
-    half = 0.5 * period
-    if 2.0 * r >= half:
-        raise ValueError("cutoff_sigma must be below a quarter of the heading period "
-                         f"2 pi / sigma_theta = {period:.4g}")
-    # duplicate query points near the heading seam, shifted by one period
-    hi = np.flatnonzero(y[:, 2] > half - r)
-    lo = np.flatnonzero(y[:, 2] < -half + r)
-    q_rows = np.concatenate([np.arange(n), hi, lo])
-    q = y
-    if hi.size or lo.size:
-        q = np.concatenate([y, y[hi] - [0.0, 0.0, period], y[lo] + [0.0, 0.0, period]])
-    tq = cKDTree(q)
-    tm = cKDTree(mu)
-    pairs = tq.sparse_distance_matrix(tm, r, output_type="ndarray")
-    i = q_rows[pairs["i"]]
-    j = pairs["j"]
-    d = pairs["v"]
-    lmax = lw.max()
-    wt = np.exp(lw - lmax)
-    wj = wt[j]
-    s = np.bincount(i, weights=wj * np.exp(-0.5 * d * d), minlength=n)
-    w_in = np.bincount(i, weights=wj, minlength=n)
-    w_out = np.maximum(wt.sum() - w_in, 0.0)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        delta = np.log1p(math.exp(-0.5 * r * r) * w_out / s)
-        out = np.log(s) + lmax
-    bad = np.flatnonzero(~(s > _TINY) | ~(delta <= row_tol))
-    if bad.size:
-        prep = _prepare(x_new, x_old, lw, motion, v, omega)
-        if prep is not None and prep[3] == lmax:
-            sb = _dense_sums(prep[0][bad], prep[1], prep[2])
-            out[bad], _ = _finish(sb, lmax, x_new[bad], x_old, lw, motion, v, omega)
-        else:
-            out[bad] = _row_exact(x_new, x_old, lw, bad, motion, v, omega)
-        delta[bad] = 0.0
-    info = {"pairs": int(d.size), "exact_rows": int(bad.size), "cutoff": r}
-    return out + motion.log_norm, delta, info
-
-
 def log_predictive(x_new: ArrayLike, x_old: ArrayLike, log_w_prev: ArrayLike, *,
                    motion: MotionModel, v: float, omega: float, method: str = "auto",
-                   cutoff_sigma: float = 7.0, backend: str = "numpy") -> NDArray:
-    """:math:`\\ell_i` by ``method`` in :data:`ENTROPY_METHODS` ("auto": the exact dense
-    kernel up to :data:`DENSE_MAX_N` particles, the sorted-window kernel above);
-    ``backend="numba"``: :func:`magnav._numba.predictive.log_predictive` (cell list for the truncated
-    methods)."""
-    if method not in ENTROPY_METHODS:
-        raise ValueError(f"method must be one of {ENTROPY_METHODS}; got {method!r}")
-    if backend not in ("numpy", "numba"):
-        raise ValueError(f"backend must be 'numpy' or 'numba'; got {backend!r}")
-    if backend == "numba":
-        return compiled.log_predictive(x_new, x_old, log_w_prev, motion=motion, v=v,
-                                       omega=omega, method=method, cutoff_sigma=cutoff_sigma)
-    n = np.shape(x_new)[0]
-    if method == "auto":
-        method = "dense" if n <= DENSE_MAX_N else "sweep"
+                   cutoff_sigma: float = 7.0, dense_max_n: int = 500) -> NDArray:
+    r""":math:`\ell_i` [nats] by ``method`` in :data:`ENTROPY_METHODS`: "exact" the
+    log-transition matrix (:func:`log_predictive_exact`), "truncated" the sorted window
+    (:func:`log_predictive_truncated`), "auto" the exact product form
+    (:func:`log_predictive_dense`) up to ``dense_max_n`` particles and the window above."""
+    method = check_entropy_method(method)
     kw = {"motion": motion, "v": v, "omega": omega}
+    if method == "auto":
+        if np.shape(x_new)[0] <= dense_max_n:
+            return log_predictive_dense(x_new, x_old, log_w_prev, **kw)
+        method = "truncated"
     if method == "exact":
         return log_predictive_exact(x_new, x_old, log_w_prev, **kw)
-    if method == "dense":
-        return log_predictive_dense(x_new, x_old, log_w_prev, **kw)
-    if method == "sweep":
-        return log_predictive_sweep(x_new, x_old, log_w_prev, cutoff_sigma=cutoff_sigma,
+    return log_predictive_truncated(x_new, x_old, log_w_prev, cutoff_sigma=cutoff_sigma,
                                     **kw)[0]
-    return log_predictive_kdtree(x_new, x_old, log_w_prev, cutoff_sigma=cutoff_sigma, **kw)[0]
 
 
 def _omega_weights(log_w_prev: NDArray, log_likelihood: NDArray | None) -> NDArray:
@@ -392,10 +341,11 @@ def boers_entropy_dense(x_new, x_old, log_w_prev, log_likelihood=None, *, motion
     return boers_from_log_predictive(lp, log_w_prev, log_likelihood)
 
 
-def boers_entropy_kdtree(x_new, x_old, log_w_prev, log_likelihood=None, *, motion: MotionModel,
-                         v: float, omega: float, cutoff_sigma: float = 7.0,
-                         row_tol: float = 1e-3, return_bound: bool = False):
-    r"""Boers entropy [nats] summing the transition kernel over neighbours within r sigma.
+def boers_entropy_truncated(x_new, x_old, log_w_prev, log_likelihood=None, *,
+                            motion: MotionModel, v: float, omega: float,
+                            cutoff_sigma: float = 7.0, row_tol: float = 1e-3,
+                            return_bound: bool = False):
+    r"""Boers entropy [nats] with the truncated sums of :func:`log_predictive_truncated`.
 
     Parameters
     ----------
@@ -408,9 +358,9 @@ def boers_entropy_kdtree(x_new, x_old, log_w_prev, log_likelihood=None, *, motio
     motion, v, omega
         Motion model and the control that propagated the set.
     cutoff_sigma : float
-        r, the neighbour radius in noise-scaled (Mahalanobis) units.
+        r, the window radius in noise-scaled (Mahalanobis) units.
     row_tol : float
-        Rows whose truncation bound exceeds this are recomputed exactly.
+        Rows whose truncation bound exceeds this [nats] are recomputed exactly.
     return_bound : bool
         Also return ``(bound, info)``.
 
@@ -419,21 +369,12 @@ def boers_entropy_kdtree(x_new, x_old, log_w_prev, log_likelihood=None, *, motio
     float, or (float, float, dict)
         H [nats]; with ``return_bound`` also the rigorous bound
         :math:`0 \le H^{trunc} - H^{exact} \le \sum_i \omega_i\delta_i` (module docstring) and
-        the info dict of :func:`log_predictive_kdtree`.
+        the info dict of :func:`log_predictive_truncated`.
     """
-    return _truncated_entropy(log_predictive_kdtree, x_new, x_old, log_w_prev, log_likelihood,
-                              motion=motion, v=v, omega=omega, cutoff_sigma=cutoff_sigma,
-                              row_tol=row_tol, return_bound=return_bound)
-
-
-def boers_entropy_sweep(x_new, x_old, log_w_prev, log_likelihood=None, *, motion: MotionModel,
-                        v: float, omega: float, cutoff_sigma: float = 7.0,
-                        row_tol: float = 1e-3, return_bound: bool = False):
-    """As :func:`boers_entropy_kdtree` with the sorted-window kernel
-    :func:`log_predictive_sweep` (same truncation bound)."""
-    return _truncated_entropy(log_predictive_sweep, x_new, x_old, log_w_prev, log_likelihood,
-                              motion=motion, v=v, omega=omega, cutoff_sigma=cutoff_sigma,
-                              row_tol=row_tol, return_bound=return_bound)
+    return _truncated_entropy(log_predictive_truncated, x_new, x_old, log_w_prev,
+                              log_likelihood, motion=motion, v=v, omega=omega,
+                              cutoff_sigma=cutoff_sigma, row_tol=row_tol,
+                              return_bound=return_bound)
 
 
 def _truncated_entropy(kernel, x_new, x_old, log_w_prev, log_likelihood, *, motion, v, omega,
@@ -450,10 +391,11 @@ def _truncated_entropy(kernel, x_new, x_old, log_w_prev, log_likelihood, *, moti
     return h, bound, info
 
 
-def boers_entropy_fast(x_new, x_old, log_w_prev, log_likelihood=None, *, motion: MotionModel,
-                       v: float, omega: float, method: str = "auto",
-                       cutoff_sigma: float = 7.0) -> float:
-    """Boers entropy [nats] by ``method`` ("exact", "dense", "kdtree" or "auto")."""
+def boers_entropy_by_method(x_new, x_old, log_w_prev, log_likelihood=None, *,
+                            motion: MotionModel, v: float, omega: float, method: str = "auto",
+                            cutoff_sigma: float = 7.0) -> float:
+    """Boers entropy [nats] with the predictive sums of :func:`log_predictive` (``method`` in
+    :data:`ENTROPY_METHODS`)."""
     lp = log_predictive(x_new, x_old, log_w_prev, motion=motion, v=v, omega=omega,
                         method=method, cutoff_sigma=cutoff_sigma)
     return boers_from_log_predictive(lp, log_w_prev, log_likelihood)

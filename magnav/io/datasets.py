@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+from collections.abc import Mapping
 from functools import lru_cache
 from importlib import resources
 from pathlib import Path
@@ -24,8 +25,9 @@ import pooch
 import scipy.io
 
 from magnav.calibration.heading import HeadingFit, fit_heading_model
-from magnav.maps.grid import GridMap, gaussian_peak_map
+from magnav.maps.grid import GridMap
 from magnav.maps.random_maps import random_anomaly_map
+from magnav.maps.synthetic import gaussian_peak_map
 from magnav.params import LAB_HEADINGS_DEG
 
 DATA_DIR_ENV = "MAGNAV_DATA_DIR"
@@ -166,12 +168,14 @@ def lab_surveys() -> dict[int, pd.DataFrame]:
     return {h: lab_survey(h) for h in LAB_HEADINGS_DEG}
 
 
-def lab_heading_fit(*, heading: str = "measured", method: str = "linear",
-                    outside: str = "raise", decimals: int = 6) -> HeadingFit:
-    """:func:`magnav.calibration.heading.fit_heading_model` of the four UF lab surveys
-    (:func:`lab_surveys`); ``.map`` is the heading-compensated lab map."""
-    return fit_heading_model(lab_surveys(), heading=heading, method=method, outside=outside,
-                             decimals=decimals)
+def lab_heading_fit(surveys: Mapping[int, pd.DataFrame] | None = None, *,
+                    heading: str = "measured", method: str = "linear", outside: str = "raise",
+                    decimals: int = 6) -> HeadingFit:
+    """:func:`magnav.calibration.heading.fit_heading_model` of ``surveys`` ({heading [deg]:
+    survey frame}), by default the four UF lab surveys (:func:`lab_surveys`); ``.map`` is the
+    heading-compensated map."""
+    return fit_heading_model(lab_surveys() if surveys is None else surveys, heading=heading,
+                             method=method, outside=outside, decimals=decimals)
 
 
 def lab_map(heading_deg: int = 0, *, method: str = "linear", outside: str = "raise") -> GridMap:

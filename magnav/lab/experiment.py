@@ -6,9 +6,8 @@ the calibration path (``uf_lab/figure8_path.csv``); the robot, its magnetometers
 field are models with inferred, documented parameters.
 
 The emulated robot and its magnetometers are :mod:`magnav.lab.emulator`; the heading model of the
-lab surveys :mod:`magnav.calibration.heading`; the IQR tables :mod:`magnav.analysis.outliers`; the sentences and
-tables the notebook prints :mod:`magnav.analysis.report`; the constants :mod:`magnav.params`. Their
-public names are importable from here too.
+lab surveys :mod:`magnav.calibration.heading`; the runs of the Fig. 8-9 notebook (emulated or
+real logs) :mod:`magnav.analysis.lab_runs`; the constants :mod:`magnav.params`.
 
 Calibration (:func:`emulate_calibration_run`, :func:`calibrate_tl`): the robot drives the lab's
 figure-8 path (checked against the map extent and rescaled only if it does not fit) at a varying
@@ -27,7 +26,7 @@ line, so the entropy weight has something to bend the path towards.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from dataclasses import field as dc_field
 from pathlib import Path
@@ -36,39 +35,22 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from magnav.analysis.outliers import ENTROPY_ESTIMATORS, iqr_outlier_table, iqr_outliers
-from magnav.analysis.report import (
-    RUN_TABLE_COLUMNS,
-    outlier_text,
-    run_summary,
-    run_table,
-    run_table_text,
-    w_d_text,
-    w_d_title,
-    wh_label,
-)
-from magnav.calibration.heading import HeadingFit, heading_features
-from magnav.calibration.heading import fit_heading_model as _fit_heading_model
 from magnav.calibration.tolles_lawson import TollesLawson
-from magnav.io.datasets import lab_heading_fit, load_field
-from magnav.io.logs import FIGURE_LOG_COLUMNS, REQUIRED_COLUMNS, load_log, write_log
+from magnav.io.datasets import load_field
+from magnav.io.logs import REQUIRED_COLUMNS, write_log
 from magnav.lab.emulator import (
     OwnshipModel,
-    drive_path,
     emulate_calibration_run,
-    fit_path_to_extent,
     sensor_readings,
 )
 from magnav.maps.grid import GridMap
 from magnav.params import (
     CALIBRATION_TERMS,
-    LAB_EXTENT,
     LAB_GOAL,
     LAB_PLANNER_DEFAULTS,
     LAB_START,
     LAB_WH,
     PAPER_DEFAULTS,
-    PAPER_W_D,
 )
 from magnav.sim.loop import (
     build_filter_and_planner,
@@ -79,15 +61,8 @@ from magnav.sim.loop import (
 )
 from magnav.validate import check_number, check_seed
 
-__all__ = ["LAB_EXTENT", "LAB_START", "LAB_GOAL", "LAB_WH", "CALIBRATION_TERMS",
-           "EPISODE_COLUMNS", "LAB_PLANNER_DEFAULTS", "OwnshipModel", "HeadingFit",
-           "fit_heading_model",
-           "heading_features", "lab_field", "sensor_readings", "fit_path_to_extent",
-           "drive_path", "emulate_calibration_run", "calibrate_tl", "run_lab_episode",
-           "LabExperiment", "run_lab_experiment", "run_lab_runs", "wh_label",
-           "ENTROPY_ESTIMATORS", "iqr_outliers", "iqr_outlier_table", "outlier_text",
-           "PAPER_W_D", "w_d_text", "RUN_TABLE_COLUMNS", "run_summary", "run_table",
-           "run_table_text", "LabRuns", "lab_figure_runs", "FIGURE_LOG_COLUMNS"]
+__all__ = ["EPISODE_COLUMNS", "lab_field", "calibrate_tl", "run_lab_episode", "LabExperiment",
+           "run_lab_experiment", "run_lab_runs", "wh_label"]
 
 #: Columns of :func:`run_lab_episode` (the log schema's required columns, then online outputs).
 EPISODE_COLUMNS = (*REQUIRED_COLUMNS, "step", "bt_comp", "be_ref", "x_est", "y_est",
@@ -107,15 +82,9 @@ def lab_field(variant: str = "raw") -> GridMap:
     return load_field(specs[variant])
 
 
-def fit_heading_model(surveys: Mapping[int, pd.DataFrame] | None = None, *,
-                      heading: str = "measured", method: str = "linear",
-                      outside: str = "raise", decimals: int = 6) -> HeadingFit:
-    """:func:`magnav.calibration.heading.fit_heading_model` with the four UF lab surveys by default
-    (:func:`magnav.io.datasets.lab_heading_fit`)."""
-    kw = {"heading": heading, "method": method, "outside": outside, "decimals": decimals}
-    if surveys is None:
-        return lab_heading_fit(**kw)
-    return _fit_heading_model(surveys, **kw)
+def wh_label(w_h: float) -> str:
+    """File-name label of an entropy weight: 0 -> "0", 0.5 -> "0p5", 5 -> "5"."""
+    return f"{float(w_h):g}".replace(".", "p").replace("-", "m")
 
 
 def calibrate_tl(log: pd.DataFrame, field: GridMap, *,
@@ -266,87 +235,3 @@ def run_lab_runs(exp: LabExperiment, w_h_values: Sequence[float] = LAB_WH, *, se
                                       goal=goal, model=exp.model, max_steps=max_steps,
                                       **params)
             for w in w_h_values}
-
-
-
-
-@dataclass
-class LabRuns:
-    """The lab runs of Figs. 8-9: emulated (:func:`run_lab_experiment`) or real logs.
-
-    Attributes: ``runs`` ({w_h: log frame with :data:`FIGURE_LOG_COLUMNS`, read back from the
-    log files}), ``field`` (the map), ``emulated``, ``experiment`` (the
-    :class:`LabExperiment` when emulated, else None), ``w_d`` (the distance weight [per mm] the
-    emulated runs used), ``params`` (the run parameters, for :meth:`outcome_table`'s reruns).
-    """
-
-    runs: dict[float, pd.DataFrame]
-    field: GridMap
-    emulated: bool
-    experiment: LabExperiment | None
-    w_d: float
-    params: dict[str, Any] = dc_field(default_factory=dict)
-
-    @property
-    def tag(self) -> str:
-        """``"emulated"`` or ``"real"`` (for titles and file names)."""
-        return "emulated" if self.emulated else "real"
-
-    def w_d_of(self, df: pd.DataFrame) -> float:
-        """Distance weight [per mm] of a run: the parameter when emulated, else as logged (NaN
-        when the log does not say)."""
-        return float(self.w_d) if self.emulated else float(df.attrs.get("w_d", np.nan))
-
-    def w_d_title(self, dfs: Sequence[pd.DataFrame] | None = None, *, tex: bool = True) -> str:
-        """:func:`magnav.analysis.report.w_d_title` of some runs (default: all of them)."""
-        dfs = list(self.runs.values()) if dfs is None else dfs
-        return w_d_title([self.w_d_of(df) for df in dfs], tex=tex)
-
-    def outcome_table(self) -> pd.DataFrame:
-        """:func:`magnav.analysis.report.run_table` of the runs and, when emulated with a w_d other than
-        the paper's, the same weights rerun with the paper's w_d = 1/500 per mm (same seed and
-        calibration, :func:`run_lab_runs`)."""
-        keyed = {(self.w_d_of(df), w): df for w, df in self.runs.items()}
-        if self.emulated and not np.isclose(self.w_d, PAPER_W_D):
-            paper = run_lab_runs(self.experiment, list(self.runs), **{**self.params,
-                                                                      "w_d": PAPER_W_D})
-            keyed.update({(PAPER_W_D, w): df for w, df in paper.items()})
-        return run_table(keyed)
-
-
-def lab_figure_runs(results_dir: str | Path, *, log_dir: str | Path | None = None,
-                    w_h_values: Sequence[float] = LAB_WH, seed: int = 0,
-                    field_variant: str = "raw", laps: int = 3,
-                    w_d: float = LAB_PLANNER_DEFAULTS["w_d"], max_steps: int | None = None,
-                    **params) -> LabRuns:
-    """The runs the Fig. 8-9 notebook draws: emulate them, or load real logs.
-
-    ``log_dir=None``: :func:`run_lab_experiment` writes the emulated logs to
-    ``<results_dir>/logs`` (``lab_emulated_wh<label>.csv``); otherwise the real logs
-    ``<log_dir>/lab_wh<label>.csv`` are used. Either way the logs are read back with
-    :func:`magnav.io.logs.load_log` (``required=FIGURE_LOG_COLUMNS``: a real log must carry the
-    online filter's outputs; a clear error names any that are missing), so the figures come
-    from the same files in both cases. ``attrs`` without a start or goal get
-    :data:`LAB_START` / :data:`LAB_GOAL`. ``params`` are passed to the closed loop
-    (``n_particles``, ``n_hypotheses``, ...).
-    """
-    emulated = log_dir is None
-    exp = None
-    run_params = {"seed": int(seed), "max_steps": max_steps, **params}
-    if emulated:
-        folder = Path(results_dir) / "logs"
-        exp = run_lab_experiment(folder, w_h_values=w_h_values, field_variant=field_variant,
-                                 laps=laps, w_d=w_d, **run_params)
-        field = exp.field
-        prefix = "lab_emulated_wh"
-    else:
-        folder = Path(log_dir)
-        field = lab_field(field_variant)
-        prefix = "lab_wh"
-    runs = {float(w): load_log(folder / f"{prefix}{wh_label(w)}.csv",
-                               required=FIGURE_LOG_COLUMNS) for w in w_h_values}
-    for df in runs.values():
-        df.attrs.setdefault("start", list(LAB_START))
-        df.attrs.setdefault("goal", list(LAB_GOAL))
-    return LabRuns(runs=runs, field=field, emulated=emulated, experiment=exp, w_d=float(w_d),
-                   params=run_params)

@@ -1,1 +1,15 @@
-"""magnav.planning."""
+"""Planning: the planner interface and registry (:mod:`magnav.planning.base`), the paper's EER
+planner (:mod:`~magnav.planning.eer`), the goal-seeking baseline
+(:mod:`~magnav.planning.straight`), the global belief roadmap (:mod:`~magnav.planning.roadmap`)
+and receding-horizon MPC (:mod:`~magnav.planning.receding`), and the Gaussian belief recursion
+they share (:mod:`~magnav.planning.gaussian`).
+
+Importing this package registers every planner in :data:`magnav.planning.base.PLANNERS`, in
+this order.
+"""
+# isort: skip_file
+
+from magnav.planning import eer  # noqa: F401  (registers "eer")
+from magnav.planning import straight  # noqa: F401  (registers "straight")
+from magnav.planning import roadmap  # noqa: F401  (registers "roadmap")
+from magnav.planning import receding  # noqa: F401  (registers "receding")

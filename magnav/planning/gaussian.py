@@ -26,18 +26,26 @@ with motion noise :math:`Q = \operatorname{diag}(\mathrm{motion\_std}^2)` and th
   so that the covariance after a whole edge is one 6 x 6 product, whatever the start
   covariance;
 * :func:`heading_errors`, :func:`step_information`: the per-action numbers of a
-  :class:`magnav.planning.eer.PlanResult`.
+  :class:`magnav.planning.base.PlanResult`;
+* :class:`BeliefPlanner`: the base of the planners that predict a Gaussian belief
+  (:mod:`magnav.planning.straight`, :mod:`~magnav.planning.roadmap`,
+  :mod:`~magnav.planning.receding`).
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from magnav._numba.covariance import covariance_steps
-from magnav.estimation.angles import circular_mean, wrap_angle
+from magnav.estimation.angles import wrap_angle
+from magnav.estimation.backend import get_backend
 from magnav.estimation.entropy import LN2
-from magnav.planning.eer import PlanResult
+from magnav.estimation.estimate import weighted_estimate
+from magnav.estimation.models import expected_positions
+from magnav.params import PAPER_DEFAULTS
+from magnav.planning.base import PlanResult
 
 __all__ = ["belief_moments", "propagate", "step_transfer", "chain_transfer", "apply_transfer",
            "heading_errors", "step_information", "pos_logdet", "map_gradient",
@@ -45,21 +53,15 @@ __all__ = ["belief_moments", "propagate", "step_transfer", "chain_transfer", "ap
 
 
 def belief_moments(particles: ArrayLike, weights: ArrayLike) -> tuple[NDArray, NDArray]:
-    """Weighted mean (x [m], y [m], theta [rad], circular) and covariance (3, 3) of particles.
-
-    The heading deviations are wrapped to (-pi, pi] around the circular mean; the covariance
-    gets 1e-12 on its diagonal so that a collapsed cloud stays invertible.
-    """
+    """Weighted mean (x [m], y [m], theta [rad], circular) and covariance (3, 3) of particles
+    (:func:`magnav.estimation.estimate.weighted_estimate`), with 1e-12 added to the diagonal
+    so that a collapsed cloud stays invertible."""
     p = np.asarray(particles, dtype=float)
     w = np.asarray(weights, dtype=float)
     if p.ndim != 2 or p.shape[1] != 3 or w.shape != (p.shape[0],):
         raise ValueError(f"particles must be (N, 3) and weights (N,); got {p.shape}, {w.shape}")
-    th = circular_mean(p[:, 2], w)
-    mean = np.array([w @ p[:, 0], w @ p[:, 1], th])
-    dev = p - mean
-    dev[:, 2] = wrap_angle(dev[:, 2])
-    cov = (dev * w[:, None]).T @ dev + 1e-12 * np.eye(3)
-    return mean, 0.5 * (cov + cov.T)
+    est = weighted_estimate(p, w)
+    return est.mean, est.cov + 1e-12 * np.eye(3)
 
 
 def pos_logdet(P: NDArray) -> NDArray:
@@ -70,7 +72,8 @@ def pos_logdet(P: NDArray) -> NDArray:
 
 def propagate(P0: ArrayLike, thetas: ArrayLike, grads: ArrayLike, *, v: float, dt: float,
               motion_std: ArrayLike, sigma: float,
-              sin_cos: tuple[NDArray, NDArray] | None = None) -> tuple[NDArray, NDArray]:
+              sin_cos: tuple[NDArray, NDArray] | None = None,
+              backend: str = "numpy") -> tuple[NDArray, NDArray]:
     """The predicted covariance recursion along a batch of nominal trajectories.
 
     Parameters
@@ -89,6 +92,9 @@ def propagate(P0: ArrayLike, thetas: ArrayLike, grads: ArrayLike, *, v: float, d
         Reading noise [nT].
     sin_cos : (array (B, K), array (B, K)), optional
         ``(sin(thetas), cos(thetas))`` when the caller has them already.
+    backend : {"numpy", "numba"}
+        Who runs the loop (:meth:`magnav.estimation.backend.Backend.covariance_steps`: the
+        same operations, the same bits).
 
     Returns
     -------
@@ -106,12 +112,10 @@ def propagate(P0: ArrayLike, thetas: ArrayLike, grads: ArrayLike, *, v: float, d
     qx, qy, qt = np.square(np.asarray(motion_std, dtype=float))
     sn, cs = (np.sin(th), np.cos(th)) if sin_cos is None else sin_cos
     a13, a23 = -v * dt * sn, v * dt * cs
-    # the loop over the steps (prediction F P F^T + Q, then the scalar update) in one compiled
-    # call on the six entries of the symmetric P: the same operations in the same order
-    det, (xx, xy, xt, yy, yt, tt) = covariance_steps(
-        np.ascontiguousarray(p6), np.ascontiguousarray(a13), np.ascontiguousarray(a23),
-        np.ascontiguousarray(g[..., 0]), np.ascontiguousarray(g[..., 1]), float(qx),
-        float(qy), float(qt), float(sigma) ** 2)
+    # the loop over the steps (prediction F P F^T + Q, then the scalar update) on the six
+    # entries of the symmetric P (magnav.estimation.ekf)
+    det, (xx, xy, xt, yy, yt, tt) = get_backend(backend).covariance_steps(
+        p6, a13, a23, g[..., 0], g[..., 1], (qx, qy, qt), float(sigma) ** 2)
     out = np.log(det)
     P = np.stack([np.stack([xx, xy, xt], -1), np.stack([xy, yy, yt], -1),
                   np.stack([xt, yt, tt], -1)], axis=1)
@@ -203,9 +207,8 @@ def step_information(field, mean: ArrayLike, cov: ArrayLike, *, v: float, omegas
     action j (0 off the map): the linear-Gaussian counterpart of the EER of one reading.
     """
     m = np.asarray(mean, dtype=float)
-    px = m[0] + v * dt * np.cos(m[2] + omegas * dt)
-    py = m[1] + v * dt * np.sin(m[2] + omegas * dt)
-    gx, gy = map_gradient(field, px, py)
+    nxt = expected_positions(m, v, omegas, dt)
+    gx, gy = map_gradient(field, nxt[:, 0], nxt[:, 1])
     P = np.asarray(cov, dtype=float)
     F = np.eye(3)
     F[0, 2], F[1, 2] = -v * dt * np.sin(m[2]), v * dt * np.cos(m[2])
@@ -236,23 +239,29 @@ class BeliefPlanner:
     v : float
         Speed of every action [m/s].
     omegas_deg : sequence of float
-        Turn rates of the actions [deg/s] (the paper's six).
+        Turn rates of the actions [deg/s].
     dt : float
         Time step [s].
     motion_std : (3,)
         Motion noise standard deviations [m, m, rad].
     sigma : float
         Reading noise [nT].
+    backend : {"numpy", "numba", "auto"}
+        Who runs the covariance recursion (:func:`propagate`); "auto": "numba" on a bilinear
+        map.
 
-    A subclass defines :attr:`name`, :meth:`params` and ``_costs(mean, cov, goal) ->
-    (cost, d)`` (per action); :meth:`plan` picks the least cost.
+    The defaults are those of :data:`magnav.params.PAPER_DEFAULTS`. A subclass defines
+    :attr:`name`, :meth:`params` and ``_costs(mean, cov, goal) -> (cost, d)`` (per action);
+    :meth:`plan` picks the least cost.
     """
 
     name = "belief"
 
-    def __init__(self, field, *, v: float = 0.2, omegas_deg: ArrayLike = (-25.0, -15.0, -5.0,
-                 5.0, 15.0, 25.0), dt: float = 0.1, motion_std: ArrayLike = (0.01, 0.01,
-                 0.0026179938779914945), sigma: float = 150.0) -> None:
+    def __init__(self, field, *, v: float = PAPER_DEFAULTS["v"],
+                 omegas_deg: ArrayLike = PAPER_DEFAULTS["omegas_deg"],
+                 dt: float = PAPER_DEFAULTS["dt"],
+                 motion_std: ArrayLike = PAPER_DEFAULTS["motion_std"],
+                 sigma: float = PAPER_DEFAULTS["sigma"], backend: str = "auto") -> None:
         om = np.deg2rad(np.asarray(omegas_deg, dtype=float))
         if om.ndim != 1 or om.size == 0 or not np.all(np.isfinite(om)):
             raise ValueError(f"omegas_deg must be a non-empty 1-D list of finite numbers; got "
@@ -264,6 +273,20 @@ class BeliefPlanner:
         self.v, self.dt, self.sigma = float(v), float(dt), float(sigma)
         self.omegas = om
         self.motion_std = np.asarray(motion_std, dtype=float)
+        #: The backend of the covariance recursion, "numpy" or "numba" ("auto" resolved).
+        self.backend = get_backend(backend, field).name
+
+    @classmethod
+    def base_config(cls, cfg: Mapping) -> dict:
+        """The keywords of :class:`BeliefPlanner` taken from a run configuration."""
+        return {"v": cfg["v"], "omegas_deg": cfg["omegas_deg"], "dt": cfg["dt"],
+                "motion_std": cfg["motion_std"], "sigma": cfg["sigma"],
+                "backend": cfg["backend"]}
+
+    @classmethod
+    def from_config(cls, field, cfg: Mapping, **kw):
+        """The planner of a run configuration (every key of :data:`PAPER_DEFAULTS`)."""
+        return cls(field, **cls.base_config(cfg), **kw)
 
     def reset(self) -> None:
         """Forget any state of a previous episode (nothing here)."""
@@ -275,14 +298,20 @@ class BeliefPlanner:
     def _costs(self, mean: NDArray, cov: NDArray, goal: NDArray) -> tuple[NDArray, NDArray]:
         raise NotImplementedError
 
+    def propagate(self, P0: ArrayLike, thetas: ArrayLike, grads: ArrayLike,
+                  sin_cos: tuple[NDArray, NDArray] | None = None) -> tuple[NDArray, NDArray]:
+        """:func:`propagate` with this planner's models and backend."""
+        return propagate(P0, thetas, grads, v=self.v, dt=self.dt, motion_std=self.motion_std,
+                         sigma=self.sigma, sin_cos=sin_cos, backend=self.backend)
+
     def plan(self, particles: ArrayLike, weights: ArrayLike, goal: ArrayLike, *,
              rng: np.random.Generator | None = None, **kw) -> PlanResult:
         """The action of least cost from the belief (``particles`` (N, 3), ``weights`` (N,)).
 
-        ``goal`` (x, y) [m]. Other keywords of the closed loop (``w_h``, ``filter_entropy``,
-        ``fast``) and ``rng`` are accepted and unused (these planners draw nothing).
-        ``eers`` of the result is :func:`step_information` [bits]; ``d`` the planner's
-        distance term [m]; ``cost`` its per-action cost.
+        ``goal`` (x, y) [m]. Other keywords of the closed loop (``w_h``, ``filter_entropy``)
+        and ``rng`` are accepted and unused (these planners draw nothing). The result's
+        ``eers`` are NaN (no EER is computed); ``information`` is :func:`step_information`
+        [bits]; ``d`` the planner's distance term [m]; ``cost`` its per-action cost.
         """
         mean, cov = belief_moments(particles, weights)
         g = np.asarray(goal, dtype=float)
@@ -290,11 +319,11 @@ class BeliefPlanner:
         info = step_information(self.field, mean, cov, v=self.v, omegas=self.omegas, dt=self.dt,
                                 motion_std=self.motion_std, sigma=self.sigma)
         j = int(np.argmin(cost))
-        return PlanResult(index=j, v=self.v, omega=float(self.omegas[j]), eer=float(info[j]),
-                          omegas=self.omegas, eers=info, d=d, cost=cost)
+        nan = np.full(self.omegas.size, np.nan)
+        return PlanResult(index=j, v=self.v, omega=float(self.omegas[j]), eer=float("nan"),
+                          omegas=self.omegas, eers=nan, d=d, cost=cost, information=info)
 
     def expected_step(self, mean: NDArray) -> NDArray:
-        """Expected positions (n_actions, 2) [m] after one step of each action."""
-        h = mean[2] + self.omegas * self.dt
-        return np.column_stack([mean[0] + self.v * self.dt * np.cos(h),
-                                mean[1] + self.v * self.dt * np.sin(h)])
+        """Expected positions (n_actions, 2) [m] after one step of each action
+        (:func:`magnav.estimation.models.expected_positions`)."""
+        return expected_positions(mean, self.v, self.omegas, self.dt)

@@ -27,7 +27,9 @@ from itertools import product
 import numpy as np
 from numpy.typing import NDArray
 
-from magnav.planning.gaussian import BeliefPlanner, map_gradient, propagate
+from magnav.params import PAPER_DEFAULTS, RECEDING_DEFAULTS
+from magnav.planning.base import register
+from magnav.planning.gaussian import BeliefPlanner, map_gradient
 
 __all__ = ["RecedingPlanner", "OFF_MAP_PENALTY"]
 
@@ -35,8 +37,10 @@ __all__ = ["RecedingPlanner", "OFF_MAP_PENALTY"]
 OFF_MAP_PENALTY = 1e6
 
 
+@register
 class RecedingPlanner(BeliefPlanner):
-    """MPC over action sequences (module docstring).
+    """MPC over action sequences (module docstring); defaults :data:`magnav.params.
+    RECEDING_DEFAULTS` (provenance :data:`magnav.params.PLANNER_PROVENANCE`).
 
     Parameters
     ----------
@@ -58,9 +62,11 @@ class RecedingPlanner(BeliefPlanner):
 
     name = "receding"
 
-    def __init__(self, field, *, lam: float = 0.25, segments: int = 3, segment_steps: int = 10,
-                 logdet_floor: float | None = None, goal_tolerance: float = 0.15,
-                 **base) -> None:
+    def __init__(self, field, *, lam: float = RECEDING_DEFAULTS["lam"],
+                 segments: int = RECEDING_DEFAULTS["segments"],
+                 segment_steps: int = RECEDING_DEFAULTS["segment_steps"],
+                 logdet_floor: float | None = None,
+                 goal_tolerance: float = PAPER_DEFAULTS["goal_tolerance"], **base) -> None:
         super().__init__(field, **base)
         if not (math.isfinite(lam) and lam >= 0):
             raise ValueError(f"lam must be a non-negative number; got {lam!r}")
@@ -76,6 +82,15 @@ class RecedingPlanner(BeliefPlanner):
         self.sequences = seqs  # (S, segments) action indexes
         # per step turn rate of every sequence, (S, K)
         self._omega = np.repeat(self.omegas[seqs], self.segment_steps, axis=1)
+
+    @classmethod
+    def from_config(cls, field, cfg, **kw):
+        """The planner of a run configuration: ``planner_weight`` (when not None) is ``lam``,
+        ``goal_tolerance`` the run's."""
+        if cfg.get("planner_weight") is not None:
+            kw.setdefault("lam", float(cfg["planner_weight"]))
+        kw.setdefault("goal_tolerance", cfg["goal_tolerance"])
+        return cls(field, **cls.base_config(cfg), **kw)
 
     def params(self) -> dict:
         return {"lam": self.lam, "segments": self.segments, "segment_steps": self.segment_steps,
@@ -102,8 +117,7 @@ class RecedingPlanner(BeliefPlanner):
         """J of every sequence (S,) (module docstring)."""
         th, px, py, sin_cos = self._rollout(mean)
         gx, gy = map_gradient(self.field, px, py)
-        ld, _ = propagate(cov, th, np.stack([gx, gy], axis=-1), v=self.v, dt=self.dt,
-                          motion_std=self.motion_std, sigma=self.sigma, sin_cos=sin_cos)
+        ld, _ = self.propagate(cov, th, np.stack([gx, gy], axis=-1), sin_cos=sin_cos)
         ex = np.maximum(ld - self.logdet_floor, 0.0)
         dist = np.hypot(px - goal[0], py - goal[1])
         s, k = dist.shape

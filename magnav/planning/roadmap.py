@@ -46,6 +46,8 @@ import time
 import numpy as np
 from numpy.typing import NDArray
 
+from magnav.params import PAPER_DEFAULTS, ROADMAP_DEFAULTS
+from magnav.planning.base import register
 from magnav.planning.gaussian import (
     BeliefPlanner,
     apply_transfer,
@@ -63,8 +65,10 @@ NEIGHBOURS = ((1, 0), (0, 1), (-1, 0), (0, -1), (1, 1), (-1, 1), (-1, -1), (1, -
               (2, 1), (1, 2), (-1, 2), (-2, 1), (-2, -1), (-1, -2), (1, -2), (2, -1))
 
 
+@register
 class RoadmapPlanner(BeliefPlanner):
-    """Belief-roadmap planner (module docstring).
+    """Belief-roadmap planner (module docstring); defaults :data:`magnav.params.
+    ROADMAP_DEFAULTS` (provenance :data:`magnav.params.PLANNER_PROVENANCE`).
 
     Parameters
     ----------
@@ -107,17 +111,22 @@ class RoadmapPlanner(BeliefPlanner):
 
     name = "roadmap"
 
-    def __init__(self, field, *, lam: float = 0.25, spacing: float | None = None,
-                 margin: float | None = None, objective: str = "integral", lam_goal: float = 0.5,
-                 replan_every: int = 20, corridor: float | None = None,
-                 lookahead: float | None = None, logdet_floor: float | None = None,
-                 goal_tolerance: float = 0.15, band: float = 2.0, **base) -> None:
+    def __init__(self, field, *, lam: float = ROADMAP_DEFAULTS["lam"],
+                 spacing: float | None = None, margin: float | None = None,
+                 objective: str = ROADMAP_DEFAULTS["objective"],
+                 lam_goal: float = ROADMAP_DEFAULTS["lam_goal"],
+                 replan_every: int = ROADMAP_DEFAULTS["replan_every"],
+                 corridor: float | None = None, lookahead: float | None = None,
+                 logdet_floor: float | None = None,
+                 goal_tolerance: float = PAPER_DEFAULTS["goal_tolerance"],
+                 band: float = ROADMAP_DEFAULTS["band"], **base) -> None:
         super().__init__(field, **base)
         step = self.v * self.dt
-        spacing = 12.5 * step if spacing is None else spacing
-        margin = 12.5 * step if margin is None else margin
-        corridor = 15.0 * step if corridor is None else corridor
-        lookahead = 20.0 * step if lookahead is None else lookahead
+        d = ROADMAP_DEFAULTS
+        spacing = d["spacing_steps"] * step if spacing is None else spacing
+        margin = d["margin_steps"] * step if margin is None else margin
+        corridor = d["corridor_steps"] * step if corridor is None else corridor
+        lookahead = d["lookahead_steps"] * step if lookahead is None else lookahead
         self.band = float(band)
         if not (math.isfinite(lam) and lam >= 0):
             raise ValueError(f"lam must be a non-negative number; got {lam!r}")
@@ -145,6 +154,15 @@ class RoadmapPlanner(BeliefPlanner):
         self._edges: dict | None = None
         self.plan_ms: list[float] = []
         self.reset()
+
+    @classmethod
+    def from_config(cls, field, cfg, **kw):
+        """The planner of a run configuration: ``planner_weight`` (when not None) is ``lam``,
+        ``goal_tolerance`` the run's."""
+        if cfg.get("planner_weight") is not None:
+            kw.setdefault("lam", float(cfg["planner_weight"]))
+        kw.setdefault("goal_tolerance", cfg["goal_tolerance"])
+        return cls(field, **cls.base_config(cfg), **kw)
 
     def params(self) -> dict:
         return {"lam": self.lam, "spacing": self.spacing, "margin": self.margin,
@@ -204,7 +222,12 @@ class RoadmapPlanner(BeliefPlanner):
               length: NDArray) -> NDArray:
         f = self.logdet_floor
         ex = [np.maximum(a - f, 0.0) for a in (l0, lm, l1)]
-        return length + self.lam * self.v * dur / 6.0 * (ex[0] + 4.0 * ex[1] + ex[2])
+        cost = length + self.lam * self.v * dur / 6.0 * (ex[0] + 4.0 * ex[1] + ex[2])
+        if not np.all((cost >= 0.0) & np.isfinite(cost)):  # A* needs non-negative edges
+            bad = cost[~((cost >= 0.0) & np.isfinite(cost))]
+            raise ValueError(f"roadmap edge costs must be non-negative and finite; got {bad[:3]!r} "
+                             f"(lam={self.lam!r}, logdet_floor={f!r})")
+        return cost
 
     def _search(self, start: NDArray, P0: NDArray, goal: NDArray, lam: float
                 ) -> tuple[NDArray, float, float]:

@@ -56,11 +56,12 @@ from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from magnav.repro.notebook_check import KERNEL_NAME
+
 ROOT = Path(__file__).resolve().parents[2]  # the repository (magnav is installed editable)
 NOTEBOOKS_DIR = ROOT / "notebooks"
 DEFAULT_RESULTS_DIR = ROOT / "results"
 FIGURE_FORMATS = ("pdf", "png")
-KERNEL_NAME = "python3"
 KERNEL_MPLBACKEND = "module://matplotlib_inline.backend_inline"
 #: Timings of a complete run of every registered notebook (read by ``make bench``).
 TIMINGS_FULL = "notebook_timings.json"

@@ -1,13 +1,13 @@
-"""Execution backends of a sweep: joblib processes, a Dask LocalCluster, or a Dask scheduler.
+"""Executors of a sweep: joblib processes, a Dask LocalCluster, or a Dask scheduler.
 
 :func:`run_tasks` calls ``fn(*shared, *args)`` for every ``key -> args`` of a task mapping and
 yields an :class:`Outcome` per task **as the tasks complete** (in no fixed order: the caller
 sorts). ``fn`` must be a picklable top-level function, and its result must depend on its
 arguments only (the run seeds its random streams from its own parameters), so that every
-backend gives the same numbers.
+executor gives the same numbers.
 
-Backends
---------
+Executors
+---------
 ``"joblib"``
     ``n_jobs`` loky worker processes on this machine (``n_jobs=1``: in this process).
 ``"local-cluster"``
@@ -33,18 +33,21 @@ from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass
 from typing import Any
 
-__all__ = ["Outcome", "run_tasks", "BACKENDS", "resolve_backend"]
+__all__ = ["Outcome", "run_tasks", "EXECUTORS", "resolve_executor"]
 
-BACKENDS = ("joblib", "local-cluster", "scheduler")
+#: Where the tasks of a sweep run (module docstring).
+EXECUTORS = ("joblib", "local-cluster", "scheduler")
 
 
 @dataclass(frozen=True)
 class Outcome:
-    """Result of one task: ``value`` when it succeeded, else ``error`` (a one-line message)."""
+    """Result of one task: ``value`` when it succeeded, else ``error`` (a one-line message)
+    and, when the task itself raised, the ``exception``."""
 
     key: str
     value: Any = None
     error: str | None = None
+    exception: BaseException | None = None
 
     @property
     def ok(self) -> bool:
@@ -57,30 +60,31 @@ def _call(fn: Callable, key: str, shared: tuple, args: tuple) -> Outcome:
         return Outcome(key, fn(*shared, *args))
     except Exception as exc:  # noqa: BLE001 - stored as the run's error, never swallowed
         msg = " ".join(str(exc).split())
-        return Outcome(key, error=f"{type(exc).__name__}: {msg}" if msg else type(exc).__name__)
+        return Outcome(key, error=f"{type(exc).__name__}: {msg}" if msg else type(exc).__name__,
+                       exception=exc)
 
 
-def resolve_backend(backend: str | None, scheduler: str | None) -> str:
-    """The backend name: ``backend``, or ``"scheduler"`` when only ``scheduler`` is given,
+def resolve_executor(executor: str | None, scheduler: str | None) -> str:
+    """The executor's name: ``executor``, or ``"scheduler"`` when only ``scheduler`` is given,
     else ``"joblib"``.
 
     Raises
     ------
     ValueError
-        An unknown backend, a scheduler address without the ``"scheduler"`` backend, or the
-        ``"scheduler"`` backend without an address.
+        An unknown executor, a scheduler address without the ``"scheduler"`` executor, or the
+        ``"scheduler"`` executor without an address.
     """
-    name = backend if backend is not None else ("scheduler" if scheduler else "joblib")
-    if name not in BACKENDS:
-        raise ValueError(f"backend must be one of {BACKENDS}; got {backend!r}")
+    name = executor if executor is not None else ("scheduler" if scheduler else "joblib")
+    if name not in EXECUTORS:
+        raise ValueError(f"executor must be one of {EXECUTORS}; got {executor!r}")
     if (name == "scheduler") != bool(scheduler):
-        raise ValueError("scheduler (an address) is needed with, and only with, backend="
-                         f"'scheduler'; got backend={backend!r}, scheduler={scheduler!r}")
+        raise ValueError("scheduler (an address) is needed with, and only with, executor="
+                         f"'scheduler'; got executor={executor!r}, scheduler={scheduler!r}")
     return name
 
 
 def run_tasks(fn: Callable, tasks: Mapping[str, tuple], *, shared: tuple = (),
-              backend: str | None = None, n_jobs: int = 2, scheduler: str | None = None,
+              executor: str | None = None, n_jobs: int = 2, scheduler: str | None = None,
               retries: int = 2, key_prefix: str = "magnav") -> Iterator[Outcome]:
     """Yield ``Outcome(key, fn(*shared, *args))`` for every ``key -> args`` as tasks complete.
 
@@ -92,19 +96,19 @@ def run_tasks(fn: Callable, tasks: Mapping[str, tuple], *, shared: tuple = (),
         Task key -> tuple of positional arguments after ``shared``.
     shared : tuple
         Leading arguments common to every task (sent once per worker on Dask).
-    backend : {"joblib", "local-cluster", "scheduler"}, optional
-        See the module docstring; default from :func:`resolve_backend`.
+    executor : {"joblib", "local-cluster", "scheduler"}, optional
+        See the module docstring; default from :func:`resolve_executor`.
     n_jobs : int
         Worker processes of ``"joblib"`` and ``"local-cluster"`` (>= 1).
     scheduler : str, optional
-        Address of the Dask scheduler (``"scheduler"`` backend).
+        Address of the Dask scheduler (``"scheduler"`` executor).
     retries : int
         Dask retries of a task whose worker was lost (>= 0).
     key_prefix : str
         Prefix of the Dask task keys (``"<key_prefix>-<key>"``); give one that identifies
         the whole configuration, so that two sweeps on one scheduler never share a result.
     """
-    name = resolve_backend(backend, scheduler)
+    name = resolve_executor(executor, scheduler)
     if isinstance(n_jobs, bool) or not isinstance(n_jobs, int) or n_jobs < 1:
         raise ValueError(f"n_jobs must be an int >= 1; got {n_jobs!r}")
     if isinstance(retries, bool) or not isinstance(retries, int) or retries < 0:

@@ -30,7 +30,7 @@ from dataclasses import field as dc_field
 import numpy as np
 import pandas as pd
 
-from magnav._numba.predictive import compute_backend
+from magnav.estimation.backend import compute_backend
 from magnav.estimation.entropy import LN2, gaussian_entropy
 from magnav.estimation.models import MeasurementModel, MotionModel
 from magnav.estimation.particle_filter import ParticleFilter

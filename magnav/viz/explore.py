@@ -34,8 +34,7 @@ import pandas as pd
 from matplotlib.figure import Figure
 
 from magnav.io.datasets import FIELD_SPECS, load_field
-from magnav.planning.base import PLANNERS, make_planner, planner_name, planner_params
-from magnav.planning.eer import PlanResult
+from magnav.planning.base import PLANNERS, PlanResult, make_planner, planner_name, planner_params
 from magnav.sim.episode import run_episode
 from magnav.sim.loop import (
     prepare_episode,

@@ -1,0 +1,93 @@
+r"""Compiled (numba) filter step: propagation and the log-likelihood of a reading.
+
+The numpy reference is :meth:`magnav.estimation.models.MotionModel.sample` and
+:meth:`~magnav.estimation.models.MeasurementModel.log_likelihood`; the backend seam
+(:mod:`magnav.estimation.backend`) draws the noise from the caller's generator and passes it
+in, and gives the map as plain numbers (``map_args``: x0, x1, y0, y1, dx, dy, nx, ny and the
+flat node values).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+from numpy.typing import NDArray
+
+from magnav._numba.base import TWO_PI, _wrap
+
+__all__ = ["propagate", "update_terms", "bilinear"]
+
+
+@njit(cache=True)
+def _propagate(p, noise, v, omega, dt, std, out):
+    """out = unicycle mean of p under (v, omega) + noise * std, heading wrapped."""
+    for i in range(p.shape[0]):
+        th = p[i, 2]
+        out[i, 0] = (p[i, 0] + v * math.cos(th) * dt) + noise[i, 0] * std[0]
+        out[i, 1] = (p[i, 1] + v * math.sin(th) * dt) + noise[i, 1] * std[1]
+        out[i, 2] = _wrap(_wrap(th + omega * dt) + noise[i, 2] * std[2])
+
+
+def propagate(particles: NDArray, noise: NDArray, v: float, omega: float, motion) -> NDArray:
+    r""":math:`x' = f(x, u) + \sigma\odot\epsilon` [m, m, rad] with standard-normal ``noise``
+    (N, 3) drawn by the caller, as :meth:`magnav.estimation.models.MotionModel.sample`."""
+    out = np.empty(particles.shape)
+    _propagate(particles, noise, float(v), float(omega), motion.dt, motion.std, out)
+    return out
+
+
+@njit(cache=True, inline="always")
+def bilinear(px, py, x0, x1, y0, y1, dx, dy, nx, ny, vflat):
+    """(value [nT] at the point clamped onto the map, inside) as ``GridMap.evaluate_clamped``
+    (bilinear, no snapping)."""
+    cx = min(max(px, x0), x1)
+    cy = min(max(py, y0), y1)
+    inside = (cx == px) and (cy == py)
+    tx = (cx - x0) / dx
+    ty = (cy - y0) / dy
+    i = min(int(tx), nx - 2)
+    j = min(int(ty), ny - 2)
+    tx -= i
+    ty -= j
+    k = j * nx + i
+    gx = 1.0 - tx
+    a = gx * vflat[k] + tx * vflat[k + 1]
+    k += nx
+    b = (gx * vflat[k] + tx * vflat[k + 1]) * ty
+    return a * (-(ty - 1.0)) + b, inside
+
+
+@njit(cache=True)
+def _update_terms(p, lw, z, x0, x1, y0, y1, dx, dy, nx, ny, vflat, sigma, reject, ll, a):
+    """ll = log N(z; m(x_i), sigma^2) (-inf off the map if ``reject``), a = lw + ll; returns
+    log-sum-exp of a."""
+    amax = -np.inf
+    for i in range(p.shape[0]):
+        val, inside = bilinear(p[i, 0], p[i, 1], x0, x1, y0, y1, dx, dy, nx, ny, vflat)
+        r = (z - val) / sigma
+        li = -0.5 * r * r - math.log(sigma) - 0.5 * math.log(TWO_PI)
+        if reject and not inside:
+            li = -np.inf
+        ll[i] = li
+        a[i] = lw[i] + li
+        amax = max(amax, a[i])
+    if not math.isfinite(amax):
+        return amax if amax == np.inf else -np.inf
+    s = 0.0
+    for i in range(p.shape[0]):
+        s += math.exp(a[i] - amax)
+    return math.log(s) + amax
+
+
+def update_terms(particles: NDArray, log_weights: NDArray, z: float, map_args: tuple,
+                 sigma: float, reject: bool) -> tuple[NDArray, NDArray, float]:
+    r"""``(ll, a, total)``: :math:`\ell_i = \log\mathcal N(z; m(x_i), \sigma^2)` [log 1/nT]
+    (``-inf`` off the map when ``reject``), :math:`a = \log w + \ell` and
+    :math:`\log\sum_i e^{a_i}`; ``z`` finite (checked by the seam)."""
+    n = particles.shape[0]
+    ll, a = np.empty(n), np.empty(n)
+    total = _update_terms(particles, log_weights, float(z), *map_args, float(sigma),
+                          bool(reject), ll, a)
+    return ll, a, float(total)

@@ -1,0 +1,226 @@
+r"""Sweeps: :func:`~magnav.sim.episode.run_episode` over the Cartesian product of a grid.
+
+Every run seeds its random streams from its own ``seed``, so the numbers do not depend on the
+executor (:mod:`magnav.sim.executors`: joblib processes, a Dask LocalCluster or a Dask
+scheduler) nor on the order in which runs complete; rows follow the order of the product (the
+last key varies fastest). Two paths:
+
+* **in memory** (no ``store``): every run through the executor, the summaries (and per-step
+  frames) collected; a run that raises stops the sweep with that exception;
+* **into a store** (``store=DIR``, :class:`magnav.io.store.SweepStore`): only the runs whose key
+  is not stored yet are run, each written as it completes; a run that raises is stored as a
+  ``status="failed"`` row with its error, and the sweep goes on. How many runs are left and
+  how many were stored is logged (logger ``"magnav"``, level INFO; the command line prints it).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import logging
+import warnings
+from collections.abc import Iterable, Mapping
+from itertools import product
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from tqdm.auto import tqdm
+
+from magnav.io.store import SweepStore, config_hash, normalize_values, run_key
+from magnav.params import PAPER_GOAL, PAPER_START
+from magnav.sim.episode import run_episode
+from magnav.sim.executors import EXECUTORS, resolve_executor, run_tasks
+from magnav.sim.loop import COLUMNS
+from magnav.sim.metrics import summarize_episode
+from magnav.validate import check_episode_inputs
+
+__all__ = ["run_sweep", "split_runs"]
+
+LOG = logging.getLogger("magnav")
+
+
+def _run_one(field, kw: dict, episode_kw: dict, keep_steps: bool):
+    """One sweep run (a picklable top-level task): ``(summary row, steps frame or None)``."""
+    df = run_episode(field, **episode_kw, **kw)
+    summary = {**{k: v for k, v in kw.items() if k not in ("w_h", "seed")},
+               **summarize_episode(df)}
+    steps = None
+    if keep_steps:
+        steps = df.assign(**{k: v for k, v in kw.items()
+                             if not isinstance(v, (list, tuple))})
+    return summary, steps
+
+
+def split_runs(steps: pd.DataFrame, key: str = "w_h", **attrs) -> dict:
+    """The per-step table of :func:`run_sweep` (``keep_steps=True``) split into one frame per
+    value of ``key`` (index reset), each with ``attrs`` (e.g. ``start``, ``goal`` for the
+    plots' markers)."""
+    out = {}
+    for value in steps[key].unique():
+        df = steps[steps[key] == value].reset_index(drop=True)
+        df.attrs = dict(attrs)
+        out[value] = df
+    return out
+
+
+def _executor_keyword(executor: str | None, episode_kw: dict) -> str | None:
+    """``executor``, or the old meaning of ``backend`` (an executor name) with a
+    DeprecationWarning; a compute ``backend`` ("numpy", "numba", "auto") stays in
+    ``episode_kw`` for :func:`run_episode`."""
+    old = episode_kw.get("backend")
+    if isinstance(old, str) and old in EXECUTORS:
+        warnings.warn(f"run_sweep(backend={old!r}) is deprecated: the executor is "
+                      f"executor={old!r}; backend= is the compute backend of every run "
+                      "('numpy', 'numba' or 'auto')", DeprecationWarning, stacklevel=3)
+        del episode_kw["backend"]
+        if executor is not None and executor != old:
+            raise ValueError(f"executor={executor!r} and the old backend={old!r} disagree")
+        return old
+    return executor
+
+
+def _in_memory(field, combos, values, episode_kw, keep_steps, executor, n_jobs, scheduler,
+               progress, name):
+    tasks = {str(i): (kw, episode_kw, keep_steps) for i, kw in enumerate(combos)}
+    prefix = "magnav-" + config_hash({"grid": values, "params": episode_kw})[:12]
+    results = [None] * len(combos)
+    outcomes = run_tasks(_run_one, tasks, shared=(field,), executor=executor, n_jobs=n_jobs,
+                         scheduler=scheduler, key_prefix=prefix)
+    for res in tqdm(outcomes, total=len(combos), disable=not progress, desc=name):
+        if not res.ok:
+            if res.exception is not None:
+                raise res.exception
+            raise RuntimeError(f"run {combos[int(res.key)]!r} failed: {res.error}")
+        results[int(res.key)] = res.value
+    runs = pd.DataFrame([r[0] for r in results])
+    steps = pd.concat([r[1] for r in results], ignore_index=True) if keep_steps else None
+    return runs, steps
+
+
+def _field_sha256(field) -> str:
+    fp = hashlib.sha256()
+    for arr in (field.x, field.y, field.values):
+        fp.update(np.ascontiguousarray(arr, dtype=float).tobytes())
+    fp.update(f"{field.method}/{field.outside}".encode())
+    return fp.hexdigest()
+
+
+def _failed_row(kw: dict, episode_kw: dict, error: str) -> dict:
+    """A failed run's row: the same columns and types as an ok row (NaN statistics, zero
+    counts), ``status="failed"`` and its ``error``."""
+    every = {**episode_kw, **kw}
+    empty = pd.DataFrame(columns=list(COLUMNS))
+    empty.attrs = {"start": list(every.get("start", PAPER_START)),
+                   "goal": list(every.get("goal", PAPER_GOAL)), "w_h": float(kw["w_h"]),
+                   "seed": int(kw["seed"]), "reached_goal": False, "termination": "failed",
+                   "cycle_ms_median": float("nan")}
+    return {**{k: v for k, v in kw.items() if k not in ("w_h", "seed")},
+            **summarize_episode(empty), "status": "failed", "error": error}
+
+
+def _into_store(field, combos, values, episode_kw, keep_steps, store, config, retry_failed,
+                executor, n_jobs, scheduler, progress, name):
+    st = store if isinstance(store, SweepStore) else SweepStore(store)
+    record = dict(config) if config is not None else {"grid": values, "params": episode_kw}
+    record["store"] = {"field_sha256": _field_sha256(field), "keep_steps": bool(keep_steps)}
+    rkeys = [run_key(kw) for kw in combos]
+    if len(set(rkeys)) != len(rkeys):
+        raise ValueError("grid has repeated values: every run must be distinct")
+    st.open_config(record)
+    done = st.stored_keys() - (st.failed_keys() if retry_failed else set())
+    todo = {k: (kw, episode_kw, keep_steps) for k, kw in zip(rkeys, combos, strict=True)
+            if k not in done}
+    LOG.info("%d to run, %d already stored", len(todo), len(rkeys) - len(todo))
+    by_key = dict(zip(rkeys, combos, strict=True))
+    outcomes = run_tasks(_run_one, todo, shared=(field,), executor=executor, n_jobs=n_jobs,
+                         scheduler=scheduler, key_prefix=f"magnav-{config_hash(record)[:12]}")
+    for res in tqdm(outcomes, total=len(rkeys), initial=len(rkeys) - len(todo),
+                    disable=not progress, desc=name):
+        if res.ok:
+            summary, frame = res.value
+            st.write_run(res.key, {**summary, "status": "ok", "error": ""}, frame)
+        else:
+            st.write_run(res.key, _failed_row(by_key[res.key], episode_kw, res.error), None)
+    runs = st.read_runs(rkeys)
+    steps = None
+    if keep_steps:
+        steps = st.read_steps(k for k, s in zip(rkeys, runs.status, strict=True) if s == "ok")
+    return runs, steps
+
+
+def run_sweep(field, grid: Mapping[str, Iterable], *, n_jobs: int = 2,
+              out_dir: str | Path | None = None, name: str = "sweep", keep_steps: bool = False,
+              progress: bool = True, store=None, executor: str | None = None,
+              scheduler: str | None = None, retry_failed: bool = False,
+              config: Mapping | None = None,
+              **episode_kw) -> tuple[pd.DataFrame, pd.DataFrame | None]:
+    """Run :func:`~magnav.sim.episode.run_episode` over the Cartesian product of ``grid``.
+
+    Parameters
+    ----------
+    field : GridMap
+        Map for every run.
+    grid : mapping
+        Parameter name -> values, e.g. ``{"w_h": [0, 0.5, 1, 5, 10], "seed": range(50)}``;
+        must include ``w_h`` and ``seed``; any other key of
+        :data:`magnav.params.PAPER_DEFAULTS`.
+    n_jobs : int
+        Worker processes (joblib, or the LocalCluster's workers).
+    out_dir : path, optional
+        When given, write ``<name>_runs.csv`` (one row per run) and, with ``keep_steps``,
+        ``<name>_steps.csv.gz`` (one row per run and step) there.
+    name : str
+        Name of the progress bar and of the files in ``out_dir``.
+    keep_steps : bool
+        Also return (and store) the per-step tidy table.
+    progress : bool
+        tqdm progress bar.
+    store : path or magnav.io.store.SweepStore, optional
+        Resumable Parquet store (module docstring). The returned tables then come from the
+        store and have the extra columns ``status``, ``error`` and ``run_key``; ``steps`` holds
+        the ok runs only.
+    executor : {"joblib", "local-cluster", "scheduler"}, optional
+        Where the runs execute (:func:`magnav.sim.executors.run_tasks`); default joblib (or
+        "scheduler" with ``scheduler``). The old name of this keyword, ``backend``, is accepted
+        with a DeprecationWarning when its value is an executor.
+    scheduler : str, optional
+        Address of an existing Dask scheduler.
+    retry_failed : bool
+        With ``store``: run the stored failed runs again.
+    config : mapping, optional
+        With ``store``: the configuration recorded in ``sweep.toml`` (the command line's
+        config file); default ``{"grid": grid, "params": episode_kw}``. The field's SHA-256
+        and ``keep_steps`` are added; a store made by another configuration is refused.
+    **episode_kw
+        Fixed keyword arguments of :func:`~magnav.sim.episode.run_episode` (``start``,
+        ``goal``, ``max_steps``, ``backend`` = the compute backend, ...).
+
+    Returns
+    -------
+    (runs, steps) : DataFrame, DataFrame or None
+    """
+    keys = list(grid)
+    if "w_h" not in keys or "seed" not in keys:
+        raise ValueError("grid must contain 'w_h' and 'seed'")
+    executor = resolve_executor(_executor_keyword(executor, episode_kw), scheduler)
+    if store is None and (retry_failed or config is not None):
+        raise ValueError("retry_failed and config need a store; got store=None")
+    values = {k: list(grid[k]) if store is None else normalize_values(grid[k]) for k in keys}
+    # in this (parent) process: a bad start/goal fails once here, not in every worker
+    check_episode_inputs(field, episode_kw.get("start", (*PAPER_START, 0.0)),
+                         episode_kw.get("goal", PAPER_GOAL),
+                         max_steps=episode_kw.get("max_steps"), grid=values)
+    combos = [dict(zip(keys, vals, strict=True)) for vals in product(*values.values())]
+    if store is None:
+        runs, steps = _in_memory(field, combos, values, episode_kw, keep_steps, executor,
+                                 n_jobs, scheduler, progress, name)
+    else:
+        runs, steps = _into_store(field, combos, values, episode_kw, keep_steps, store, config,
+                                  retry_failed, executor, n_jobs, scheduler, progress, name)
+    if out_dir is not None:
+        out = Path(out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        runs.to_csv(out / f"{name}_runs.csv", index=False)
+        if steps is not None:
+            steps.to_csv(out / f"{name}_steps.csv.gz", index=False)
+    return runs, steps
