@@ -1,5 +1,7 @@
-"""Helpers shared by several test files (MagNav.jl reference data, a fake episode, notebooks)."""
+"""Helpers shared by several test files (MagNav.jl reference data, a fake episode, notebooks,
+particle clouds for the predictive sums)."""
 
+import math
 from functools import cache
 
 import nbformat
@@ -7,7 +9,9 @@ import numpy as np
 import pandas as pd
 import scipy.io
 
+from magnav.estimation.models import MeasurementModel, MotionModel
 from magnav.io.datasets import fetch
+from magnav.maps.synthetic import gaussian_peak_map
 
 
 @cache
@@ -48,3 +52,51 @@ def clean_notebook(param_lines, code_lines):
                                           metadata={"tags": ["parameters"]}),
                 nbformat.v4.new_code_cell("\n".join(code_lines))]
     return nb
+
+
+def predictive_cloud(n: int, seed: int = 0, center=(0.5, 2.25, 0.0), std=(0.1, 0.1, 0.0873), *,
+                     v: float = 0.2, omega: float = math.radians(5.0)):
+    """``(x_new, x_old, log_w_prev, ll)``: N particles around ``center`` (headings wrapped),
+    propagated once by the default motion model under (v, omega), Dirichlet log-weights and the
+    log-likelihood of one reading on the synthetic peak map."""
+    rng = np.random.default_rng(seed)
+    x_old = np.asarray(center) + rng.standard_normal((n, 3)) * std
+    x_old[:, 2] = np.pi - np.mod(np.pi - x_old[:, 2], 2 * np.pi)
+    x_new = MotionModel().sample(x_old, v, omega, rng)
+    lw = np.log(rng.dirichlet(np.full(n, 2.0)))
+    ll = MeasurementModel().log_likelihood(25000.0 + 150.0 * rng.standard_normal(),
+                                           _peak_map(), x_new[:, 0], x_new[:, 1])
+    return x_new, x_old, lw, ll
+
+
+@cache
+def _peak_map():
+    return gaussian_peak_map()
+
+
+def wrapped_sq_distances(y, mu, period: float):
+    """d_ij^2 (N, M) of noise-scaled points, the heading difference wrapped by ``period``."""
+    d = y[:, None, :] - mu[None, :, :]
+    d[..., 2] -= period * np.rint(d[..., 2] / period)
+    return np.einsum("ijk,ijk->ij", d, d)
+
+
+def check_truncated_sums(s, w_in, y, mu, wt, r: float, period: float) -> None:
+    """The contract of a truncated Gaussian-kernel sum over a visited set V_i that holds every
+    mean within r: s_i = sum_{j in V_i} w_j exp(-d_ij^2/2), W_in,i = sum_{j in V_i} w_j.
+
+    Every term within r is in s (s_i >= the within-r sum), no term is counted twice (s_i <= the
+    full sum), and what s holds beyond the within-r sum are terms beyond r, each below
+    w_j e^{-r^2/2} (so the omitted mass is bounded by e^{-r^2/2} (W - W_in))."""
+    d2 = wrapped_sq_distances(y, mu, period)
+    terms = wt[None, :] * np.exp(-0.5 * d2)
+    near = d2 <= r * r
+    s_near = np.where(near, terms, 0.0).sum(axis=1)
+    w_near = np.where(near, wt[None, :], 0.0).sum(axis=1)
+    s_all = terms.sum(axis=1)
+    tol = 1e-12 * s_all + 1e-300
+    assert np.all(s >= s_near - tol), "a term within r is missing"
+    assert np.all(s <= s_all + tol), "a term is counted twice"
+    assert np.all(w_in >= w_near - 1e-12 * wt.sum()) and np.all(w_in <= wt.sum() * (1 + 1e-12))
+    extra = s - s_near
+    assert np.all(extra <= (w_in - w_near) * math.exp(-0.5 * r * r) + tol)

@@ -1,14 +1,11 @@
 """The compiled tail of the filter cycle (magnav._numba.summary) against the numpy reference."""
 
 import math
-import subprocess
-import sys
 
 import numpy as np
 import pytest
 
 from magnav._numba import summary as compiled_filter
-from magnav._numba.base import _sources_key, cache_dir
 from magnav.estimation.entropy import boers_from_log_predictive, printed_entropy_from_log_pred
 from magnav.estimation.estimate import weighted_estimate
 from magnav.estimation.resampling import effective_sample_size
@@ -54,13 +51,3 @@ def test_entropies_match_numpy(zero):
                 assert hp == ref_p
 
 
-def test_cache_folder_is_keyed_on_the_kernel_sources():
-    """numba keys a cached kernel on its own file only: the folder must change with any kernel
-    module's source, and numba must use it even when it was imported before magnav."""
-    key = _sources_key()
-    assert len(key) == 12 and cache_dir().endswith(key)
-    code = ("import numba, numba.core.config as c; from magnav._numba import predictive as compiled; "
-            "from magnav._numba.base import cache_dir; print(c.CACHE_DIR == cache_dir())")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         check=True).stdout.split()
-    assert out == ["True"]

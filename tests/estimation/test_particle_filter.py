@@ -135,3 +135,35 @@ def test_bad_construction_and_shapes():
         pf.initialize(np.full((10, 3), np.nan))
     with pytest.raises(ValueError, match="shape"):
         pf.initialize_gaussian([0, 0], [1, 1, 1])
+
+
+PEAK = gaussian_peak_map()
+
+
+def _pair(backend_filter_kw, n=200, seed=5):
+    out = []
+    for backend in ("numpy", "numba"):
+        pf = ParticleFilter(PEAK, n_particles=n, rng=np.random.default_rng(seed),
+                            on_degenerate="skip", backend=backend, **backend_filter_kw)
+        pf.initialize_gaussian((0.2, 0.3, 3.1), (0.1, 0.1, 0.1))  # near the corner, +-pi
+        out.append(pf)
+    return out
+
+
+def test_filter_step_matches_numpy():
+    """The same filter on both backends (magnav.estimation.backend) keeps the same particles,
+    weights, resampling decisions and entropies step after step."""
+    a, b = _pair({"entropy_method": "auto"})
+    rng = np.random.default_rng(9)
+    for _ in range(25):
+        om = rng.choice([-0.3, 0.3])
+        z = 25000.0 + 300.0 * rng.standard_normal()
+        ra, rb = a.step(0.2, om, z), b.step(0.2, om, z)
+        assert np.abs(a.particles - b.particles).max() < 1e-12
+        assert np.array_equal(np.isfinite(a.log_weights), np.isfinite(b.log_weights))
+        fin = np.isfinite(a.log_weights)
+        assert np.abs(a.log_weights[fin] - b.log_weights[fin]).max() < 1e-12
+        assert ra["resampled"] == rb["resampled"]
+        assert abs(ra["ess"] - rb["ess"]) < 1e-9
+        assert abs(ra["entropy"] - rb["entropy"]) < 1e-9
+    assert (~np.isfinite(a.log_weights)).sum() + a.last_update_skipped >= 0

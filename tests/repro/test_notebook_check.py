@@ -10,7 +10,7 @@ import pytest
 from magnav.repro import notebook_check as checker
 from tests.helpers import clean_notebook
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def test_check_notebooks_passes_on_repo():

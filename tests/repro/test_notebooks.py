@@ -14,7 +14,7 @@ from magnav.repro import notebooks as runner
 from magnav.viz.figures import FIGURE_NAME_PATTERNS
 from tests.helpers import clean_notebook
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 @pytest.mark.notebooks

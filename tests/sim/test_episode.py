@@ -89,3 +89,12 @@ def test_split_runs_gives_one_frame_per_value_with_attrs():
     assert sorted(parts) == [0.0, 5.0]
     assert parts[0.0].x.tolist() == [1.0, 2.0] and parts[5.0].index.tolist() == [0]
     assert parts[5.0].attrs == {"start": [0.5, 2.25, 0.0], "goal": [5.5, 2.25]}
+
+
+def test_episode_same_decisions():
+    kw = {"w_h": 2.0, "seed": 3, "max_steps": 40, "n_particles": 150}
+    a = run_episode(FIELD, backend="numpy", **kw)
+    b = run_episode(FIELD, backend="numba", **kw)
+    assert len(a) == len(b) and np.array_equal(a.omega.to_numpy(), b.omega.to_numpy())
+    assert np.abs(a.entropy.to_numpy() - b.entropy.to_numpy()).max() < 1e-9
+    assert np.array_equal(a.resampled.to_numpy(), b.resampled.to_numpy())

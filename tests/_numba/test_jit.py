@@ -1,0 +1,60 @@
+"""Compiling every kernel once (magnav._numba.jit.warmup): what it reports and what it covers."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from magnav._numba import jit
+
+#: In a fresh process: warm up, then run closed-loop episodes on the numba backend, and print
+#: the kernels that had to compile a signature warmup had not compiled.
+_NEW_SIGNATURES = """
+import importlib, json
+from numba.core.registry import CPUDispatcher
+from magnav._numba import base
+from magnav.estimation.backend import warmup
+
+def signatures():
+    out = {}
+    for name in base.KERNEL_MODULES + ("step",):
+        mod = importlib.import_module(f"magnav._numba.{name}")
+        for key, fn in vars(mod).items():
+            if isinstance(fn, CPUDispatcher) and fn.__module__ == mod.__name__:
+                out[f"{name}.{key}"] = {str(s) for s in fn.signatures}
+    return out
+
+warmup()
+before = signatures()
+from magnav.maps.synthetic import gaussian_peak_map
+from magnav.sim.episode import run_episode
+field = gaussian_peak_map()
+for method in ("auto", "truncated", "exact"):
+    run_episode(field, w_h=1.0, seed=0, max_steps=3, n_particles=40, n_hypotheses=5,
+                backend="numba", entropy_method=method)
+run_episode(field, w_h=1.0, seed=0, max_steps=3, n_particles=40, planner="roadmap",
+            backend="numba")
+after = signatures()
+print(json.dumps(sorted(k for k in after if after[k] - before.get(k, set()))))
+"""
+
+
+def test_warmup_reports_its_time_and_the_first_one_is_kept():
+    first = jit.jit_compile_seconds()  # runs warmup if this process has not yet
+    again = jit.warmup()
+    assert isinstance(again, float) and 0.0 <= again < 30.0  # the kernels are cached now
+    assert jit.jit_compile_seconds() == first >= 0.0
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "magnav/_numba/jit.py _warm_calls passes a writable motion std and writable map values, "
+    "but MotionModel.std and GridMap.values are read-only arrays: the closed loop compiles a "
+    "second signature of _log_pred, eer_kernel, _propagate and _update_terms on first use, so "
+    "warmup() (jit_compile_s of make bench) does not cover the experiments' signatures"))
+def test_warmup_compiles_every_signature_the_closed_loop_uses():
+    out = subprocess.run([sys.executable, "-c", _NEW_SIGNATURES], capture_output=True,
+                         text=True, check=True).stdout
+    assert json.loads(out.splitlines()[-1]) == []
