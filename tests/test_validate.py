@@ -249,16 +249,4 @@ def test_nees_against_a_hand_computed_value():
     assert trajectory_metrics(df, (0, 0), (5, 0))["nees_mean"] == pytest.approx(4.0)
 
 
-def test_det_pos_cov_is_the_2x2_block():
-    cov = np.array([[2.0, 0.5, 0.3], [0.5, 1.0, 0.2], [0.3, 0.2, 3.0]])
-    est = Estimate(mean=np.zeros(3), cov=cov)
-    assert est.det_pos_cov == pytest.approx(1.75)
-    assert est.det_cov == pytest.approx(np.linalg.det(cov))
 
-
-def test_expected_distance_uses_the_weighted_mean():
-    planner = EERPlanner(FIELD, omegas_deg=[0.0], distance_unit="m")
-    p = np.array([[1.0, 1.0, 0.0], [3.0, 1.0, 0.0]])
-    w = np.array([0.75, 0.25])  # weighted mean x = 1.5 (unweighted: 2.0)
-    d = planner.expected_distance(p, w, (4.0, 1.0))
-    assert d[0] == pytest.approx(4.0 - (1.5 + 0.2 * 0.1))

@@ -1,6 +1,6 @@
-"""Tests for magnav.estimation.information: Fisher map, PCRB against filterpy Kalman filters, Monte Carlo."""
+"""Tests for magnav.estimation.information: Fisher map, PCRB against filterpy Kalman filters,
+Monte Carlo."""
 
-import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 import pytest
@@ -20,7 +20,6 @@ from magnav.maps.grid import GridMap
 from magnav.maps.synthetic import gaussian_peak_map
 from magnav.params import PAPER_DEFAULTS, PAPER_START
 from magnav.sim.episode import run_episode
-from magnav.viz.plotting import plot_information_map
 
 SIGMA = 150.0
 DT = 0.1
@@ -276,14 +275,3 @@ def test_fisher_map_rejects_bad_sigma():
         information_summary(_planar_map(), SIGMA, window=2)
 
 
-# ---------------------------------------------------------------------------- plot
-def test_plot_information_map_draws_the_crlb():
-    f = gaussian_peak_map(resolution=0.25)
-    fig, ax = plt.subplots()
-    m = plot_information_map(ax, f, SIGMA)
-    np.testing.assert_allclose(np.asarray(m.get_array()).reshape(f.shape),
-                               information_summary(f, SIGMA)["crlb_std_min"])
-    assert fig.axes[-1].get_ylabel().endswith("[m]")
-    with pytest.raises(ValueError, match="quantity"):
-        plot_information_map(ax, f, SIGMA, quantity="nope")
-    plt.close(fig)

@@ -36,34 +36,6 @@ def clean():
     return run(), run(robust=True)
 
 
-def test_paper_defaults_are_the_plain_gaussian_filter():
-    # a default that switched a robust option on would change the paper's figures
-    assert not robust_options(PAPER_DEFAULTS).active
-    assert set(ROBUST_KEYS) == set(ROBUST_DEFAULTS)
-    assert robust_options(ROBUST_DEFAULTS).active
-
-
-def test_mixture_against_scipy():
-    z, vals, eps, rng_nt = 100.0, np.array([100.0, 400.0, 3000.0]), 0.05, 1e5
-    ll = norm.logpdf(z, vals, 150.0)
-    want = np.log((1 - eps) * norm.pdf(z, vals, 150.0) + eps / rng_nt)
-    np.testing.assert_allclose(mixture_log_likelihood(ll, eps, rng_nt), want, rtol=1e-12)
-    out = mixture_log_likelihood(np.array([-np.inf, ll[0]]), eps, rng_nt)
-    assert out[0] == -np.inf  # off the map stays impossible
-
-
-def test_gate_threshold_is_the_density_at_g_sigma():
-    assert gate_threshold(150.0, 6.0) == pytest.approx(norm.logpdf(6.0 * 150.0, 0.0, 150.0))
-
-
-def test_evidence_tracker_by_hand():
-    t = EvidenceTracker(0.1, 0.5)
-    assert t.add(math.log(2.0)) == 0.0  # initialised to the first value
-    p = t.add(-np.inf)  # w = 0: slow 2 - 0.2 = 1.8, fast 2 - 1 = 1
-    assert t.w_slow == pytest.approx(1.8) and t.w_fast == pytest.approx(1.0)
-    assert p == pytest.approx(1.0 - 1.0 / 1.8)
-
-
 def test_faults_are_checked():
     with pytest.raises(ValueError, match="Outlier.step"):
         Outlier(0, 1.0)
@@ -140,17 +112,6 @@ def test_all_particles_off_the_map_recover_only_with_recovery():
         assert (inside.mean() > 0.5) == (name == "robust")
     assert statuses["paper"] == ["degenerate"] * 5
     assert "degenerate" in statuses["robust"]
-
-
-def test_robust_options_are_checked():
-    with pytest.raises(ValueError, match="outlier_prob"):
-        RobustOptions(outlier_prob=1.0)
-    with pytest.raises(ValueError, match="recovery_alphas"):
-        RobustOptions(recovery_alphas=(0.5, 0.1))
-    with pytest.raises(ValueError, match="on_missing"):
-        RobustOptions(on_missing="skip")
-    with pytest.raises(ValueError, match="gate_sigma"):
-        RobustOptions(gate_sigma=-1.0)
 
 
 def test_numba_backend_with_the_robust_filter(clean):

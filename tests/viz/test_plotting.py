@@ -5,10 +5,12 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pytest
 
+from magnav.estimation.information import information_summary
 from magnav.maps.synthetic import gaussian_peak_map
 from magnav.viz.plotting import (
     WH_PALETTE,
     covariance_ellipse,
+    plot_information_map,
     plot_map,
     plot_trajectory,
     wh_colors,
@@ -62,3 +64,18 @@ def test_wh_colors_fixed():
     assert wh_colors([5, 0])[5] == c[5]
     extra = wh_colors([2.0, 0])
     assert extra[2.0] not in WH_PALETTE.values()
+
+
+SIGMA = 150.0
+
+
+def test_plot_information_map_draws_the_crlb():
+    f = gaussian_peak_map(resolution=0.25)
+    fig, ax = plt.subplots()
+    m = plot_information_map(ax, f, SIGMA)
+    np.testing.assert_allclose(np.asarray(m.get_array()).reshape(f.shape),
+                               information_summary(f, SIGMA)["crlb_std_min"])
+    assert fig.axes[-1].get_ylabel().endswith("[m]")
+    with pytest.raises(ValueError, match="quantity"):
+        plot_information_map(ax, f, SIGMA, quantity="nope")
+    plt.close(fig)
