@@ -1,24 +1,23 @@
-"""The planner interface, the straight planner and the Gaussian belief tools."""
+"""The planner interface (magnav.planning.base): the registry, make_planner, the fallbacks for
+a user's planner object, PlanResult."""
 
 import math
 
 import numpy as np
 import pytest
 
-from magnav.estimation.information import episode_pcrb, mse_bound_ratio, pcrb, position_det
-from magnav.maps.grid import GridMap
 from magnav.maps.synthetic import gaussian_peak_map
 from magnav.params import PAPER_DEFAULTS
-from magnav.planning.base import PLANNERS, make_planner
-from magnav.planning.eer import EERPlanner
-from magnav.planning.gaussian import (
-    apply_transfer,
-    belief_moments,
-    chain_transfer,
-    propagate,
-    step_information,
-    step_transfer,
+from magnav.planning.base import (
+    PLANNERS,
+    Planner,
+    PlanResult,
+    make_planner,
+    planner_name,
+    planner_params,
+    register,
 )
+from magnav.planning.eer import EERPlanner
 from magnav.planning.receding import RecedingPlanner
 from magnav.planning.roadmap import RoadmapPlanner
 from magnav.planning.straight import StraightPlanner
@@ -71,27 +70,6 @@ def test_user_planner_object_runs_and_is_recorded():
     assert summarize_episode(df)["planner"] == "left"
 
 
-def test_straight_turns_toward_the_goal():
-    p, w = _cloud(1.0, 1.0, 0.0)
-    pl = StraightPlanner(FIELD)
-    for goal, want in (((1.0, 3.0), 25.0), ((1.0, 0.2), -25.0), ((5.0, 1.0), None)):
-        r = pl.plan(p, w, goal, rng=np.random.default_rng(0), w_h=3.0)
-        if want is None:  # goal dead ahead: the smallest turn
-            assert abs(math.degrees(r.omega)) == 5.0
-        else:
-            assert math.degrees(r.omega) == want
-        assert len(r.table) == 6 and r.table.chosen.sum() == 1
-
-
-def test_belief_moments_wraps_heading():
-    p = np.array([[0.0, 0.0, math.pi - 0.1], [2.0, 0.0, -math.pi + 0.1]])
-    mean, cov = belief_moments(p, np.array([0.5, 0.5]))
-    assert mean[0] == pytest.approx(1.0)
-    assert abs(abs(mean[2]) - math.pi) < 1e-9
-    assert cov[2, 2] == pytest.approx(0.01, rel=1e-6)
-    assert cov[0, 0] == pytest.approx(1.0, rel=1e-6)
-
-
 def _trajectory(k=40, omega=0.2):
     s = [np.array([1.0, 1.5, 0.3])]
     for _ in range(k):
@@ -100,43 +78,94 @@ def _trajectory(k=40, omega=0.2):
     return np.array(s), np.column_stack([np.full(k, 0.2), np.full(k, omega)])
 
 
-def test_propagate_equals_the_bound_recursion():
-    states, controls = _trajectory()
-    P0 = np.diag([0.01, 0.02, 0.003])
-    ref = pcrb(FIELD, states, controls, init_std=np.sqrt(np.diag(P0)), motion_std=STD,
-               sigma=150.0, dt=0.1)
-    gx, gy = FIELD.gradient(states[1:, 0], states[1:, 1])
-    ld, P = propagate(P0, states[None, :-1, 2], np.stack([gx, gy], -1)[None], v=0.2, dt=0.1,
-                      motion_std=STD, sigma=150.0)
-    assert np.allclose(P[0], ref[-1], rtol=1e-9, atol=1e-15)
-    assert np.allclose(ld[0], np.log(position_det(ref)), rtol=1e-9)
-    # the covariance transfer of the same steps gives the same covariance from any start
-    st = step_transfer(states[:-1, 2], np.stack([gx, gy], -1), v=0.2, dt=0.1, motion_std=STD,
-                       sigma=150.0)
-    assert np.allclose(apply_transfer(chain_transfer(st), P0), ref[-1], rtol=1e-6, atol=1e-14)
 
 
-def test_step_information_is_the_gaussian_mutual_information():
-    mean, cov = np.array([2.5, 1.2, 0.4]), np.diag([0.01, 0.02, 0.001])
-    om = np.deg2rad(np.array([-25.0, 5.0, 25.0]))
-    got = step_information(FIELD, mean, cov, v=0.2, omegas=om, dt=0.1, motion_std=STD,
-                           sigma=150.0)
-    F = np.eye(3)
-    F[0, 2], F[1, 2] = -0.02 * math.sin(0.4), 0.02 * math.cos(0.4)
-    Pm = F @ cov @ F.T + np.diag(np.square(STD))
-    for j, w in enumerate(om):
-        x, y = 2.5 + 0.02 * math.cos(0.4 + w * 0.1), 1.2 + 0.02 * math.sin(0.4 + w * 0.1)
-        H = np.array([*np.ravel(FIELD.gradient(x, y)), 0.0])[None]
-        Pp = Pm - Pm @ H.T @ H @ Pm / (H @ Pm @ H.T + 150.0**2)
-        assert got[j] == pytest.approx(0.5 * math.log2(np.linalg.det(Pm) / np.linalg.det(Pp)))
+def test_registry_order_is_eer_straight_roadmap_receding():
+    """The order in which the planner modules register (the order of the benchmark tables)."""
+    assert list(PLANNERS) == ["eer", "straight", "roadmap", "receding"]
+    assert PLANNERS["eer"] == EERPlanner.from_config
 
 
-def test_episode_frame_has_the_bound_and_the_ratio():
-    df = run_episode(FIELD, w_h=0.0, seed=2, planner="straight", n_particles=40, max_steps=20)
-    b = episode_pcrb(FIELD, df)
-    assert np.allclose(df.pcrb_det, position_det(b))
-    assert np.allclose(df.pcrb_trace, b[:, 0, 0] + b[:, 1, 1])
-    assert summarize_episode(df)["mse_pcrb_ratio"] == pytest.approx(mse_bound_ratio(df, b))
-    flat = GridMap(FIELD.x, FIELD.y, np.full(FIELD.values.shape, 25000.0))
-    df = run_episode(flat, w_h=0.0, seed=2, planner="straight", n_particles=40, max_steps=3)
-    assert df.attrs["planner"] == "straight"
+def test_register_refuses_duplicates_and_incomplete_classes(monkeypatch):
+    monkeypatch.setattr("magnav.planning.base.PLANNERS", dict(PLANNERS))
+    from magnav.planning import base
+
+    class Twin:
+        name = "eer"
+
+        @classmethod
+        def from_config(cls, field, cfg, **kw):
+            return cls()
+
+    with pytest.raises(ValueError, match="'eer' is registered already"):
+        register(Twin)
+
+    class NoFactory:
+        name = "nofactory"
+
+    class NoName:
+        @classmethod
+        def from_config(cls, field, cfg, **kw):
+            return cls()
+
+    for cls in (NoFactory, NoName):
+        with pytest.raises(TypeError, match="from_config"):
+            register(cls)
+    Twin.name = "twin"
+    assert register(Twin) is Twin and base.PLANNERS["twin"] == Twin.from_config
+    assert "twin" not in PLANNERS  # the real registry is untouched
+
+
+def test_make_planner_with_an_object_calls_reset_and_returns_it():
+    class Mine:
+        resets = 0
+
+        def plan(self, particles, weights, goal, *, rng, **kw):
+            raise AssertionError("not called here")
+
+        def reset(self):
+            self.resets += 1
+
+    obj = Mine()
+    assert make_planner(obj, FIELD, PAPER_DEFAULTS) is obj and obj.resets == 1
+    assert make_planner(obj, FIELD, PAPER_DEFAULTS) is obj and obj.resets == 2
+
+    class NoReset:
+        def plan(self, *a, **k):
+            pass
+
+    plain = NoReset()
+    assert make_planner(plain, FIELD, PAPER_DEFAULTS) is plain  # reset is optional
+
+
+def test_planner_name_and_params_fall_back():
+    class Bare:
+        def plan(self, *a, **k):
+            pass
+
+    class Named(Bare):
+        name = "mine"
+
+        def params(self):
+            return {"k": 2}
+
+    assert planner_name(Bare()) == "Bare" and planner_params(Bare()) == {}
+    assert planner_name(Named()) == "mine" and planner_params(Named()) == {"k": 2}
+    eer = EERPlanner(FIELD)
+    assert planner_name(eer) == "eer" and planner_params(eer) == eer.params()
+    assert isinstance(eer, Planner) and not isinstance(Bare(), Planner)
+
+
+def test_plan_result_table():
+    om = np.deg2rad([-5.0, 5.0, 15.0])
+    res = PlanResult(index=1, v=0.2, omega=om[1], eer=0.5, omegas=om,
+                     eers=np.array([0.1, 0.5, np.nan]), d=np.array([3.0, 2.0, 1.0]),
+                     cost=np.array([2.0, 1.0, np.inf]), feasible=np.array([True, True, False]))
+    t = res.table
+    assert list(t.columns) == ["omega", "omega_deg", "eer", "d", "J", "feasible", "chosen"]
+    np.testing.assert_allclose(t.omega_deg, [-5.0, 5.0, 15.0])
+    assert t.chosen.tolist() == [False, True, False] and t.feasible.tolist() == [True, True,
+                                                                                 False]
+    every = PlanResult(index=0, v=0.2, omega=om[0], eer=float("nan"), omegas=om,
+                       eers=np.full(3, np.nan), d=np.zeros(3), cost=np.zeros(3))
+    assert every.table.feasible.all() and every.information is None and not every.fallback

@@ -1,6 +1,7 @@
 """The belief-roadmap planner: straight on a flat map, bends to information when it pays."""
 
 import math
+import time
 
 import numpy as np
 import pytest
@@ -88,3 +89,37 @@ def test_episode_reaches_the_goal_and_replans():
     df = run_episode(f, w_h=0.0, seed=1, planner="roadmap", n_particles=60)
     assert df.attrs["termination"] == "goal"
     assert df.attrs["planner_params"]["lam"] == 0.25
+
+
+@pytest.mark.timeout(60)
+@pytest.mark.parametrize("objective", ["integral", "goal"])
+def test_negative_edge_costs_are_refused_not_searched_forever(monkeypatch, objective):
+    """A* needs non-negative edges: an information term of the wrong sign (lam < 0, or the sign
+    of `length + lam * ...` in RoadmapPlanner._cost flipped) once made the label-correcting
+    search run forever. It must raise at once, naming the cost."""
+    rp = RoadmapPlanner(_strip_map(), lam=1.0, objective=objective)
+    monkeypatch.setattr(rp, "lam", -50.0)  # bypasses the constructor's check
+    t0 = time.perf_counter()
+    with pytest.raises(ValueError, match="edge costs must be non-negative"):
+        rp.make_path(np.array([0.5, 2.25]), P0, np.array([5.5, 2.25]))
+    assert time.perf_counter() - t0 < 30.0
+
+
+def test_edge_cost_is_length_plus_lam_times_the_excess_log_det():
+    """Simpson's rule over the edge of (log det - floor)^+ weighted by lam v dur / 6."""
+    rp = RoadmapPlanner(_strip_map(), lam=2.0)
+    f = rp.logdet_floor
+    l0, lm, l1 = np.array([f + 1.0, f - 3.0]), np.array([f + 2.0, f - 3.0]), np.array([f + 3.0,
+                                                                                       f])
+    dur, length = np.array([1.5, 0.5]), np.array([0.3, 0.1])
+    got = rp._cost(l0, lm, l1, dur, length)
+    want0 = 0.3 + 2.0 * rp.v * 1.5 / 6.0 * (1.0 + 4.0 * 2.0 + 3.0)
+    np.testing.assert_allclose(got, [want0, 0.1])  # below the floor: no information cost
+    assert got[0] > length[0]  # information is a cost added to the length, never a credit
+
+
+def test_pytest_timeout_guards_every_test(request):
+    """A runaway search fails in minutes instead of hanging the suite: pytest-timeout is loaded
+    and the pyproject sets 300 s a test."""
+    assert request.config.pluginmanager.hasplugin("timeout")
+    assert float(request.config.getini("timeout")) == 300.0

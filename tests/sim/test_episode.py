@@ -98,3 +98,14 @@ def test_episode_same_decisions():
     assert len(a) == len(b) and np.array_equal(a.omega.to_numpy(), b.omega.to_numpy())
     assert np.abs(a.entropy.to_numpy() - b.entropy.to_numpy()).max() < 1e-9
     assert np.array_equal(a.resampled.to_numpy(), b.resampled.to_numpy())
+
+
+def test_episode_frame_has_the_bound_and_the_ratio():
+    df = run_episode(FIELD, w_h=0.0, seed=2, planner="straight", n_particles=40, max_steps=20)
+    b = episode_pcrb(FIELD, df)
+    assert np.allclose(df.pcrb_det, position_det(b))
+    assert np.allclose(df.pcrb_trace, b[:, 0, 0] + b[:, 1, 1])
+    assert summarize_episode(df)["mse_pcrb_ratio"] == pytest.approx(mse_bound_ratio(df, b))
+    flat = GridMap(FIELD.x, FIELD.y, np.full(FIELD.values.shape, 25000.0))
+    df = run_episode(flat, w_h=0.0, seed=2, planner="straight", n_particles=40, max_steps=3)
+    assert df.attrs["planner"] == "straight"
