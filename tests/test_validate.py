@@ -91,20 +91,6 @@ def test_episode_inputs_on_the_map():
         check_episode_inputs(field, [0.5, 2.25, 0.0], [5.5, 2.25], grid={"w_h": [1.0, "5"]})
 
 
-def test_run_sweep_refuses_before_any_worker_starts(monkeypatch):
-    def worker(*a, **k):  # would fail loudly if a run were dispatched
-        raise AssertionError("a run was dispatched")
-
-    monkeypatch.setattr(simulate, "_run_one", worker)
-    field = gaussian_peak_map()
-    with pytest.raises(ParameterError, match=r"^goal \(9, 2\) is not on the map"):
-        simulate.run_sweep(field, {"w_h": [0.0], "seed": [0]}, n_jobs=2, progress=False,
-                           goal=[9.0, 2.0])
-    with pytest.raises(ParameterError, match=r"^start must be a list of 3 numbers.*string"):
-        simulate.run_sweep(field, {"w_h": [0.0], "seed": [0]}, n_jobs=2, progress=False,
-                           start="[0.5, 2.25, 0]")
-
-
 @pytest.mark.notebooks
 def test_papermill_string_parameter_fails_in_the_parent_with_one_line(tmp_path):
     """``-p pose '[2, 1.5]'`` reaches the notebook as text: its check cell names it."""
@@ -124,63 +110,6 @@ def test_papermill_string_parameter_fails_in_the_parent_with_one_line(tmp_path):
 
 FIELD = gaussian_peak_map(resolution=0.1)
 SMALL = dict(n_particles=30, n_hypotheses=5, max_steps=3)
-
-
-@pytest.mark.parametrize("kw, match", [
-    (dict(w_h="5"), r"w_h must be a number; got '5' \(a str\)"),
-    (dict(sigma="150"), r"sigma must be a number; got '150'"),
-    (dict(seed="0"), r"seed must be an integer; got '0'"),
-    (dict(n_particles="250"), r"n_particles must be an integer; got '250'"),
-    (dict(v=-0.2), r"v must be > 0; got -0.2"),
-    (dict(v=0.0), r"v must be > 0; got 0.0"),
-    (dict(max_steps=0), r"max_steps must be an integer >= 1; got 0"),
-    (dict(goal_tolerance=0.0), r"goal_tolerance must be > 0"),
-    (dict(w_d=-1.0), r"w_d must be >= 0"),
-    (dict(start=(0.5, 2.25, 90.0)), r"start heading 90.0 .*degrees\?"),
-    (dict(goal=(0.55, 2.25)), r"goal .* within goal_tolerance"),
-    (dict(seed=-1), r"seed must be an integer >= 0"),
-    (dict(init_std=(0.1, 0.1, "5")), r"init_std\[2\] must be a number"),
-])
-def test_bad_episode_input(kw, match):
-    args = dict(w_h=1.0, seed=0, **SMALL)
-    args.update(kw)
-    with pytest.raises((TypeError, ValueError), match=match):
-        run_episode(FIELD, **args)
-
-
-def test_known_heading_runs():
-    # init_std with a zero crashed in the (unused) entropy of the initial belief
-    df = run_episode(FIELD, w_h=1.0, seed=0, init_std=(0.1, 0.1, 0.0), **SMALL)
-    assert len(df) == 3
-    with pytest.raises(ValueError, match="eer_reference='filter'"):
-        run_episode(FIELD, w_h=1.0, seed=0, init_std=(0.1, 0.1, 0.0), eer_reference="filter",
-                    **SMALL)
-
-
-def test_default_step_cap_warns():
-    # driving straight away from a goal 0.3 m behind: 3 * 0.3 / 0.02 + 50 = 95 steps
-    near = dict(start=(3.0, 2.25, math.pi), goal=(3.3, 2.25), n_particles=30, n_hypotheses=5,
-                omegas_deg=(0.0,))
-    with pytest.warns(StepCapWarning, match="default step cap max_steps=95"):
-        run_episode(FIELD, w_h=0.0, seed=0, **near)
-    with warnings.catch_warnings():
-        warnings.simplefilter("error", StepCapWarning)
-        run_episode(FIELD, w_h=0.0, seed=0, max_steps=3, **near)  # an explicit cap: quiet
-
-
-def _scaled(f: float) -> GridMap:
-    base = gaussian_peak_map(resolution=0.25)
-    x0, x1, y0, y1 = base.extent
-    xs, ys = np.linspace(x0, x1, 25) * f, np.linspace(y0, y1, 19) * f
-    return GridMap(xs, ys, np.full((ys.size, xs.size), 25_000.0))
-
-
-def test_map_in_millimetres():
-    with pytest.raises(ValueError, match="millimetres"):  # map mm, poses m
-        run_episode(_scaled(1000.0), w_h=0.0, seed=0, **SMALL)
-    with pytest.raises(ValueError, match="millimetres"):  # both mm: a huge default cap
-        run_episode(_scaled(1000.0), start=(500.0, 2250.0, 0.0), goal=(5500.0, 2250.0),
-                    w_h=0.0, seed=0, n_particles=30)
 
 
 def test_constructors_name_the_parameter():
@@ -238,15 +167,5 @@ def test_empty_log_and_iqr(tmp_path):
         iqr_bounds([])
     with pytest.raises(ValueError, match="NaN"):
         iqr_bounds([1.0, np.nan, 2.0])
-
-
-# ---- the three bugs that the suite let through -------------------------------------------
-def test_nees_against_a_hand_computed_value():
-    # e = (1, 2), P = [[2, .5], [.5, 1]]: e^T P^-1 e = (1 - 2 + 8) / 1.75 = 4
-    df = pd.DataFrame({"t": [0.1], "x": [1.0], "y": [2.0], "x_est": [0.0], "y_est": [0.0],
-                       "cov_xx": [2.0], "cov_xy": [0.5], "cov_yy": [1.0], "det_cov": [1.75],
-                       "err": [math.sqrt(5.0)]})
-    assert trajectory_metrics(df, (0, 0), (5, 0))["nees_mean"] == pytest.approx(4.0)
-
 
 

@@ -1,19 +1,25 @@
-"""Closed-loop simulation: reproducibility, schema, behaviour at w_h = 0, sweeps, the shared
-loop."""
+"""One closed-loop episode (magnav.sim.episode.run_episode): reproducibility, schema, behaviour
+at w_h = 0, both backends, the bound columns, bad input, the step cap."""
+
+import math
+import warnings
 
 import numpy as np
 import pandas as pd
 import pytest
 
+from magnav.estimation.information import episode_pcrb, mse_bound_ratio, position_det
+from magnav.maps.grid import GridMap
 from magnav.maps.synthetic import gaussian_peak_map
 from magnav.params import PAPER_DEFAULTS
-from magnav.sim.episode import COLUMNS, run_episode
+from magnav.sim.episode import COLUMNS, StepCapWarning, run_episode
 from magnav.sim.loop import default_max_steps
 from magnav.sim.metrics import summarize_episode
-from magnav.sim.sweep import run_sweep, split_runs
 
 FIELD = gaussian_peak_map()
 SMALL = {"n_particles": 100, "n_hypotheses": 10}
+FINE = gaussian_peak_map(resolution=0.1)
+TINY = dict(n_particles=30, n_hypotheses=5, max_steps=3)
 
 
 def test_same_seed_identical_frame():
@@ -52,20 +58,6 @@ def test_bad_parameters():
         run_episode(FIELD, w_h=0, seed=0, start=(-1.0, 0.0, 0.0))
 
 
-def test_sweep_table(tmp_path):
-    runs, steps = run_sweep(FIELD, {"w_h": [0.0, 5.0], "seed": [0, 1]}, n_jobs=1,
-                            out_dir=tmp_path, name="t", keep_steps=True, progress=False,
-                            max_steps=10, **SMALL)
-    assert len(runs) == 4 and set(runs.w_h) == {0.0, 5.0}
-    assert (tmp_path / "t_runs.csv").is_file() and (tmp_path / "t_steps.csv.gz").is_file()
-    assert len(steps) == 40 and {"w_h", "seed"} <= set(steps.columns)
-    again = run_episode(FIELD, w_h=5.0, seed=1, max_steps=10, **SMALL)
-    mine = steps[(steps.w_h == 5.0) & (steps.seed == 1)].reset_index(drop=True)
-    np.testing.assert_array_equal(mine.x.to_numpy(), again.x.to_numpy())
-
-
-
-
 def test_printed_entropy_recorded_and_stop_on_checked():
     df = run_episode(FIELD, w_h=0.0, seed=0, max_steps=20, **SMALL)
     assert np.all(df.entropy_printed > df.entropy)  # grows like N log N, bits
@@ -81,16 +73,6 @@ def test_filter_reference_runs_in_closed_loop():
     assert len(df) == 5 and np.all(np.isfinite(df.eer))
 
 
-
-
-def test_split_runs_gives_one_frame_per_value_with_attrs():
-    steps = pd.DataFrame({"w_h": [0.0, 0.0, 5.0], "x": [1.0, 2.0, 3.0]})
-    parts = split_runs(steps, "w_h", start=[0.5, 2.25, 0.0], goal=[5.5, 2.25])
-    assert sorted(parts) == [0.0, 5.0]
-    assert parts[0.0].x.tolist() == [1.0, 2.0] and parts[5.0].index.tolist() == [0]
-    assert parts[5.0].attrs == {"start": [0.5, 2.25, 0.0], "goal": [5.5, 2.25]}
-
-
 def test_episode_same_decisions():
     kw = {"w_h": 2.0, "seed": 3, "max_steps": 40, "n_particles": 150}
     a = run_episode(FIELD, backend="numpy", **kw)
@@ -101,11 +83,68 @@ def test_episode_same_decisions():
 
 
 def test_episode_frame_has_the_bound_and_the_ratio():
-    df = run_episode(FIELD, w_h=0.0, seed=2, planner="straight", n_particles=40, max_steps=20)
-    b = episode_pcrb(FIELD, df)
+    df = run_episode(FINE, w_h=0.0, seed=2, planner="straight", n_particles=40, max_steps=20)
+    b = episode_pcrb(FINE, df)
     assert np.allclose(df.pcrb_det, position_det(b))
     assert np.allclose(df.pcrb_trace, b[:, 0, 0] + b[:, 1, 1])
     assert summarize_episode(df)["mse_pcrb_ratio"] == pytest.approx(mse_bound_ratio(df, b))
-    flat = GridMap(FIELD.x, FIELD.y, np.full(FIELD.values.shape, 25000.0))
+    flat = GridMap(FINE.x, FINE.y, np.full(FINE.values.shape, 25000.0))
     df = run_episode(flat, w_h=0.0, seed=2, planner="straight", n_particles=40, max_steps=3)
     assert df.attrs["planner"] == "straight"
+
+
+@pytest.mark.parametrize("kw, match", [
+    (dict(w_h="5"), r"w_h must be a number; got '5' \(a str\)"),
+    (dict(sigma="150"), r"sigma must be a number; got '150'"),
+    (dict(seed="0"), r"seed must be an integer; got '0'"),
+    (dict(n_particles="250"), r"n_particles must be an integer; got '250'"),
+    (dict(v=-0.2), r"v must be > 0; got -0.2"),
+    (dict(v=0.0), r"v must be > 0; got 0.0"),
+    (dict(max_steps=0), r"max_steps must be an integer >= 1; got 0"),
+    (dict(goal_tolerance=0.0), r"goal_tolerance must be > 0"),
+    (dict(w_d=-1.0), r"w_d must be >= 0"),
+    (dict(start=(0.5, 2.25, 90.0)), r"start heading 90.0 .*degrees\?"),
+    (dict(goal=(0.55, 2.25)), r"goal .* within goal_tolerance"),
+    (dict(seed=-1), r"seed must be an integer >= 0"),
+    (dict(init_std=(0.1, 0.1, "5")), r"init_std\[2\] must be a number"),
+])
+def test_bad_episode_input(kw, match):
+    args = dict(w_h=1.0, seed=0, **TINY)
+    args.update(kw)
+    with pytest.raises((TypeError, ValueError), match=match):
+        run_episode(FINE, **args)
+
+
+def test_known_heading_runs():
+    # init_std with a zero crashed in the (unused) entropy of the initial belief
+    df = run_episode(FINE, w_h=1.0, seed=0, init_std=(0.1, 0.1, 0.0), **TINY)
+    assert len(df) == 3
+    with pytest.raises(ValueError, match="eer_reference='filter'"):
+        run_episode(FINE, w_h=1.0, seed=0, init_std=(0.1, 0.1, 0.0), eer_reference="filter",
+                    **TINY)
+
+
+def test_default_step_cap_warns():
+    # driving straight away from a goal 0.3 m behind: 3 * 0.3 / 0.02 + 50 = 95 steps
+    near = dict(start=(3.0, 2.25, math.pi), goal=(3.3, 2.25), n_particles=30, n_hypotheses=5,
+                omegas_deg=(0.0,))
+    with pytest.warns(StepCapWarning, match="default step cap max_steps=95"):
+        run_episode(FINE, w_h=0.0, seed=0, **near)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", StepCapWarning)
+        run_episode(FINE, w_h=0.0, seed=0, max_steps=3, **near)  # an explicit cap: quiet
+
+
+def _scaled(f: float) -> GridMap:
+    base = gaussian_peak_map(resolution=0.25)
+    x0, x1, y0, y1 = base.extent
+    xs, ys = np.linspace(x0, x1, 25) * f, np.linspace(y0, y1, 19) * f
+    return GridMap(xs, ys, np.full((ys.size, xs.size), 25_000.0))
+
+
+def test_map_in_millimetres():
+    with pytest.raises(ValueError, match="millimetres"):  # map mm, poses m
+        run_episode(_scaled(1000.0), w_h=0.0, seed=0, **TINY)
+    with pytest.raises(ValueError, match="millimetres"):  # both mm: a huge default cap
+        run_episode(_scaled(1000.0), start=(500.0, 2250.0, 0.0), goal=(5500.0, 2250.0),
+                    w_h=0.0, seed=0, n_particles=30)

@@ -1,5 +1,5 @@
-"""Execution backends: outcomes as tasks complete, errors captured, identical sweeps on joblib
-and Dask (a LocalCluster of 2 one-thread workers)."""
+"""Executors (magnav.sim.executors): outcomes as tasks complete, errors captured, identical
+sweeps on joblib and Dask (a LocalCluster of 2 one-thread workers)."""
 
 import logging
 import math
@@ -8,8 +8,7 @@ import pandas as pd
 import pytest
 
 from magnav.maps.synthetic import gaussian_peak_map
-from magnav.sim.executors import Outcome, run_tasks
-from magnav.sim.executors import resolve_executor as resolve_backend
+from magnav.sim.executors import EXECUTORS, Outcome, resolve_executor, run_tasks
 from magnav.sim.sweep import run_sweep
 
 FIELD = gaussian_peak_map()
@@ -26,33 +25,46 @@ def scheduler():
         yield cluster.scheduler_address
 
 
-@pytest.mark.parametrize("backend", ["joblib", "scheduler"])
-def test_run_tasks_yields_every_outcome_and_captures_errors(backend, scheduler):
+@pytest.mark.parametrize("executor", ["joblib", "scheduler"])
+def test_run_tasks_yields_every_outcome_and_captures_errors(executor, scheduler):
     # math.pow / math.sqrt: picklable top-level callables; sqrt(-1) raises in the worker
     tasks = {f"t{i}": (float(i),) for i in range(-1, 6)}
-    addr = scheduler if backend == "scheduler" else None
-    out = list(run_tasks(math.sqrt, tasks, backend=backend, n_jobs=2, scheduler=addr,
-                         key_prefix=f"test-{backend}"))
+    addr = scheduler if executor == "scheduler" else None
+    out = list(run_tasks(math.sqrt, tasks, executor=executor, n_jobs=2, scheduler=addr,
+                         key_prefix=f"test-{executor}"))
     assert sorted(o.key for o in out) == sorted(tasks)
     by = {o.key: o for o in out}
     assert not by["t-1"].ok and by["t-1"].error == "ValueError: math domain error"
     for i in range(6):
         assert by[f"t{i}"] == Outcome(f"t{i}", math.sqrt(i))
     shared = list(run_tasks(math.pow, {"a": (3.0,), "b": (0.5,)}, shared=(4.0,),
-                            backend=backend, scheduler=addr, key_prefix=f"pow-{backend}"))
+                            executor=executor, scheduler=addr, key_prefix=f"pow-{executor}"))
     assert {o.key: o.value for o in shared} == {"a": 64.0, "b": 2.0}
 
 
-def test_resolve_backend_and_arguments():
-    assert resolve_backend(None, None) == "joblib"
-    assert resolve_backend(None, "tcp://127.0.0.1:8786") == "scheduler"
-    with pytest.raises(ValueError, match="backend must be one of"):
-        resolve_backend("spark", None)
+def test_resolve_executor_and_arguments():
+    assert EXECUTORS == ("joblib", "local-cluster", "scheduler")
+    assert resolve_executor(None, None) == "joblib"
+    assert resolve_executor(None, "tcp://127.0.0.1:8786") == "scheduler"
+    assert resolve_executor("local-cluster", None) == "local-cluster"
+    with pytest.raises(ValueError, match="executor must be one of"):
+        resolve_executor("spark", None)
     with pytest.raises(ValueError, match="scheduler"):
-        resolve_backend("scheduler", None)
+        resolve_executor("scheduler", None)
+    with pytest.raises(ValueError, match="scheduler"):
+        resolve_executor("joblib", "tcp://127.0.0.1:8786")
     with pytest.raises(ValueError, match="n_jobs must be an int >= 1; got 0"):
         run_tasks(math.sqrt, {"a": (1.0,)}, n_jobs=0)
+    with pytest.raises(ValueError, match="retries must be an int >= 0"):
+        run_tasks(math.sqrt, {"a": (1.0,)}, retries=-1)
     assert list(run_tasks(math.sqrt, {})) == []
+
+
+def test_joblib_in_this_process_with_one_job():
+    out = list(run_tasks(math.sqrt, {"a": (4.0,), "b": (-1.0,)}, executor="joblib", n_jobs=1))
+    by = {o.key: o for o in out}
+    assert by["a"].ok and by["a"].value == 2.0
+    assert not by["b"].ok and isinstance(by["b"].exception, ValueError)
 
 
 def test_joblib_and_dask_give_identical_stored_tables(tmp_path, scheduler):

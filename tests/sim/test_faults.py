@@ -4,20 +4,14 @@ import math
 
 import numpy as np
 import pytest
-from scipy.stats import norm
 
 from magnav.estimation.models import MeasurementModel
 from magnav.estimation.particle_filter import ParticleFilter
 from magnav.estimation.robust import (
-    ROBUST_KEYS,
-    EvidenceTracker,
-    RobustOptions,
-    gate_threshold,
-    mixture_log_likelihood,
     robust_options,
 )
 from magnav.maps.synthetic import gaussian_peak_map
-from magnav.params import PAPER_DEFAULTS, ROBUST_DEFAULTS
+from magnav.params import ROBUST_DEFAULTS
 from magnav.sim.episode import run_episode
 from magnav.sim.faults import Bias, Dropout, Kidnap, Outlier, check_faults, reading_fault
 
