@@ -1,26 +1,20 @@
 """Input checks at the boundary (magnav.validate): notebook parameters and the public API."""
 
-import math
-import warnings
+from pathlib import Path
 
 import numpy as np
-import pandas as pd
 import pytest
 
-from magnav.analysis.outliers import iqr_bounds
-from magnav.calibration.tolles_lawson import fit_details
 from magnav.estimation.models import MeasurementModel
-from magnav.estimation.particle_filter import Estimate, ParticleFilter
-from magnav.io.logs import load_log
-from magnav.maps.grid import GridMap
+from magnav.estimation.particle_filter import ParticleFilter
 from magnav.maps.synthetic import gaussian_peak_map
+from magnav.params import PAPER_DEFAULTS
 from magnav.planning.eer import EERPlanner
-from magnav.sim import sweep as simulate
-from magnav.sim.episode import StepCapWarning, run_episode
-from magnav.sim.metrics import trajectory_metrics
+from magnav.sim.episode import run_episode
 from magnav.validate import (
     SCHEMA,
     ParameterError,
+    check_episode,
     check_episode_inputs,
     check_parameter,
     check_parameters,
@@ -122,50 +116,25 @@ def test_constructors_name_the_parameter():
                                rng=np.random.default_rng(0))
 
 
-def test_scattered_survey():
-    rng = np.random.default_rng(0)
-    gx, gy = np.meshgrid(np.arange(0, 3.01, 0.1), np.arange(0, 2.01, 0.1))
-    x = gx.ravel() + 0.01 * rng.standard_normal(gx.size)  # 1 cm jitter
-    y = gy.ravel() + 0.01 * rng.standard_normal(gx.size)
-    b = 25_000.0 + 100.0 * x + 50.0 * y
-    with pytest.raises(ValueError, match="scattered.*from_scattered"):
-        GridMap.from_points(x, y, b)
-    m = GridMap.from_scattered(x, y, b, 0.05)
-    # a plane is reproduced exactly by linear interpolation inside the hull
-    assert float(m(1.5, 1.0)) == pytest.approx(25_000.0 + 150.0 + 50.0, abs=1e-6)
+@pytest.mark.parametrize("bad", [25.0, "5, 15", "[-5, 5]", [], ()])
+def test_check_episode_refuses_bad_omegas_deg(bad):
+    """A scalar, a string (papermill passes text) or an empty list of turn rates: refused by
+    magnav.validate.check_episode naming omegas_deg, before any planner sees it."""
+    cfg = {**PAPER_DEFAULTS, "omegas_deg": bad}
+    start, goal = np.array([0.5, 2.25, 0.0]), np.array([5.5, 2.25])
+    with pytest.raises(TypeError, match="omegas_deg must be a non-empty sequence") as info:
+        check_episode(cfg, start, goal)
+    assert Path(str(info.traceback[-1].path)).name == "validate.py"
+    with pytest.raises(TypeError, match="omegas_deg") as info:
+        run_episode(FIELD, w_h=1.0, seed=0, omegas_deg=bad, n_particles=30, max_steps=2)
+    assert "magnav" in Path(str(info.traceback[-1].path)).parts
 
 
-def test_forty_thousand_scattered_points_do_not_allocate_a_huge_grid():
-    rng = np.random.default_rng(1)
-    x, y = rng.uniform(0, 100, 40_000), rng.uniform(0, 100, 40_000)
-    with pytest.raises(ValueError, match="scattered"):
-        GridMap.from_points(x, y, x + y)
-    with pytest.raises(ValueError, match="coarser resolution"):
-        GridMap.from_scattered(x, y, x + y, 0.001)
-
-
-def test_tl_rank_and_sample_count():
-    rng = np.random.default_rng(0)
-    n = 200
-    a = np.column_stack([np.ones(n), np.ones(n), rng.standard_normal(n)])  # two equal columns
-    y = 3.0 + 2.0 * a[:, 2]
-    with pytest.warns(UserWarning):
-        res = fit_details(a, y, band=None, trim=0)
-    assert res.rank == 2
-    # the minimum-norm solution of the rank-2 system: the constant split equally
-    np.testing.assert_allclose(res.coef, [1.5, 1.5, 2.0], atol=1e-8)
-    with pytest.raises(ValueError, match="usable samples .* for 3 terms"):
-        fit_details(a[:2], y[:2], band=None, trim=0)
-
-
-def test_empty_log_and_iqr(tmp_path):
-    p = tmp_path / "run.csv"
-    p.write_text("")
-    with pytest.raises(ValueError, match="run.csv is empty"):
-        load_log(p)
-    with pytest.raises(ValueError, match="non-empty"):
-        iqr_bounds([])
-    with pytest.raises(ValueError, match="NaN"):
-        iqr_bounds([1.0, np.nan, 2.0])
-
-
+def test_check_episode_accepts_and_checks_each_turn_rate():
+    start, goal = np.array([0.5, 2.25, 0.0]), np.array([5.5, 2.25])
+    for good in ((0.0,), [-25, 25], np.array([5.0, -5.0])):
+        check_episode({**PAPER_DEFAULTS, "omegas_deg": good}, start, goal)
+    with pytest.raises(TypeError, match=r"omegas_deg\[1\] must be a number"):
+        check_episode({**PAPER_DEFAULTS, "omegas_deg": [5.0, "15"]}, start, goal)
+    with pytest.raises(ValueError, match=r"omegas_deg\[0\]"):
+        check_episode({**PAPER_DEFAULTS, "omegas_deg": [float("nan")]}, start, goal)

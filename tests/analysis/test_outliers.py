@@ -106,3 +106,10 @@ def test_iqr_outliers_timing_and_table():
             row.n_outliers_after_resampling, row.n_outliers_elsewhere,
             row.n_resampled) == (12, 3, 1, 1, 1, 2)
     assert table[table.estimator == "corrected"].n_outliers.tolist() == [0, 0]
+
+
+def test_iqr_bounds_of_empty_or_nan_input():
+    with pytest.raises(ValueError, match="non-empty"):
+        iqr_bounds([])
+    with pytest.raises(ValueError, match="NaN"):
+        iqr_bounds([1.0, np.nan, 2.0])

@@ -4,8 +4,8 @@
 import numpy as np
 import pytest
 
-from magnav.calibration.design import TERM_COLUMNS, fdm
-from magnav.calibration.tolles_lawson import column_names, design_matrix, fit
+from magnav.calibration.design import TERM_COLUMNS, column_names, design_matrix, fdm
+from magnav.calibration.tl_fit import fit
 from tests.helpers import magnavjl_tl, magnavjl_tl_params
 
 

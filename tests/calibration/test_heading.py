@@ -4,8 +4,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from magnav.calibration.heading import fit_heading_model, heading_features
-from magnav.calibration.heading import fit_heading_model as lab_fit_heading_model
+from magnav.calibration.heading import HeadingFit, fit_heading_model, heading_features
 from magnav.io.datasets import LAB_HEADINGS_DEG, lab_heading_fit, lab_survey, lab_surveys
 
 
@@ -47,10 +46,16 @@ def test_real_heading_surveys_residual_below_raw_spread():
         fit_heading_model(lab_surveys(), heading="other")
 
 
-def test_lab_wrapper_and_data_fit_are_the_same_fit():
-    """magnav.lab.experiment.fit_heading_model() (kept for old callers) is the fit of the four surveys."""
-    a, b = lab_fit_heading_model(), fit_heading_model(lab_surveys())
-    np.testing.assert_array_equal(a.map.values, b.map.values)
-    assert a.coef == b.coef
+def test_heading_features_by_hand():
+    f = heading_features([0.0, np.pi / 2, np.pi / 4])
+    np.testing.assert_allclose(f, [[1, 0, 1, 0], [0, 1, -1, 0],
+                                   [np.sqrt(0.5), np.sqrt(0.5), 0, 1]], atol=1e-15)
+    assert heading_features(0.3).shape == (1, 4)
+
+
+def test_fit_needs_the_surveys():
+    """The old magnav.lab.fit_heading_model() defaulted to the lab surveys; the model itself
+    takes them explicitly (magnav.io.datasets.lab_heading_fit is the lab's fit)."""
     with pytest.raises(TypeError, match="lab_surveys"):
         fit_heading_model(None)
+    assert isinstance(lab_heading_fit(), HeadingFit)

@@ -1,4 +1,5 @@
-"""Tolles-Lawson: MagNav.jl reference data, a synthetic ground-robot calibration, bad input."""
+"""The Tolles-Lawson compensator (magnav.calibration.tolles_lawson.TollesLawson): MagNav.jl
+reference data, a synthetic ground-robot calibration, bad input."""
 
 import warnings
 
@@ -7,14 +8,9 @@ import pytest
 import scipy.io
 import scipy.signal
 
-from magnav.calibration.design import TLConditioningWarning
-from magnav.calibration.tolles_lawson import (
-    TollesLawson,
-    column_names,
-    design_matrix,
-    fit,
-    fit_details,
-)
+from magnav.calibration.design import TLConditioningWarning, column_names, design_matrix
+from magnav.calibration.tl_fit import fit_details
+from magnav.calibration.tolles_lawson import TollesLawson
 from magnav.io.datasets import lab_path
 from magnav.lab.emulator import drive_path
 from tests.helpers import magnavjl_tl, magnavjl_tl_params
@@ -22,25 +18,6 @@ from tests.helpers import magnavjl_tl, magnavjl_tl_params
 # --------------------------------------------------------------------------------------------
 # MagNav.jl reference data (test/test_data/test_data_TL.mat and test_data_params.mat)
 # --------------------------------------------------------------------------------------------
-
-
-def test_params_file_values():
-    p = magnavjl_tl_params()
-    assert p == {"band": (0.1, 0.9), "trim": 20, "ridge": 1e-3, "bt_scale": 50000.0}
-
-
-def test_ridge_fit_on_stored_filtered_arrays_reproduces_coefficients():
-    T, p = magnavjl_tl(), magnavjl_tl_params()
-    res = fit_details(T.A_a_f_t, T.mag_1_uc_f_t, ridge=p["ridge"], band=None, trim=0)
-    print(f"\nTL_a_1 max rel diff {np.max(np.abs(res.coef / T.TL_a_1 - 1)):.2e}, "
-          f"cond {res.cond:.4g}, cond with ridge {res.cond_ridge:.4g}")
-    np.testing.assert_allclose(res.coef, T.TL_a_1, rtol=1e-8, atol=0)
-    np.testing.assert_allclose(fit(T.A_a_f_t, T.mag_1_uc_f_t, ridge=p["ridge"], band=None,
-                                   trim=0), res.coef, rtol=0, atol=0)
-    assert res.n_used == 960 and res.rank == 18 and res.collinear_columns == []
-    # the ridge matters here: without it the coefficients differ
-    c0 = fit(T.A_a_f_t, T.mag_1_uc_f_t, ridge=0.0, band=None, trim=0)
-    assert np.max(np.abs(c0 / T.TL_a_1 - 1)) > 1e-3
 
 
 def test_full_pipeline_compensation_matches_magnav():
@@ -209,17 +186,8 @@ def _vec(n=50):
     return 20000 * np.cos(t), 20000 * np.sin(t), np.full(n, 40000.0)
 
 
-def test_bad_input_fit_and_estimator():
+def test_bad_input_estimator():
     bx, by, bz = _vec()
-    A = design_matrix(bx, by, bz, terms=("permanent",))
-    with pytest.raises(ValueError, match="target has length"):
-        fit(A, np.ones(10))
-    with pytest.raises(ValueError, match="ridge"):
-        fit(A, np.ones(50), ridge=-1.0, band=None)
-    with pytest.raises(ValueError, match="trim"):
-        fit(A, np.ones(50), band=None, trim=25)
-    with pytest.raises(ValueError, match="finite"):
-        fit(np.where(A > 0.5, np.nan, A), np.ones(50), band=None)
     tl = TollesLawson(("permanent", "velocity"))
     bt = np.hypot(np.hypot(bx, by), bz)
     with pytest.raises(RuntimeError, match="not fitted"):

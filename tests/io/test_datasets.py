@@ -7,14 +7,17 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from magnav.calibration.heading import fit_heading_model
 from magnav.io import datasets
 from magnav.io.datasets import (
     LAB_HEADINGS_DEG,
     LAB_PATHS,
     fetch,
+    lab_heading_fit,
     lab_map,
     lab_path,
     lab_survey,
+    lab_surveys,
 )
 
 
@@ -158,3 +161,16 @@ def test_load_field_reads_the_lab_file_format(tmp_path):
     mine = load_field(str(path))
     ref = load_field("lab")
     np.testing.assert_array_equal(mine.values, ref.values)
+
+
+def test_lab_heading_fit_is_the_heading_model_of_the_surveys():
+    """lab_heading_fit() (it replaced magnav.lab.fit_heading_model) is the heading model of the
+    four lab surveys, and of the surveys it is given; its options reach the fit."""
+    surveys = lab_surveys()
+    a, b = lab_heading_fit(), fit_heading_model(surveys)
+    np.testing.assert_array_equal(a.map.values, b.map.values)
+    assert a.coef == b.coef
+    three = {h: surveys[h] for h in list(surveys)[:3]}
+    c, d = lab_heading_fit(three, heading="nominal"), fit_heading_model(three, heading="nominal")
+    np.testing.assert_array_equal(c.map.values, d.map.values)
+    assert c.coef == d.coef and c.coef != a.coef

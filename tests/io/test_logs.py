@@ -188,3 +188,10 @@ def test_time_in_milliseconds_is_caught(tmp_path):
         load_log(df)
     df["t"] = np.arange(n) * 0.1
     assert len(load_log(df)) == n
+
+
+def test_empty_log_file(tmp_path):
+    p = tmp_path / "run.csv"
+    p.write_text("")
+    with pytest.raises(ValueError, match="run.csv is empty"):
+        load_log(p)

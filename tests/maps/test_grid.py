@@ -7,7 +7,6 @@ from hypothesis import strategies as st
 
 from magnav.maps.grid import GridMap
 from magnav.maps.synthetic import gaussian_peak_map
-from magnav.params import PAPER_GOAL, PAPER_PEAK, PAPER_START
 
 
 def _grid(f, nx=13, ny=9, x=(-1.0, 2.0), y=(0.5, 3.0), **kw):
@@ -274,84 +273,6 @@ def test_bad_axes_and_options():
         GridMap(x, y, v, method="quintic")
     with pytest.raises(ValueError, match="outside"):
         GridMap(x, y, v, outside="wrap")
-
-
-# ------------------------------------------------------------------ from_points
-def _survey(seed=9):
-    gx = np.linspace(-3, 3, 25)
-    gy = np.linspace(-1.75, 1.75, 15)
-    xx, yy = np.meshgrid(gx, gy)
-    b = 40000.0 + 100.0 * xx - 50.0 * yy ** 2
-    rng = np.random.default_rng(seed)
-    order = rng.permutation(xx.size)
-    return xx.ravel()[order], yy.ravel()[order], b.ravel()[order], (gx, gy, b)
-
-
-def test_from_points_any_order():
-    x, y, b, (gx, gy, grid) = _survey()
-    # coordinate noise below the rounding resolution is absorbed
-    m = GridMap.from_points(x + 1e-9, y - 1e-9, b)
-    assert m.shape == (15, 25)
-    np.testing.assert_allclose(m.x, gx, atol=1e-12)
-    np.testing.assert_array_equal(m.values, grid)
-    np.testing.assert_array_equal(m(x, y), b)
-
-
-def test_from_points_missing_node():
-    x, y, b, _ = _survey()
-    with pytest.raises(ValueError, match=r"1 of 25\*15 = 375 grid nodes are missing, e\.g\. \("):
-        GridMap.from_points(x[1:], y[1:], b[1:])
-
-
-def test_from_points_duplicate_node():
-    x, y, b, _ = _survey()
-    x2, y2, b2 = np.append(x, x[3]), np.append(y, y[3]), np.append(b, 0.0)
-    with pytest.raises(ValueError, match=rf"duplicate node: \({x[3]:g}, {y[3]:g}\)"):
-        GridMap.from_points(x2, y2, b2)
-
-
-@pytest.mark.parametrize("which", [0, 1, 2])
-def test_from_points_nan(which):
-    arrays = list(_survey()[:3])
-    arrays[which] = arrays[which].copy()
-    arrays[which][5] = np.nan
-    with pytest.raises(ValueError, match=f"{'xyb'[which]} contains 1 NaN"):
-        GridMap.from_points(*arrays)
-
-
-def test_from_points_length_mismatch():
-    x, y, b, _ = _survey()
-    with pytest.raises(ValueError, match="equal length"):
-        GridMap.from_points(x, y, b[:-1])
-
-
-# ------------------------------------------------------------------ synthetic map
-def test_gaussian_peak_map_defaults():
-    m = gaussian_peak_map()
-    assert m.extent == (0.0, 6.0, 0.0, 4.5)
-    assert m.shape == (91, 121)
-    assert m.dx == pytest.approx(0.05)
-    assert m.contains(*PAPER_START) and m.contains(*PAPER_GOAL)
-    assert m(*PAPER_PEAK) == pytest.approx(26000.0)
-    assert m(*PAPER_START) == pytest.approx(
-        25000 + 1000 * np.exp(-((0.5 - 3) ** 2 + (2.25 - 0.75) ** 2) / 2))
-    assert m.values.max() == pytest.approx(26000.0)
-    assert m.values.min() > 25000.0
-    # on a node the linear gradient is the one-sided difference over the cell right of / above it
-    gx, gy = m.gradient(3.0, 0.75)
-    assert gx == pytest.approx((m(3.05, 0.75) - m(3.0, 0.75)) / 0.05, rel=1e-9)
-    assert gy == pytest.approx((m(3.0, 0.8) - m(3.0, 0.75)) / 0.05, rel=1e-9)
-    gx, gy = gaussian_peak_map(method="cubic").gradient(3.0, 0.75)
-    assert abs(gx) < 0.5 and abs(gy) < 0.5  # flat at the top of the bump
-
-
-def test_gaussian_peak_map_variant_and_errors():
-    m = gaussian_peak_map(amplitude=25000.0, sigma=0.5, method="cubic")
-    assert m(*PAPER_PEAK) == pytest.approx(50000.0)
-    with pytest.raises(ValueError, match="whole number"):
-        gaussian_peak_map(resolution=0.07)
-    with pytest.raises(ValueError, match="sigma"):
-        gaussian_peak_map(sigma=0.0)
 
 
 # ------------------------------------------------------------------ property test
