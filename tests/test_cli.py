@@ -173,6 +173,7 @@ def test_example_configs_and_time_sweep(tmp_path):
     assert mc.episode_kw() == {"start": [0.5, 2.25, 0.0], "goal": [5.5, 2.25],
                                "n_particles": 250, "n_hypotheses": 30, "horizon": 10}
     load_config(ROOT / "data" / "sweeps" / "tiny.toml")
-    t = time_sweep(_config(tmp_path), backend="joblib", n_jobs=1)
+    t = time_sweep(_config(tmp_path), executor="joblib", n_jobs=1)
+    assert t["executor"] == "joblib" and t["n_jobs"] == 1
     assert t["episodes"] == 6 and t["seconds"] > 0
     assert t["sweep_episodes_per_s"] == pytest.approx(6 / t["seconds"])

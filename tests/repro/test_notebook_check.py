@@ -14,8 +14,8 @@ ROOT = Path(__file__).resolve().parents[2]
 
 
 def test_check_notebooks_passes_on_repo():
-    r = subprocess.run([sys.executable, "-m", "magnav.repro.notebook_check", str(ROOT / "notebooks")],
-                       capture_output=True, text=True)
+    r = subprocess.run([sys.executable, "-m", "magnav.repro.notebook_check",
+                        str(ROOT / "notebooks")], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
 
 
