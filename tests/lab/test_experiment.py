@@ -1,4 +1,5 @@
-"""Emulated lab experiment and heading-compensated lab map."""
+"""The emulated lab experiment (magnav.lab.experiment): TL calibration, closed-loop lab runs,
+logs that load, the lab field variants."""
 
 import warnings
 
@@ -10,17 +11,16 @@ from magnav.analysis.report import run_table
 from magnav.calibration.design import TLConditioningWarning
 from magnav.io.datasets import lab_map
 from magnav.io.logs import REQUIRED_COLUMNS, load_log
+from magnav.lab.emulator import OwnshipModel, emulate_calibration_run
 from magnav.lab.experiment import (
-    LAB_START,
-    OwnshipModel,
     calibrate_tl,
-    emulate_calibration_run,
+    lab_field,
     run_lab_episode,
     run_lab_experiment,
     run_lab_runs,
     wh_label,
 )
-from magnav.params import PAPER_W_D
+from magnav.params import LAB_START, PAPER_W_D
 
 SMALL = {"n_particles": 60, "n_hypotheses": 8}
 
@@ -84,10 +84,8 @@ def test_episode_reproducible_and_schema(field, calibration):
 
 
 def test_experiment_writes_logs_that_load(tmp_path):
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)
-        exp = run_lab_experiment(tmp_path, w_h_values=(0.0, 0.5), seed=0, laps=1,
-                                 max_steps=15, **SMALL)
+    exp = run_lab_experiment(tmp_path, w_h_values=(0.0, 0.5), seed=0, laps=1, max_steps=15,
+                             **SMALL)
     assert set(exp.files) == {"calibration", "wh0", "wh0p5"}
     assert wh_label(5.0) == "5" and wh_label(0.5) == "0p5"
     for name, path in exp.files.items():
@@ -117,14 +115,19 @@ def test_episode_records_printed_entropy(field, calibration):
 
 
 def test_run_lab_runs_reuses_the_calibration():
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)
-        exp = run_lab_experiment(None, w_h_values=(0.5,), seed=0, laps=1, max_steps=12,
-                                 **SMALL)
-        again = run_lab_runs(exp, (0.5,), seed=0, max_steps=12, **SMALL)
-        paper = run_lab_runs(exp, (0.5,), seed=0, max_steps=12, w_d=PAPER_W_D, **SMALL)
+    exp = run_lab_experiment(None, w_h_values=(0.5,), seed=0, laps=1, max_steps=12, **SMALL)
+    again = run_lab_runs(exp, (0.5,), seed=0, max_steps=12, **SMALL)
+    paper = run_lab_runs(exp, (0.5,), seed=0, max_steps=12, w_d=PAPER_W_D, **SMALL)
     pd.testing.assert_frame_equal(again[0.5], exp.runs[0.5])
     assert exp.runs[0.5].attrs["w_d"] == 0.1 and paper[0.5].attrs["w_d"] == PAPER_W_D
     table = run_table({(0.1, 0.5): exp.runs[0.5], (PAPER_W_D, 0.5): paper[0.5]})
     assert table.steps.tolist() == [len(exp.runs[0.5]), len(paper[0.5])]
     assert set(table.termination) <= {"goal", "left_map", "max_steps"}
+
+
+def test_lab_field_variants_and_labels():
+    raw, comp = lab_field("raw"), lab_field("heading_compensated")
+    assert raw.shape == comp.shape and not np.allclose(raw.values, comp.values)
+    with pytest.raises(ValueError, match="variant"):
+        lab_field("other")
+    assert [wh_label(w) for w in (0, 0.5, 5, 10, -1.5)] == ["0", "0p5", "5", "10", "m1p5"]
