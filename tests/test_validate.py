@@ -116,7 +116,8 @@ def test_constructors_name_the_parameter():
                                rng=np.random.default_rng(0))
 
 
-@pytest.mark.parametrize("bad", [25.0, "5, 15", "[-5, 5]", [], ()])
+@pytest.mark.parametrize("bad", [25.0, "5, 15", "[-5, 5]", [], ()],
+                         ids=["scalar", "string", "list-as-string", "empty-list", "empty-tuple"])
 def test_check_episode_refuses_bad_omegas_deg(bad):
     """A scalar, a string (papermill passes text) or an empty list of turn rates: refused by
     magnav.validate.check_episode naming omegas_deg, before any planner sees it."""
