@@ -16,7 +16,7 @@ export PYDEVD_DISABLE_FILE_VALIDATION := 1
 export NUMBA_CACHE_DIR ?= $(CURDIR)/$(VENV)/numba-cache
 
 .DEFAULT_GOAL := help
-.PHONY: help test test-browser lint check-notebooks figures lab lab-settings bench clean venv jit
+.PHONY: help test test-browser lint check-notebooks figures verify lab lab-settings bench clean venv jit wheel-check
 
 help: ## list the targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | sed 's/:.*## /\t/' | expand -t 18
@@ -44,15 +44,34 @@ check-notebooks: $(STAMP) ## fail if a notebook is committed with outputs or a n
 # compile every numba kernel into the cache once (or load it: about 0.3 s), before the processes
 # that use them start (pytest's workers, the notebooks' kernels) and would compile side by side
 jit: $(STAMP) ## compile (or load) the numba kernels into .venv/numba-cache
-	$(PY) -c "from magnav._numba import jit; print(f'numba kernels ready in {jit.warmup():.1f} s')"
+	$(PY) -c "from magnav.estimation.backend import warmup; print(f'numba kernels ready in {warmup():.1f} s')"
 
-test: lint check-notebooks jit ## ruff, notebook check, then pytest (unit tests + every notebook with small parameters)
+test: lint check-notebooks jit wheel-check ## ruff, notebook check, the wheel in an empty venv, then pytest (unit tests + every notebook with small parameters)
 	$(BIN)/pytest -q
+
+# the package as a user installs it: build the wheel, install it into an empty virtual environment
+# (its dependencies from pyproject.toml, at the versions of environment.txt) and run an episode
+# outside the source tree, so that only the installed files are imported
+WHEEL_VENV := .venv-wheel
+wheel-check: $(STAMP) ## build the wheel, pip install it into an empty venv, run an episode there
+	rm -rf build dist $(WHEEL_VENV)
+	$(PY) -m pip wheel --quiet --disable-pip-version-check --no-deps --no-build-isolation -w dist . > /dev/null
+	$(PYTHON) -m venv $(WHEEL_VENV)
+	$(WHEEL_VENV)/bin/pip install --quiet --disable-pip-version-check -c environment.txt dist/*.whl
+	cd $(WHEEL_VENV) && NUMBA_CACHE_DIR=$(CURDIR)/$(WHEEL_VENV)/numba-cache bin/python -c "import magnav, magnav.io.datasets as d; \
+		assert d.registry(), 'registry.txt is missing from the wheel'; \
+		df = magnav.run_episode(magnav.load_field('synthetic'), w_h=5.0, seed=0); \
+		print(f'wheel {magnav.__version__}: an episode of {len(df)} steps, {df.attrs[\"termination\"]}')"
 
 figures: jit ## run every notebook with the paper's parameters into results/
 	$(PY) -m magnav.repro.notebooks --all
 
-bench: jit ## benchmarks into results/bench/ (see README, Performance)
+# every committed table against the last make figures output (run make figures first), within a
+# relative 1e-9; prints each difference and fails when there is one
+verify: $(STAMP) ## compare results/tables with the committed tables (after make figures)
+	$(PY) -m magnav.repro.verify
+
+bench: jit ## benchmarks into results/bench/ (see docs/performance.md)
 	$(PY) -m bench.bench
 
 # JupyterLab's defaults for this venv: no 'get notified about Jupyter news?' prompt and no update
@@ -75,5 +94,5 @@ test-browser: jit $(LAB_OVERRIDES) ## `make lab` driven by Chromium (Playwright)
 	$(PY) tests/browser/lab_browser.py --screenshots results/browser
 
 clean: ## remove the venv, caches and generated (uncommitted) results
-	rm -rf $(VENV) .venv-bench .pytest_cache .ruff_cache .hypothesis results/notebooks results/bench results/sweeps results/logs results/test-run results/browser results/notebook_timings*.json
+	rm -rf $(VENV) .venv-bench $(WHEEL_VENV) build dist .pytest_cache .ruff_cache .hypothesis results/notebooks results/bench results/sweeps results/logs results/test-run results/browser results/notebook_timings*.json
 	find . -name __pycache__ -type d -prune -exec rm -rf {} +

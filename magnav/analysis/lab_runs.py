@@ -14,7 +14,8 @@ import numpy as np
 import pandas as pd
 
 from magnav.analysis.report import run_table, w_d_title
-from magnav.io.logs import FIGURE_LOG_COLUMNS, load_log
+from magnav.io.log_schema import FIGURE_LOG_COLUMNS
+from magnav.io.logs import load_log
 from magnav.lab.experiment import (
     LabExperiment,
     lab_field,

@@ -48,9 +48,8 @@ class Estimate:
 
 def weighted_estimate(particles: NDArray, weights: NDArray) -> Estimate:
     """:class:`Estimate` of a weighted particle set (weights normalised)."""
-    mean = np.empty(3)
-    mean[:2] = weights @ particles[:, :2]
-    mean[2] = circular_mean(particles[:, 2], weights)
+    mean = np.array([weights @ particles[:, 0], weights @ particles[:, 1],
+                     circular_mean(particles[:, 2], weights)])
     d = particles - mean
     d[:, 2] = wrap_angle(d[:, 2])
     cov = (weights[:, None] * d).T @ d

@@ -1,31 +1,4 @@
-"""Lab log schema: validated loading and writing of robot logs (mocap, commands, magnetometers).
-
-One row per sample (10 Hz in the paper's experiment). Required columns
-(:data:`REQUIRED_COLUMNS`, units in :data:`UNITS`):
-
-======================  ========  ========================================================
-column                  unit      meaning
-======================  ========  ========================================================
-``t``                   s         time, strictly increasing
-``x``, ``y``            m         motion-capture (ground-truth) position
-``theta``               rad       motion-capture heading, in (-pi, pi] (any value with
-                                  ``|theta| <= 2 pi`` is accepted)
-``v_cmd``               m/s       commanded linear velocity
-``omega_cmd``           rad/s     commanded angular velocity
-``bt``                  nT        scalar (total-field) magnetometer, raw
-``bx``, ``by``, ``bz``  nT        vector magnetometer, body frame, raw
-======================  ========  ========================================================
-
-Optional columns (:data:`OPTIONAL_COLUMNS`), present when the run was online or emulated: the
-filter estimate ``x_est, y_est`` [m], ``theta_est`` [rad]; its covariance ``cov_xx, cov_xy,
-cov_yy`` [m^2], ``cov_tt`` [rad^2], ``det_cov`` [m^4] (2x2 position block); ``entropy`` (Boers
-estimate before resampling, bits); ``entropy_printed`` (the paper's printed, uncorrected
-estimator of the same step, bits; it grows like N log N and jumps after resampling, ablation
-only); ``eer`` (expected entropy reduction of the chosen action, bits); ``ess`` (effective
-sample size); ``resampled`` and ``update_skipped`` (0/1); ``bt_comp`` (Tolles-Lawson-compensated
-scalar reading fed to the filter, nT); ``be_ref`` (map value at the mocap pose, nT); ``step``;
-``err`` (position error of the estimate, m). Optional columns may hold NaN (e.g. the entropy
-before the first update); required ones may not. Any further column is kept as it is.
+"""Lab logs: validated loading and writing of robot logs against :mod:`magnav.io.log_schema`.
 
 :func:`load_log` validates and raises :class:`ValueError` naming the column and/or row of the
 first problem; it never drops or repairs rows silently. :func:`write_log` writes CSV with a
@@ -44,57 +17,16 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-__all__ = ["REQUIRED_COLUMNS", "OPTIONAL_COLUMNS", "FIGURE_LOG_COLUMNS", "UNITS", "DESCRIPTIONS",
-           "SCHEMA_VERSION",
-           "FIELD_RANGE_NT", "load_log", "write_log", "read_log_metadata"]
+from magnav.io.log_schema import (
+    DESCRIPTIONS,
+    FIELD_RANGE_NT,
+    OPTIONAL_COLUMNS,
+    REQUIRED_COLUMNS,
+    SCHEMA_VERSION,
+    UNITS,
+)
 
-SCHEMA_VERSION = "magnav-lab-log/1"
-
-#: Columns every log must have, in this order.
-REQUIRED_COLUMNS: tuple[str, ...] = ("t", "x", "y", "theta", "v_cmd", "omega_cmd", "bt", "bx",
-                                     "by", "bz")
-
-#: Columns with a documented meaning that a log may have (online filter/planner outputs etc.).
-OPTIONAL_COLUMNS: tuple[str, ...] = ("step", "x_est", "y_est", "theta_est", "cov_xx", "cov_xy",
-                                     "cov_yy", "cov_tt", "det_cov", "entropy", "entropy_printed",
-                                     "eer", "ess",
-                                     "resampled", "update_skipped", "bt_comp", "be_ref", "err")
-#: Columns a log needs for the Fig. 8/9 notebook: the required ones plus the online filter's
-#: outputs (estimate, covariance, both entropy estimates, resampling flags).
-FIGURE_LOG_COLUMNS = REQUIRED_COLUMNS + ("x_est", "y_est", "cov_xx", "cov_xy", "cov_yy",
-                                         "det_cov", "entropy", "entropy_printed", "resampled")
-
-#: Unit of every documented column ("1" = dimensionless, "bool" = 0/1).
-UNITS: dict[str, str] = {
-    "t": "s", "x": "m", "y": "m", "theta": "rad", "v_cmd": "m/s", "omega_cmd": "rad/s",
-    "bt": "nT", "bx": "nT", "by": "nT", "bz": "nT",
-    "step": "1", "x_est": "m", "y_est": "m", "theta_est": "rad", "cov_xx": "m^2",
-    "cov_xy": "m^2", "cov_yy": "m^2", "cov_tt": "rad^2", "det_cov": "m^4", "entropy": "bit",
-    "entropy_printed": "bit",
-    "eer": "bit", "ess": "1", "resampled": "bool", "update_skipped": "bool", "bt_comp": "nT",
-    "be_ref": "nT", "err": "m",
-}
-
-#: One-line meaning of every documented column.
-DESCRIPTIONS: dict[str, str] = {
-    "t": "time", "x": "mocap x", "y": "mocap y", "theta": "mocap heading",
-    "v_cmd": "commanded linear velocity", "omega_cmd": "commanded angular velocity",
-    "bt": "scalar magnetometer (raw)", "bx": "vector magnetometer x (body)",
-    "by": "vector magnetometer y (body)", "bz": "vector magnetometer z (body)",
-    "step": "filter step index", "x_est": "estimate x", "y_est": "estimate y",
-    "theta_est": "estimate heading (circular mean)", "cov_xx": "covariance xx",
-    "cov_xy": "covariance xy", "cov_yy": "covariance yy", "cov_tt": "covariance theta-theta",
-    "det_cov": "det of 2x2 position covariance", "entropy": "Boers entropy before resampling",
-    "entropy_printed": "paper's printed (uncorrected) entropy estimator, before resampling",
-    "eer": "EER of the chosen action", "ess": "effective sample size",
-    "resampled": "resampled at this step", "update_skipped": "measurement update skipped",
-    "bt_comp": "TL-compensated scalar reading (filter input)",
-    "be_ref": "map value at the mocap pose", "err": "position error of the estimate",
-}
-
-#: Plausible range of a magnetic field magnitude in nT (earth field ~25,000-65,000 nT; indoor
-#: anomalies stay well inside this). A median outside it means another unit.
-FIELD_RANGE_NT = (1.0e3, 1.0e6)
+__all__ = ["load_log", "write_log", "read_log_metadata"]
 
 def _field_unit_hint(median: float) -> str:
     if median == 0:
@@ -179,26 +111,55 @@ def load_log(path_or_df: str | Path | pd.DataFrame, *,
     """
     if time_unit not in ("s", "ns"):
         raise ValueError(f"time_unit must be 's' or 'ns', got {time_unit!r}")
+    df, meta, source = _read(path_or_df)
+    df = _renamed(df, column_map, required, source)
+    documented = [c for c in (*REQUIRED_COLUMNS, *OPTIONAL_COLUMNS) if c in df.columns]
+    t_int = None  # integer nanosecond stamps: subtract in int64 before going to float
+    if time_unit == "ns" and "t" in df and pd.api.types.is_integer_dtype(df["t"]):
+        t_int = df["t"].to_numpy(dtype=np.int64)
+    _numeric(df, documented, required, source)
+    if "t" in df:
+        df["t"] = _seconds(df["t"].to_numpy(dtype=float), t_int, time_unit, zero_time,
+                           check_units, source)
+    if check_units:
+        _check_units(df, source, max_position_m, max_omega, max_speed)
+    extra = [c for c in df.columns if c not in documented]
+    ordered = [c for c in REQUIRED_COLUMNS if c in df.columns]
+    ordered += [c for c in OPTIONAL_COLUMNS if c in df.columns] + extra
+    out = df[ordered].copy()
+    out.attrs.update(meta)
+    out.attrs["source"] = source
+    out.attrs["units"] = {c: UNITS[c] for c in ordered if c in UNITS}
+    return out
+
+
+def _read(path_or_df) -> tuple[pd.DataFrame, dict[str, Any], str]:
+    """``(frame, metadata, source)`` of a CSV path (comment lines read as metadata) or a copy
+    of a frame."""
     meta: dict[str, Any] = {}
     if isinstance(path_or_df, pd.DataFrame):
-        df = path_or_df.copy()
         meta.update(path_or_df.attrs)
-        source = "DataFrame"
-    else:
-        path = Path(path_or_df)
-        if not path.is_file():
-            raise FileNotFoundError(f"log file {path} does not exist")
-        meta.update(read_log_metadata(path))
-        if path.stat().st_size == 0:
-            raise ValueError(f"log file {path} is empty (0 bytes)")
-        try:
-            df = pd.read_csv(path, comment="#", skipinitialspace=True)
-        except pd.errors.EmptyDataError as exc:
-            raise ValueError(f"log file {path} has no columns (only comments or blank "
-                             "lines)") from exc
-        except pd.errors.ParserError as exc:
-            raise ValueError(f"log file {path} is not a valid CSV: {exc}") from exc
-        source = str(path)
+        return path_or_df.copy(), meta, "DataFrame"
+    path = Path(path_or_df)
+    if not path.is_file():
+        raise FileNotFoundError(f"log file {path} does not exist")
+    meta.update(read_log_metadata(path))
+    if path.stat().st_size == 0:
+        raise ValueError(f"log file {path} is empty (0 bytes)")
+    try:
+        df = pd.read_csv(path, comment="#", skipinitialspace=True)
+    except pd.errors.EmptyDataError as exc:
+        raise ValueError(f"log file {path} has no columns (only comments or blank "
+                         "lines)") from exc
+    except pd.errors.ParserError as exc:
+        raise ValueError(f"log file {path} is not a valid CSV: {exc}") from exc
+    return df, meta, str(path)
+
+
+def _renamed(df: pd.DataFrame, column_map: Mapping[str, str] | None, required: Sequence[str],
+             source: str) -> pd.DataFrame:
+    """Columns stripped and renamed by ``column_map``; no duplicates, every required one
+    present, at least one row; index 0..n-1."""
     df.columns = [str(c).strip() for c in df.columns]
     if column_map:
         unknown = [k for k in column_map if k not in df.columns]
@@ -216,12 +177,13 @@ def load_log(path_or_df: str | Path | pd.DataFrame, *,
                          "column_map={'your_name': 'schema_name'} to rename")
     if len(df) == 0:
         raise ValueError(f"log {source} has no rows")
-    df = df.reset_index(drop=True)
+    return df.reset_index(drop=True)
 
-    documented = [c for c in (*REQUIRED_COLUMNS, *OPTIONAL_COLUMNS) if c in df.columns]
-    t_int = None  # integer nanosecond stamps: subtract in int64 before going to float
-    if time_unit == "ns" and "t" in df and pd.api.types.is_integer_dtype(df["t"]):
-        t_int = df["t"].to_numpy(dtype=np.int64)
+
+def _numeric(df: pd.DataFrame, documented: Sequence[str], required: Sequence[str],
+             source: str) -> None:
+    """The documented columns as floats (in place; booleans as 0/1), a non-numeric value
+    refused (column and row); the required ones finite."""
     for c in documented:
         if df[c].dtype == bool:
             df[c] = df[c].astype(int)
@@ -233,49 +195,38 @@ def load_log(path_or_df: str | Path | pd.DataFrame, *,
                              f"{i} (0-based data row) in {source}")
         df[c] = num.astype(float)
     for c in required:
-        vals = df[c].to_numpy(dtype=float)
-        bad = ~np.isfinite(vals)
+        bad = ~np.isfinite(df[c].to_numpy(dtype=float))
         if bad.any():
             i = int(np.flatnonzero(bad)[0])
             raise ValueError(f"column '{c}' has {int(bad.sum())} NaN/inf value(s), first at "
                              f"row {i} (0-based data row) in {source}; readings are not "
                              "dropped or interpolated silently: clean the log first")
 
-    if "t" in df:
-        t = df["t"].to_numpy(dtype=float)
-        if check_units and time_unit == "s" and np.nanmedian(np.abs(t)) > 1e15:
-            raise ValueError(f"column 't' has magnitude {np.nanmedian(np.abs(t)):.3g}: this "
-                             "looks like nanosecond (ROS) stamps; pass time_unit='ns'")
-        if time_unit == "ns":
-            rel = (t_int - t_int[0]).astype(float) if t_int is not None else t - t[0]
-            t = rel * 1e-9 + (0.0 if zero_time else float(t[0]) * 1e-9)
-        elif zero_time:
-            t = t - t[0]
-        df["t"] = t
-        dt = np.diff(t)
-        if check_units and dt.size and np.nanmedian(dt) > 60.0:
-            raise ValueError(f"column 't': the median time step is {np.nanmedian(dt):.3g} s in "
-                             f"{source}; this looks like milliseconds (a robot log has steps of "
-                             "about 0.1 s): convert t to seconds, or pass check_units=False")
-        bad = np.flatnonzero(~(dt > 0))
-        if bad.size:
-            i = int(bad[0]) + 1
-            raise ValueError(f"time 't' is not strictly increasing at row {i} (0-based data "
-                             f"row): t[{i - 1}] = {t[i - 1]:.10g}, t[{i}] = {t[i]:.10g} in "
-                             f"{source} "
-                             f"({bad.size} such row(s)); sort or de-duplicate the log")
 
-    if check_units:
-        _check_units(df, source, max_position_m, max_omega, max_speed)
-
-    extra = [c for c in df.columns if c not in documented]
-    ordered = [c for c in REQUIRED_COLUMNS if c in df.columns]
-    ordered += [c for c in OPTIONAL_COLUMNS if c in df.columns] + extra
-    out = df[ordered].copy()
-    out.attrs.update(meta)
-    out.attrs["source"] = source
-    out.attrs["units"] = {c: UNITS[c] for c in ordered if c in UNITS}
-    return out
+def _seconds(t, t_int, time_unit: str, zero_time: bool, check_units: bool,
+             source: str) -> np.ndarray:
+    """Time stamps [s] (from ns, zeroed on request), checked strictly increasing and, with
+    ``check_units``, not in ns or ms by mistake."""
+    if check_units and time_unit == "s" and np.nanmedian(np.abs(t)) > 1e15:
+        raise ValueError(f"column 't' has magnitude {np.nanmedian(np.abs(t)):.3g}: this "
+                         "looks like nanosecond (ROS) stamps; pass time_unit='ns'")
+    if time_unit == "ns":
+        rel = (t_int - t_int[0]).astype(float) if t_int is not None else t - t[0]
+        t = rel * 1e-9 + (0.0 if zero_time else float(t[0]) * 1e-9)
+    elif zero_time:
+        t = t - t[0]
+    dt = np.diff(t)
+    if check_units and dt.size and np.nanmedian(dt) > 60.0:
+        raise ValueError(f"column 't': the median time step is {np.nanmedian(dt):.3g} s in "
+                         f"{source}; this looks like milliseconds (a robot log has steps of "
+                         "about 0.1 s): convert t to seconds, or pass check_units=False")
+    bad = np.flatnonzero(~(dt > 0))
+    if bad.size:
+        i = int(bad[0]) + 1
+        raise ValueError(f"time 't' is not strictly increasing at row {i} (0-based data "
+                         f"row): t[{i - 1}] = {t[i - 1]:.10g}, t[{i}] = {t[i]:.10g} in "
+                         f"{source} ({bad.size} such row(s)); sort or de-duplicate the log")
+    return t
 
 
 def _check_units(df: pd.DataFrame, source: str, max_pos: float, max_omega: float,

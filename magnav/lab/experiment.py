@@ -37,7 +37,8 @@ import pandas as pd
 
 from magnav.calibration.tolles_lawson import TollesLawson
 from magnav.io.datasets import load_field
-from magnav.io.logs import REQUIRED_COLUMNS, write_log
+from magnav.io.log_schema import REQUIRED_COLUMNS
+from magnav.io.logs import write_log
 from magnav.lab.emulator import (
     OwnshipModel,
     emulate_calibration_run,

@@ -67,6 +67,8 @@ def _executor_keyword(executor: str | None, episode_kw: dict) -> str | None:
     """``executor``, or the old meaning of ``backend`` (an executor name) with a
     DeprecationWarning; a compute ``backend`` ("numpy", "numba", "auto") stays in
     ``episode_kw`` for :func:`run_episode`."""
+    if "backend" in episode_kw and episode_kw["backend"] is None:  # the old "default executor"
+        del episode_kw["backend"]
     old = episode_kw.get("backend")
     if isinstance(old, str) and old in EXECUTORS:
         warnings.warn(f"run_sweep(backend={old!r}) is deprecated: the executor is "

@@ -2,13 +2,21 @@
 
 Figure names follow the project rule ``results/figures/figNN[x]_<slug>.{pdf,png}`` (or
 ``bench_<slug>`` for benchmarks); :func:`save_figure` refuses any other name.
+
+Byte-identical on another machine too: another CPU's BLAS or compiled kernels change plotted
+values in their last digits, which matplotlib's PDF writer (10 decimals of a point) would carry
+into the file. While :func:`save_figure` writes a PDF, every number of magnitude 1 or more
+(coordinates, sizes [pt]) is written to :data:`PDF_DECIMALS` decimals (0.01 pt, 3.5 um on the
+page) and smaller ones (colours, alphas, fractions of a point) to
+:data:`PDF_SMALL_DECIMALS`; the PNG, a raster, is unaffected by such noise already.
 """
 
 from __future__ import annotations
 
 import re
 import textwrap
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Iterable, Iterator, Mapping, Sequence
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -16,7 +24,13 @@ import matplotlib as mpl
 import numpy as np
 from matplotlib.figure import Figure
 
-__all__ = ["FIGURE_NAME_PATTERNS", "save_figure", "format_params"]
+__all__ = ["FIGURE_NAME_PATTERNS", "save_figure", "format_params", "PDF_DECIMALS",
+           "PDF_SMALL_DECIMALS"]
+
+#: Decimals of the numbers of magnitude >= 1 in a saved PDF (coordinates [pt]).
+PDF_DECIMALS = 2
+#: Decimals of the numbers of magnitude < 1 in a saved PDF (colours, alphas).
+PDF_SMALL_DECIMALS = 4
 
 #: Allowed figure names: ``figNN[x]_<slug>`` (paper figures) or ``bench_<slug>``.
 FIGURE_NAME_PATTERNS = (re.compile(r"^fig\d\d[a-z]?_[a-z0-9_]+$"),
@@ -33,6 +47,37 @@ _METADATA: dict[str, dict[str, Any]] = {
 
 
 # ---------------------------------------------------------------------------- saving
+@contextmanager
+def _pdf_numbers_rounded() -> Iterator[None]:
+    """Within the block, matplotlib's PDF writer rounds its floats (module docstring)."""
+    from matplotlib import _path
+    from matplotlib.backends import backend_pdf
+
+    original, path_ops = backend_pdf.pdfRepr, backend_pdf.PdfFile.pathOperations
+    ops = [backend_pdf.Op.moveto.value, backend_pdf.Op.lineto.value, b"",
+           backend_pdf.Op.curveto.value, backend_pdf.Op.closepath.value]
+
+    def rounded(obj):
+        if isinstance(obj, (float, np.floating)) and np.isfinite(obj):
+            digits = PDF_DECIMALS if abs(obj) >= 1.0 else PDF_SMALL_DECIMALS
+            obj = round(float(obj), digits) + 0.0  # + 0.0: no "-0"
+        return original(obj)
+
+    def path_operations(path, transform, clip=None, simplify=None, sketch=None):
+        # matplotlib's own pathOperations with PDF_DECIMALS instead of its 6 decimals
+        return [backend_pdf.Verbatim(_path.convert_to_string(
+            path, transform, clip, simplify, sketch, PDF_DECIMALS, ops, True))]
+
+    backend_pdf.pdfRepr = rounded
+    backend_pdf.PdfFile.pathOperations = staticmethod(path_operations)
+    try:
+        yield
+    finally:
+        backend_pdf.pdfRepr = original
+        backend_pdf.PdfFile.pathOperations = staticmethod(path_ops)
+
+
+
 def _check_name(name: str) -> None:
     if not isinstance(name, str) or not any(p.match(name) for p in FIGURE_NAME_PATTERNS):
         raise ValueError(
@@ -156,7 +201,8 @@ def save_figure(fig: Figure, results_dir: str | Path, name: str, *,
         elif text and fmt == "png":
             meta["Description"] = text
         path = out_dir / f"{name}.{fmt}"
-        with mpl.rc_context({"svg.hashsalt": "magnav", "pdf.compression": 6}):
+        with mpl.rc_context({"svg.hashsalt": "magnav", "pdf.compression": 6}), \
+                _pdf_numbers_rounded():
             fig.savefig(path, format=fmt, dpi=dpi, metadata=meta or None,
                         bbox_inches="tight", pad_inches=0.05)
         written.append(path)
