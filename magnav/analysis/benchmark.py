@@ -26,6 +26,7 @@ from functools import lru_cache
 import numpy as np
 import pandas as pd
 
+from magnav.analysis.intervals import bootstrap_ci
 from magnav.io.datasets import load_field
 from magnav.params import (
     LAB_GOAL,
@@ -40,7 +41,7 @@ from magnav.params import (
 from magnav.sim.sweep import run_sweep
 
 __all__ = ["scenario", "run_benchmark", "aggregate", "run_metrics", "METRICS",
-           "DEFAULT_WEIGHTS", "bootstrap_ci"]
+           "DEFAULT_WEIGHTS"]
 
 #: Metrics of :func:`aggregate` (module docstring).
 METRICS = ("completion", "within_tol", "rmse_x", "rmse_y", "mae_x", "mae_y", "final_err",
@@ -152,32 +153,29 @@ def run_benchmark(planners: Sequence[str], maps: Sequence[str], seeds: Sequence[
     return out[first + [c for c in out.columns if c not in first]]
 
 
-def bootstrap_ci(values: np.ndarray, rng: np.random.Generator, n_boot: int = 1000,
-                 level: float = 0.95) -> tuple[float, float, float]:
-    """Mean and percentile-bootstrap interval of ``values`` (resampling the runs)."""
-    v = np.asarray(values, dtype=float)
-    v = v[np.isfinite(v)]
-    if v.size == 0:
-        return float("nan"), float("nan"), float("nan")
-    idx = rng.integers(0, v.size, (n_boot, v.size))
-    means = v[idx].mean(axis=1)
-    a = (1.0 - level) / 2.0
-    return float(v.mean()), float(np.quantile(means, a)), float(np.quantile(means, 1 - a))
-
-
-def aggregate(runs: pd.DataFrame, *, seed: int = 0, n_boot: int = 1000) -> pd.DataFrame:
-    """One row per (map, planner, weight): ``n`` runs and every metric of :data:`METRICS` with
-    ``_lo`` / ``_hi`` 95 % bootstrap bounds (resampling seeds; ``seed`` seeds the resampling).
-    Non-finite values (a run without steps) are left out of a metric."""
-    rng = np.random.default_rng(seed)
+def aggregate(runs: pd.DataFrame, *, seed: int = 0) -> pd.DataFrame:
+    """One row per (map, planner, weight): ``n`` runs, ``n_no_steps`` of them without a
+    recorded step (the robot left the map at once: their per-step metrics are undefined and
+    they are left out of those, said here), and every metric of :data:`METRICS` with ``_lo`` /
+    ``_hi`` 95 % bootstrap bounds over the runs (:func:`magnav.analysis.intervals.bootstrap_ci`
+    with ``seed``; one defined value gives a zero-width interval)."""
     out = []
     keys = ["map", "planner", "weight"]
     for k, grp in runs.assign(weight=runs.weight.fillna(-1.0)).groupby(keys, sort=False):
         row = dict(zip(keys, k, strict=True))
         row["weight"] = None if row["weight"] == -1.0 else row["weight"]
         row["n"] = len(grp)
+        no_steps = grp["steps"].to_numpy() == 0 if "steps" in grp else np.zeros(len(grp), bool)
+        row["n_no_steps"] = int(no_steps.sum())
         for m in METRICS:
-            row[m], row[f"{m}_lo"], row[f"{m}_hi"] = bootstrap_ci(grp[m].to_numpy(), rng,
-                                                                  n_boot)
+            v = grp[m].to_numpy(dtype=float)
+            defined = v[~no_steps] if m not in ("completion", "within_tol") else v
+            if not np.isfinite(defined).all():
+                raise ValueError(f"{m} is not finite in a run of {k} that has steps")
+            if defined.size >= 2:
+                row[m], row[f"{m}_lo"], row[f"{m}_hi"] = bootstrap_ci(defined, seed=seed)
+            else:
+                row[m] = row[f"{m}_lo"] = row[f"{m}_hi"] = (float(defined[0]) if defined.size
+                                                             else float("nan"))
         out.append(row)
     return pd.DataFrame(out)

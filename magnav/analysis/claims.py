@@ -13,30 +13,9 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
-__all__ = ["bootstrap_ci", "seed_matrix", "claims_table", "metrics_table", "toward_peak_column"]
+from magnav.analysis.intervals import N_RESAMPLES, bootstrap_ci
 
-N_RESAMPLES = 2000
-
-
-def bootstrap_ci(x, statistic=np.mean, *, seed: int = 0, n_resamples: int = N_RESAMPLES,
-                 confidence: float = 0.95) -> tuple[float, float, float]:
-    """``(value, low, high)``: ``statistic`` of the sample ``x`` and a percentile bootstrap CI.
-
-    Raises
-    ------
-    ValueError
-        Fewer than two values, or a NaN or inf among them.
-    """
-    x = np.asarray(x, dtype=float)
-    if x.size < 2 or not np.isfinite(x).all():
-        raise ValueError(f"need >= 2 finite values for a bootstrap interval; got {x}")
-    value = float(statistic(x))
-    if np.ptp(x) == 0:
-        return value, value, value
-    res = stats.bootstrap((x,), statistic, n_resamples=n_resamples, confidence_level=confidence,
-                          rng=np.random.default_rng(seed), method="percentile")
-    return value, float(res.confidence_interval.low), float(res.confidence_interval.high)
-
+__all__ = ["seed_matrix", "claims_table", "metrics_table", "toward_peak_column"]
 
 def seed_matrix(runs: pd.DataFrame, column: str) -> tuple[np.ndarray, np.ndarray]:
     """``(weights, values)``: ``values[s, j]`` is ``column`` of seed s at the j-th weight.
