@@ -1,12 +1,16 @@
-"""Check that the committed notebooks are clean: ``python -m magnav.repro.notebook_check notebooks``.
+"""Check that the committed notebooks are clean and thin.
 
-A notebook fails the check if it
+``python -m magnav.repro.notebook_check notebooks`` (``make check-notebooks``, part of
+``make test``). A notebook fails the check if it
 
 * has outputs or execution counts in any code cell (strip them with
   ``.venv/bin/nbstripout notebooks/*.ipynb`` before committing),
 * has a kernelspec whose name is not ``python3``, or
 * does not have, as its first code cell, a cell tagged ``parameters`` (papermill injects the
-  runner's parameters after that cell, see :mod:`magnav.repro.notebooks`).
+  runner's parameters after that cell, see :mod:`magnav.repro.notebooks`), or
+* has more than :data:`MAX_CODE_LINES` lines of code (:func:`code_lines`: the non-blank lines
+  of its code cells that are not comments). A notebook holds its parameters, calls into
+  ``magnav`` and plots; logic that needs more belongs in the package, where it is tested.
 
 Each failing notebook is named with its problems; the exit status is 1 if any fails, else 0.
 Arguments may be folders (every ``*.ipynb`` in them, recursively, checkpoints excluded) or
@@ -23,6 +27,22 @@ from typing import Any
 
 KERNEL_NAME = "python3"
 PARAMETERS_TAG = "parameters"
+#: Most lines of code a notebook may have (see :func:`code_lines`).
+MAX_CODE_LINES = 80
+
+
+def code_lines(nb: dict[str, Any]) -> int:
+    """Lines of code of a notebook (parsed JSON): the lines of its code cells that are neither
+    blank nor a comment (``#`` first); a cell's ``source`` may be a string or a list of lines."""
+    n = 0
+    for c in nb.get("cells", []):
+        if c.get("cell_type") != "code":
+            continue
+        src = c.get("source", "")
+        src = "".join(src) if isinstance(src, list) else str(src)
+        n += sum(1 for line in src.splitlines()
+                 if line.strip() and not line.lstrip().startswith("#"))
+    return n
 
 
 def problems(nb: dict[str, Any]) -> list[str]:
@@ -49,6 +69,10 @@ def problems(nb: dict[str, Any]) -> list[str]:
         out.append("no code cell (the first code cell must be tagged 'parameters')")
     elif PARAMETERS_TAG not in (code[0].get("metadata", {}).get("tags") or []):
         out.append("first code cell is not tagged 'parameters'")
+    n_code = code_lines(nb)
+    if n_code > MAX_CODE_LINES:
+        out.append(f"{n_code} lines of code, more than {MAX_CODE_LINES} (move the logic into "
+                   "magnav; a notebook holds parameters, calls and plots)")
     return out
 
 
@@ -112,7 +136,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"{p}: " + "; ".join(probs), file=sys.stderr)
     if bad:
         print(f"check_notebooks: {len(bad)} of {len(paths)} notebook(s) not clean "
-              "(strip with: .venv/bin/nbstripout notebooks/*.ipynb)", file=sys.stderr)
+              "(strip outputs with: .venv/bin/nbstripout notebooks/*.ipynb)", file=sys.stderr)
         return 1
     print(f"check_notebooks: {len(paths)} notebook(s) clean")
     return 0
