@@ -11,7 +11,8 @@ Repository tooling (needs the repository checkout; papermill is imported on use)
 ``notebooks/registry.toml`` (:data:`REGISTRY`) the runner
 
 1. executes ``notebooks/<name>.ipynb`` with papermill (kernel ``python3``, working directory =
-   repository root), passing ``results_dir`` (absolute) so that the notebook writes its figures
+   repository root, the kernel's sockets encrypted: :func:`kernel_config`), passing
+   ``results_dir`` (absolute) so that the notebook writes its figures
    to ``<results_dir>/figures`` and its tables to ``<results_dir>/tables``, and with
    ``--small`` the entry's ``small`` overrides; every other parameter keeps the default of the
    notebook's own ``parameters`` cell, the single source of its full (paper) parameters;
@@ -103,6 +104,25 @@ def load_registry(path: str | Path = REGISTRY_FILE) -> list[dict[str, Any]]:
 
 
 REGISTRY: list[dict[str, Any]] = load_registry()
+
+
+def kernel_config() -> Any:
+    """The ``traitlets`` configuration of the kernel manager that papermill starts.
+
+    By default ``jupyter_client`` connects to a local kernel over TCP in plain text, and
+    ipykernel (7.x) says so on stderr at every start ("Kernel is running over TCP without
+    encryption ..."), once per notebook in the log of ``make figures``. With
+    ``KernelManager.transport_encryption = "auto"`` the manager provisions CurveZMQ keys for
+    every kernel whose kernelspec declares ``"curve"`` in ``metadata.supported_encryption``
+    (the venv's ``python3`` kernelspec, written by ``ipykernel install``, does): the sockets are
+    encrypted and the kernel has nothing to warn about. pyzmq without CurveZMQ support keeps
+    the default ("disabled"; ``jupyter_client`` refuses "auto" then).
+    """
+    import zmq
+    from traitlets.config import Config
+
+    policy = "auto" if zmq.has("curve") else "disabled"
+    return Config({"KernelManager": {"transport_encryption": policy}})
 
 
 def notebook_parameters(name: str, notebooks_dir: str | Path = NOTEBOOKS_DIR) -> dict[str, Any]:
@@ -204,7 +224,7 @@ def run_notebook(entry: Mapping[str, Any], results_dir: str | Path, *, small: bo
     t0 = time.perf_counter()
     try:
         pm.execute_notebook(str(src), str(out), parameters=params, kernel_name=KERNEL_NAME,
-                            cwd=str(ROOT), progress_bar=False)
+                            cwd=str(ROOT), progress_bar=False, config=kernel_config())
     except Exception as exc:  # papermill raises PapermillExecutionError, or kernel errors
         raise NotebookError(f"notebook '{name}' failed ({type(exc).__name__}); the executed "
                             f"copy with the traceback is {out}:\n{exc}") from exc
