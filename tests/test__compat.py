@@ -27,16 +27,8 @@ PACKAGES = {"magnav.maps", "magnav.lab", "magnav.analysis"}
 #: Old modules that did not move (no warning).
 STAYED = {"magnav", "magnav.__main__", "magnav.params", "magnav.validate", "magnav.cli"}
 
-_MISSING_MODULE = ("magnav/_compat.py MOVED[{old!r}] lists {missing!r}, which does not exist: "
-                   "the old module's __dir__ (called by the loader for __all__) imports it and "
-                   "the import fails with ModuleNotFoundError")
 #: Old modules that do not import today, and why (magnav/_compat.py is not the tests' to fix).
-BROKEN_MODULES = {
-    "magnav.benchmark": _MISSING_MODULE.format(old="magnav.benchmark",
-                                               missing="magnav.analysis.intervals"),
-    "magnav.explore": _MISSING_MODULE.format(old="magnav.explore",
-                                             missing="magnav.viz.explore_app"),
-}
+BROKEN_MODULES: dict[str, str] = {}
 #: Old names with no new home in magnav._compat (neither MOVED nor RENAMED finds them).
 UNRESOLVED = {
     ("magnav.compiled", "check_backend"): "the backend-name check of the old magnav.compiled "

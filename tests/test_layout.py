@@ -9,7 +9,8 @@ subpackage; no module is longer than 400 lines; every public name is defined in 
 listed in the ``__all__`` of that module only; ``import magnav`` imports neither numba nor
 matplotlib nor Dask. The tests mirror the package: every module ``magnav/<sub>/<name>.py`` has
 its ``tests/<sub>/test_<name>.py`` (``tests/test_<name>.py`` for the top-level modules), and
-every test file of a mirrored folder names a module.
+every test file of a mirrored folder names a module of that folder: ``test_<name>.py``, or
+``test_<name>_<topic>.py`` for a second file about the same module.
 """
 
 from __future__ import annotations
@@ -60,12 +61,7 @@ SHARED_NAMES = {"main"}
 #: (``log_predictive``, ``covariance_steps``, ...).
 PRIVATE_PACKAGE = "_numba"
 #: Name -> why it is still defined (and exported) in more than one module.
-KNOWN_DUPLICATES = {
-    "bootstrap_ci": "two different functions of one name: magnav/analysis/claims.py "
-                    "bootstrap_ci(x, statistic, *, seed, n_resamples, confidence) and "
-                    "magnav/analysis/benchmark.py bootstrap_ci(values, rng, n_boot, level); "
-                    "rename one (or have benchmark use the claims one)",
-}
+KNOWN_DUPLICATES: dict[str, str] = {}
 #: Module -> why its __all__ still lists a name it does not define.
 KNOWN_REEXPORTS = {
     "magnav.io.datasets": "magnav/io/datasets.py lists LAB_HEADINGS_DEG (defined in "
@@ -330,7 +326,8 @@ def test_each_module_exports_what_it_defines(module):
     assert not missing, f"{module} exports names it does not define: {sorted(missing)}"
 
 
-@pytest.mark.parametrize("name", _by_name(_where_exported(), KNOWN_DOUBLE_EXPORTS))
+@pytest.mark.parametrize("name", _by_name(set(_where_exported()) - SHARED_NAMES,
+                                          KNOWN_DOUBLE_EXPORTS))
 def test_each_name_is_exported_from_one_module(name):
     where = _where_exported()[name]
     assert len(where) == 1, f"{name} is in the __all__ of several modules: {where}"
@@ -367,16 +364,20 @@ def test_every_module_has_its_test_file(module):
 
 
 def test_every_test_file_of_a_mirrored_folder_names_a_module():
-    expected = {_mirror(m) for m in TESTED_MODULES}
+    by_folder: dict[Path, set[str]] = {}
+    for m in TESTED_MODULES:
+        path = _mirror(m)
+        by_folder.setdefault(path.parent, set()).add(path.stem[len("test_"):])
     stray = []
     for path in sorted(TESTS.rglob("test_*.py")):
         rel = path.relative_to(TESTS)
-        if rel.parts[0] in UNMIRRORED_TEST_DIRS or len(rel.parts) == 1 and path.name in (
-                "test_layout.py",):
+        if rel.parts[0] in UNMIRRORED_TEST_DIRS or rel == Path("test_layout.py"):
             continue
-        if path not in expected:
+        stem = path.stem[len("test_"):]
+        names = by_folder.get(path.parent, set())
+        if not any(stem == n or stem.startswith(f"{n}_") for n in names):
             stray.append(str(rel))
-    assert not stray, f"test files that mirror no magnav module: {stray}"
+    assert not stray, f"test files that name no magnav module of their folder: {stray}"
 
 
 def test_test_folders_are_packages():

@@ -7,11 +7,11 @@ import pytest
 from magnav.analysis.benchmark import (
     METRICS,
     aggregate,
-    bootstrap_ci,
     run_benchmark,
     run_metrics,
     scenario,
 )
+from magnav.analysis.intervals import bootstrap_ci
 
 
 def test_run_benchmark_rows_and_aggregate():
@@ -24,10 +24,15 @@ def test_run_benchmark_rows_and_aggregate():
     assert (runs.completion == 0).all()  # 25 steps cannot reach a goal 5 m away
     for m in METRICS:
         assert m in runs and np.isfinite(runs[m]).all(), m
-    agg = aggregate(runs, n_boot=200)
-    assert len(agg) == 3 and (agg.n == 2).all()
+    agg = aggregate(runs)
+    assert len(agg) == 3 and (agg.n == 2).all() and (agg.n_no_steps == 0).all()
     assert (agg.rmse_x_lo <= agg.rmse_x + 1e-12).all()
     assert (agg.rmse_x <= agg.rmse_x_hi + 1e-12).all()
+    # the intervals are the one bootstrap of magnav.analysis.intervals, from the same seed
+    grp = runs[(runs.planner == "roadmap") & (runs.weight == 1.0)]
+    row = agg[(agg.planner == "roadmap") & (agg.weight == 1.0)].iloc[0]
+    assert (row.rmse_x, row.rmse_x_lo, row.rmse_x_hi) == bootstrap_ci(grp.rmse_x.to_numpy(),
+                                                                      seed=0)
 
 
 def test_run_metrics_by_hand():
@@ -43,12 +48,22 @@ def test_run_metrics_by_hand():
     assert m.loc[1, "rmse_x"] == 0.0
 
 
-def test_bootstrap_ci():
-    rng = np.random.default_rng(0)
-    assert bootstrap_ci(np.full(5, 2.0), rng) == (2.0, 2.0, 2.0)
-    mean, lo, hi = bootstrap_ci(np.arange(100.0), rng)
-    assert mean == 49.5 and lo < 49.5 < hi and hi - lo == pytest.approx(11.3, abs=2.5)
-    assert np.isnan(bootstrap_ci(np.array([np.nan]), rng)[0])
+def test_aggregate_counts_runs_without_steps_and_leaves_them_out_of_the_step_metrics():
+    """A run that left the map at once has no step: its per-step metrics are undefined. It is
+    counted (n_no_steps) and left out of those metrics, not silently averaged as NaN."""
+    base = {m: 1.0 for m in METRICS}
+    rows = [{"map": "m", "planner": "straight", "weight": np.nan, "seed": s, "steps": 10,
+             **base, "rmse_x": r} for s, r in enumerate((1.0, 2.0, 3.0))]
+    rows.append({"map": "m", "planner": "straight", "weight": np.nan, "seed": 3, "steps": 0,
+                 **{m: np.nan for m in METRICS}, "completion": 0.0, "within_tol": 0.0})
+    agg = aggregate(pd.DataFrame(rows))
+    row = agg.iloc[0]
+    assert row.n == 4 and row.n_no_steps == 1 and row.weight is None
+    assert row.rmse_x == pytest.approx(2.0)  # over the three runs with steps
+    assert row.completion == pytest.approx(0.75)  # every run counts for completion
+    bad = pd.DataFrame(rows[:3]).assign(rmse_x=[1.0, np.nan, 3.0])
+    with pytest.raises(ValueError, match="rmse_x is not finite"):
+        aggregate(bad)
 
 
 def test_scenarios():

@@ -9,7 +9,7 @@ import pytest
 
 from magnav.analysis.lab_runs import LabRuns, lab_figure_runs
 from magnav.analysis.report import RUN_TABLE_COLUMNS
-from magnav.io.logs import FIGURE_LOG_COLUMNS
+from magnav.io.log_schema import FIGURE_LOG_COLUMNS
 from magnav.params import LAB_GOAL, LAB_START, PAPER_W_D
 
 SMALL = {"n_particles": 40, "n_hypotheses": 6, "max_steps": 10, "laps": 1}

@@ -1,17 +1,12 @@
-"""Lab log schema: validation errors, write/load round trip, column maps and ROS time."""
+"""Lab logs (magnav.io.logs): validation errors naming the column and row, write/load round
+trip, column maps and ROS time."""
 
 import numpy as np
 import pandas as pd
 import pytest
 
-from magnav.io.logs import (
-    DESCRIPTIONS,
-    OPTIONAL_COLUMNS,
-    REQUIRED_COLUMNS,
-    UNITS,
-    load_log,
-    write_log,
-)
+from magnav.io.log_schema import DESCRIPTIONS, OPTIONAL_COLUMNS, REQUIRED_COLUMNS, UNITS
+from magnav.io.logs import load_log, write_log
 
 
 def _log(n=20, seed=0):
@@ -176,7 +171,6 @@ def test_time_in_milliseconds_is_caught(tmp_path):
     import numpy as np
     import pandas as pd
 
-    from magnav.io.logs import REQUIRED_COLUMNS, load_log
 
     n = 20
     df = pd.DataFrame({c: np.zeros(n) for c in REQUIRED_COLUMNS})

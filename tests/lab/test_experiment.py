@@ -10,7 +10,8 @@ import pytest
 from magnav.analysis.report import run_table
 from magnav.calibration.design import TLConditioningWarning
 from magnav.io.datasets import lab_map
-from magnav.io.logs import REQUIRED_COLUMNS, load_log
+from magnav.io.log_schema import REQUIRED_COLUMNS
+from magnav.io.logs import load_log
 from magnav.lab.emulator import OwnshipModel, emulate_calibration_run
 from magnav.lab.experiment import (
     calibrate_tl,

@@ -110,12 +110,16 @@ def test_grid_and_store_arguments_are_checked():
         run_sweep(FIELD, GRID, retry_failed=True, **TINY)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "magnav/sim/sweep.py _executor_keyword treats only an executor name as the old meaning of "
-    "backend=: backend=None (the old default of run_sweep's executor keyword, passed "
-    "explicitly by old callers such as the sim_monte_carlo_claims notebook) reaches every "
-    "run_episode as compute backend None and each run fails with 'backend must be 'auto' or "
-    "one of ('numpy', 'numba'); got None'"))
-def test_old_default_backend_none_still_means_the_default_executor():
+def test_old_default_backend_none_still_means_the_default_executor(monkeypatch):
+    """backend=None, the old default of run_sweep's executor keyword (old callers pass it),
+    is the default executor, not a compute backend None for every run."""
+    seen = []
+    real = simulate.run_episode
+
+    def recording(field, **kw):
+        seen.append(kw.get("backend", "<not given>"))
+        return real(field, **kw)
+
+    monkeypatch.setattr(simulate, "run_episode", recording)
     runs, _ = run_sweep(FIELD, {"w_h": [1.0], "seed": [0]}, backend=None, n_jobs=1, **TINY)
-    assert len(runs) == 1
+    assert len(runs) == 1 and seen == ["<not given>"]
