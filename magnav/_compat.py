@@ -20,7 +20,7 @@ import types
 import warnings
 from collections.abc import Callable
 
-__all__ = ["MOVED", "RENAMED", "install", "package_getattr"]
+__all__ = ["MOVED", "RENAMED", "REMOVED", "install", "package_getattr"]
 
 _S, _E, _P, _N = "magnav.sim.", "magnav.estimation.", "magnav.planning.", "magnav._numba."
 _A, _M, _C, _I = "magnav.analysis.", "magnav.maps.", "magnav.calibration.", "magnav.io."
@@ -102,8 +102,23 @@ RENAMED: dict[tuple[str, str], tuple[str, str]] = {
 }
 
 
+#: (old module, old name) -> what to use instead, for the few names with no new home.
+REMOVED: dict[tuple[str, str], str] = {
+    ("magnav.compiled", "check_backend"): "magnav.estimation.backend.compute_backend",
+    ("magnav.compiled_eer", "expected_entropy_reduction"):
+        "EERPlanner(field, backend='numba').expected_entropy_reduction(particles, weights, rng)",
+    ("magnav.compiled_eer", "eer_and_distance"):
+        "magnav.estimation.backend.get_backend('numba').eer_and_distance(planner.spec, ...)",
+    ("magnav.compiled_eer", "supported"): "the backend seam (magnav.estimation.backend) "
+                                          "chooses the kernel or the numpy reference itself",
+}
+
+
 def _resolve(old: str, name: str):
     """The object that ``old.name`` was, and its new dotted path."""
+    if (old, name) in REMOVED:
+        raise AttributeError(f"{old}.{name} was removed in the redesign; use "
+                             f"{REMOVED[(old, name)]}")
     if (old, name) in RENAMED:
         mod, new = RENAMED[(old, name)]
         return getattr(importlib.import_module(mod), new), f"{mod}.{new}"
@@ -125,7 +140,7 @@ class _OldModule(types.ModuleType):
         return value
 
     def __dir__(self):
-        names: set[str] = set()
+        names = {n for (o, n) in RENAMED if o == self.__name__}
         for mod in MOVED[self.__name__]:
             names.update(getattr(importlib.import_module(mod), "__all__", ()))
         return sorted(names)

@@ -30,17 +30,9 @@ STAYED = {"magnav", "magnav.__main__", "magnav.params", "magnav.validate", "magn
 #: Old modules that do not import today, and why (magnav/_compat.py is not the tests' to fix).
 BROKEN_MODULES: dict[str, str] = {}
 #: Old names with no new home in magnav._compat (neither MOVED nor RENAMED finds them).
-UNRESOLVED = {
-    ("magnav.compiled", "check_backend"): "the backend-name check of the old magnav.compiled "
-    "is gone (magnav.estimation.backend.compute_backend / get_backend validate names now) and "
-    "RENAMED has no entry for it",
-    ("magnav.compiled_eer", "expected_entropy_reduction"): "the planner-level wrapper of the "
-    "old compiled EER is gone (NumbaBackend.eer takes an EERSpec) and RENAMED has no entry",
-    ("magnav.compiled_eer", "eer_and_distance"): "the planner-level wrapper of the old compiled "
-    "EER is gone (NumbaBackend.eer_and_distance) and RENAMED has no entry",
-    ("magnav.compiled_eer", "supported"): "the old compiled_eer.supported(planner) is gone "
-    "(NumbaBackend._eer_supported(spec) is private) and RENAMED has no entry",
-}
+UNRESOLVED: dict[tuple[str, str], str] = {}
+#: Old names with no new home: access says what to use instead (magnav._compat.REMOVED).
+REMOVED = dict(_compat.REMOVED)
 
 
 def _fresh_import(name: str, monkeypatch):
@@ -66,6 +58,8 @@ def _name_params():
             if old in BROKEN_MODULES:
                 marks = [pytest.mark.xfail(strict=True, raises=ModuleNotFoundError,
                                            reason=BROKEN_MODULES[old])]
+            elif (old, name) in REMOVED:
+                continue
             elif (old, name) in UNRESOLVED:
                 marks = [pytest.mark.xfail(strict=True, raises=AttributeError,
                                            reason=UNRESOLVED[(old, name)])]
@@ -174,3 +168,11 @@ def test_lazy_api_basics(monkeypatch):
     with pytest.warns(DeprecationWarning, match="magnav.faults is deprecated"):
         old = getattr(magnav, "faults")  # noqa: B009 - an old module as a package attribute
     assert old.Outlier is magnav.Outlier
+
+
+@pytest.mark.parametrize(("old", "name"), sorted(REMOVED))
+def test_a_removed_name_says_what_to_use_instead(old, name, monkeypatch):
+    with pytest.warns(DeprecationWarning):
+        module = _fresh_import(old, monkeypatch)
+    with pytest.raises(AttributeError, match=f"{name} was removed in the redesign; use "):
+        getattr(module, name)

@@ -63,19 +63,11 @@ PRIVATE_PACKAGE = "_numba"
 #: Name -> why it is still defined (and exported) in more than one module.
 KNOWN_DUPLICATES: dict[str, str] = {}
 #: Module -> why its __all__ still lists a name it does not define.
-KNOWN_REEXPORTS = {
-    "magnav.io.datasets": "magnav/io/datasets.py lists LAB_HEADINGS_DEG (defined in "
-                          "magnav.params, imported at line 31) in its __all__ (line 37); the "
-                          "notebooks fig04 and fig04b import it from there",
-}
+KNOWN_REEXPORTS: dict[str, str] = {}
 #: Name -> why it is still in the __all__ of more than one module.
-KNOWN_DOUBLE_EXPORTS = {**KNOWN_DUPLICATES,
-                        "LAB_HEADINGS_DEG": KNOWN_REEXPORTS["magnav.io.datasets"]}
+KNOWN_DOUBLE_EXPORTS = {**KNOWN_DUPLICATES}
 #: Module -> why it is still longer than MAX_LINES.
-KNOWN_LONG = {
-    "magnav.estimation.predictive": "401 lines after the kd-tree moved out; split it (e.g. the "
-                                    "truncated window into its own module)",
-}
+KNOWN_LONG: dict[str, str] = {}
 
 
 def _module_name(path: Path) -> str:

@@ -26,11 +26,14 @@ _jit_seconds: float | None = None
 def _warm_calls() -> None:
     rng = np.random.default_rng(0)
     std = np.array([0.01, 0.01, math.radians(0.15)])
+    std.setflags(write=False)  # as MotionModel.std: a read-only array is its own signature
     motion = SimpleNamespace(dt=0.1, std=std, log_norm=float(-1.5 * math.log(2 * math.pi)
                                                              - np.log(std).sum()))
     xs, ys = np.linspace(0.0, 6.0, 13), np.linspace(0.0, 4.5, 10)
     values = 25000.0 + 1000.0 * np.exp(-0.5 * ((xs[None, :] - 3.0) ** 2 + ys[:, None] ** 2))
-    field = (0.0, 6.0, 0.0, 4.5, 0.5, 0.5, 13, 10, np.ascontiguousarray(values).ravel())
+    flat = np.ascontiguousarray(values).ravel()
+    flat.setflags(write=False)  # as a GridMap's values
+    field = (0.0, 6.0, 0.0, 4.5, 0.5, 0.5, 13, 10, flat)
     p = np.array([0.5, 2.25, 0.0]) + rng.standard_normal((40, 3)) * (0.1, 0.1, 0.1)
     lw = np.full(40, -math.log(40))
     x = step.propagate(p, rng.standard_normal((40, 3)), 0.2, 0.1, motion)

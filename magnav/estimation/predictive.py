@@ -52,13 +52,12 @@ measured error is far smaller (below 1e-12 nats in the tests). A row with no nei
 whose bound exceeds ``row_tol``, is recomputed exactly (its bound is then 0), so the result is
 never -inf because of the truncation.
 
-Cost: O(N log N) plus the pairs in the windows; small when the cloud is wide compared with the
-motion noise (the first steps, a lost filter), but a converged cloud only a few sigma across
-has every pair in the window and gives nothing over the dense kernel. :func:`log_predictive`
-(the numpy backend of :mod:`magnav.estimation.backend`, which documents the methods) uses the
-log-transition matrix for "exact", the dense kernel for "auto" up to ``dense_max_n``
-particles, and the window above and for "truncated". (A kd-tree over the same pairs is a
-benchmark alternative: ``bench/kdtree.py``.)
+Cost: O(N log N) plus the pairs in the windows (a converged cloud a few sigma across has every
+pair in the window). :func:`log_predictive` (the numpy backend of
+:mod:`magnav.estimation.backend`, which documents the methods) uses the log-transition matrix
+for "exact", the dense kernel for "auto" up to ``dense_max_n`` particles, and the window above
+and for "truncated" (a kd-tree over the same pairs is a benchmark alternative:
+``bench/kdtree.py``).
 """
 
 from __future__ import annotations

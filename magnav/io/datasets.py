@@ -34,7 +34,7 @@ DATA_DIR_ENV = "MAGNAV_DATA_DIR"
 CACHE_DIR_ENV = "MAGNAV_CACHE_DIR"
 
 __all__ = ["DATA_DIR_ENV", "CACHE_DIR_ENV", "registry", "fetch", "lab_map", "lab_survey",
-           "lab_surveys", "lab_heading_fit", "lab_path", "LAB_HEADINGS_DEG", "read_csv_table"]
+           "lab_surveys", "lab_heading_fit", "lab_path", "read_csv_table"]
 
 
 @lru_cache(maxsize=1)

@@ -49,11 +49,6 @@ def test_warmup_reports_its_time_and_the_first_one_is_kept():
     assert jit.jit_compile_seconds() == first >= 0.0
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "magnav/_numba/jit.py _warm_calls passes a writable motion std and writable map values, "
-    "but MotionModel.std and GridMap.values are read-only arrays: the closed loop compiles a "
-    "second signature of _log_pred, eer_kernel, _propagate and _update_terms on first use, so "
-    "warmup() (jit_compile_s of make bench) does not cover the experiments' signatures"))
 def test_warmup_compiles_every_signature_the_closed_loop_uses():
     out = subprocess.run([sys.executable, "-c", _NEW_SIGNATURES], capture_output=True,
                          text=True, check=True).stdout
