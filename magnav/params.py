@@ -142,7 +142,7 @@ EPISODE_PROVENANCE: MappingProxyType = MappingProxyType({
     "entropy_method": "implementation choice: exact dense kernel up to 500 particles, bounded "
                       "truncation above (magnav.estimation.predictive)",
     "backend": "implementation choice: 'auto' = the compiled 'numba' kernels "
-               "(magnav._numba.predictive) on a bilinear map, else 'numpy' (the readable reference); "
+               "on a bilinear map, else 'numpy' (the readable reference); "
                "the same decisions, numbers to 1e-9 (magnav._numba.predictive.compute_backend)",
     "planner": "paper, Sec. III-C/D (the greedy EER planner); 'straight', 'roadmap', 'receding' "
                "or a planner object: magnav.planning.base",

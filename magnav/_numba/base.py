@@ -129,7 +129,8 @@ def fast_exp(x):
 
 @njit(cache=True, inline="always")
 def _wrap(a):
-    """Wrap to (-pi, pi] as :func:`magnav.estimation.angles.wrap_angle`: pi - ((pi - a) mod 2 pi), the
+    """Wrap to (-pi, pi] as :func:`magnav.estimation.angles.wrap_angle`: pi - ((pi - a) mod
+    2 pi), the
     same value; the mod (Python's float %, numpy.mod's convention) only when it changes b."""
     b = math.pi - a
     if b >= 0.0 and b < TWO_PI:

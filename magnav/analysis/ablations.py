@@ -3,7 +3,8 @@
 Each variant of :data:`ABLATIONS` changes one corrected or inferred choice back (see
 ``docs/corrections.md``): the paper-literal EER weighting, the distance term in metres, a
 hypothetical measurement at every step of the horizon. :func:`ablation_table` runs each with
-:func:`magnav.sim.episode.run_sweep` and summarises it with :func:`magnav.analysis.claims.metrics_table`
+:func:`magnav.sim.sweep.run_sweep` and summarises it with
+:func:`magnav.analysis.claims.metrics_table`
 (``results/tables/sim_ablations.csv``).
 """
 

@@ -62,7 +62,8 @@ class LabRuns:
         return w_d_title([self.w_d_of(df) for df in dfs], tex=tex)
 
     def outcome_table(self) -> pd.DataFrame:
-        """:func:`magnav.analysis.report.run_table` of the runs and, when emulated with a w_d other than
+        """:func:`magnav.analysis.report.run_table` of the runs and, when emulated with a w_d
+        other than
         the paper's, the same weights rerun with the paper's w_d = 1/500 per mm (same seed and
         calibration, :func:`run_lab_runs`)."""
         keyed = {(self.w_d_of(df), w): df for w, df in self.runs.items()}

@@ -130,7 +130,7 @@ ENTROPY_ESTIMATORS: dict[str, str] = {"corrected": "entropy", "printed": "entrop
 def iqr_outliers(df: pd.DataFrame, column: str = "entropy", *, k: float = 1.5) -> pd.DataFrame:
     r"""Per-step 1.5 IQR (Tukey) outlier marks of one entropy column of a closed-loop log.
 
-    The fences are those of :func:`magnav.analysis.outliers.iqr_filter` over the whole run (offline),
+    The fences are those of :func:`iqr_filter` over the whole run (offline),
     computed from the finite values; NaN values are left out (never outliers), and an
     infinite value (the printed estimator is ``+inf`` when a particle has zero weight) counts
     as an outlier beyond the fence on its side.

@@ -111,7 +111,8 @@ def fit_heading_model(surveys: Mapping[int, pd.DataFrame], *, heading: str = "me
         raise ValueError(f"heading must be 'measured' or 'nominal', got {heading!r}")
     if surveys is None:
         raise TypeError("surveys is required: the UF lab's four surveys are "
-                        "magnav.io.datasets.lab_surveys() (magnav.io.datasets.lab_heading_fit() fits "
+                        "magnav.io.datasets.lab_surveys() "
+                        "(magnav.io.datasets.lab_heading_fit() fits "
                         "them)")
     if len(surveys) < 2:
         raise ValueError("need surveys at two or more headings")

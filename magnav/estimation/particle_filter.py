@@ -279,7 +279,8 @@ class ParticleFilter:
         return self.entropy
 
     def resample(self) -> None:
-        """Resample now (indexes from :func:`magnav.estimation.resampling.resample`), weights to 1/N."""
+        """Resample now (indexes from :func:`magnav.estimation.resampling.resample`), weights to
+        1/N."""
         self._require()
         idx = resample(self.weights, self.rng, self.resampling)
         self.particles = self.particles[idx]

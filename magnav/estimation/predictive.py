@@ -9,7 +9,8 @@ Every Boers estimate (:mod:`magnav.estimation.entropy`) needs, for each propagat
     d_{ij}^2 = \sum_d \Big(\frac{x_{k,d}^i - f_d(x_{k-1}^j, u)}{\sigma_d}\Big)^2
 
 (heading difference wrapped to (-pi, pi], :math:`C = ((2\pi)^3\det Q)^{-1/2}`). The reference
-(:meth:`magnav.estimation.models.MotionModel.log_transition` + :func:`magnav.estimation.entropy.boers_entropy_log`)
+(:meth:`magnav.estimation.models.MotionModel.log_transition` +
+:func:`magnav.estimation.entropy.boers_entropy_log`)
 builds the full N x N log-matrix with about fifteen numpy passes. Two faster routes:
 
 * :func:`log_predictive_dense` -- **exact** (no truncation): :math:`-\tfrac12 d^2` for a block of
@@ -328,7 +329,8 @@ def _omega_weights(log_w_prev: NDArray, log_likelihood: NDArray | None) -> NDArr
 
 def boers_entropy_exact(x_new, x_old, log_w_prev, log_likelihood=None, *, motion: MotionModel,
                         v: float, omega: float) -> float:
-    """Reference: :func:`magnav.estimation.entropy.boers_entropy_log` on the full log-transition matrix."""
+    """Reference: :func:`magnav.estimation.entropy.boers_entropy_log` on the full
+    log-transition matrix."""
     lt = motion.log_transition(np.asarray(x_new, float), np.asarray(x_old, float), v, omega)
     return float(boers_entropy_log(log_w_prev, lt, log_likelihood))
 

@@ -22,7 +22,8 @@ R_y(\text{pitch}) R_x(\text{roll})`.
   :math:`D\mathbf b` of the platform (body frame), a bias and a motor term proportional to the
   speed (the paper's :math:`\epsilon_{19}, \epsilon_{20}`). The default :math:`\mathbf p` and
   :math:`D` are chosen so that the heading effect has the size the four UF heading surveys show
-  (first harmonic about 480 nT, second about 80 nT; see :func:`magnav.calibration.heading.fit_heading_model`).
+  (first harmonic about 480 nT, second about 80 nT; see
+  :func:`magnav.calibration.heading.fit_heading_model`).
 
 Drives (:func:`drive_path`, :func:`emulate_calibration_run`): the lab's figure-8 path (checked
 against the map extent and rescaled only if it does not fit) at a varying speed, with the

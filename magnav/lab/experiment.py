@@ -94,7 +94,8 @@ def calibrate_tl(log: pd.DataFrame, field: GridMap, *,
     """Fit TL in reference mode on a calibration log: target ``bt - field(x, y)``.
 
     The speed for the velocity term is the commanded ``v_cmd`` (the motor current follows
-    it). Returns the fitted :class:`~magnav.calibration.tolles_lawson.TollesLawson` (``summary_`` holds the
+    it). Returns the fitted :class:`~magnav.calibration.tolles_lawson.TollesLawson`
+    (``summary_`` holds the
     residual std and the condition number).
     """
     be = np.asarray(field(log["x"].to_numpy(), log["y"].to_numpy()), dtype=float)
@@ -112,7 +113,7 @@ def run_lab_episode(field: GridMap, tl: TollesLawson, *, w_h: float, seed: int,
                     init_mean: Sequence[float] | None = None, **params) -> pd.DataFrame:
     """One emulated closed-loop lab run: planner, robot, magnetometers, TL, particle filter.
 
-    As :func:`magnav.sim.episode.run_episode` (the same loop, :func:`magnav.sim.episode.closed_loop`;
+    As :func:`magnav.sim.episode.run_episode` (the same loop, :func:`magnav.sim.loop.closed_loop`;
     same parameters, defaults :data:`magnav.sim.episode.PAPER_DEFAULTS` updated with
     :data:`LAB_PLANNER_DEFAULTS`, same stopping rules and random streams), except that the
     reading given to the filter is the TL-compensated scalar magnetometer ``bt_comp = bt - A c``

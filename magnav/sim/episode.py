@@ -65,7 +65,8 @@ def run_episode(field, *, start=(*PAPER_START, 0.0), goal=PAPER_GOAL, w_h: float
         Mean of the initial belief; ``start`` by default.
     faults : list of magnav.sim.faults faults, optional
         :class:`~magnav.sim.faults.Outlier`, :class:`~magnav.sim.faults.Bias`,
-        :class:`~magnav.sim.faults.Dropout` (readings) and :class:`~magnav.sim.faults.Kidnap` (the true
+        :class:`~magnav.sim.faults.Dropout` (readings) and :class:`~magnav.sim.faults.Kidnap`
+        (the true
         robot), applied at their steps. The robust filter is ``**ROBUST_DEFAULTS``.
     **params
         Any key of :data:`magnav.params.PAPER_DEFAULTS`: ``n_particles`` (N = 250), ``n_hypotheses``
@@ -81,7 +82,8 @@ def run_episode(field, *, start=(*PAPER_START, 0.0), goal=PAPER_GOAL, w_h: float
         :mod:`magnav.planning.base`; all but "eer" ignore ``w_h``), ``planner_weight`` (their
         trade-off weight; None for the default); the filter's robust options
         ``outlier_prob``, ``outlier_range``, ``gate_sigma``, ``on_missing``,
-        ``recovery_alphas``, ``recovery_min``, ``recovery_std`` (:mod:`magnav.estimation.robust`; off
+        ``recovery_alphas``, ``recovery_min``, ``recovery_std``
+        (:mod:`magnav.estimation.robust`; off
         by default, :data:`ROBUST_DEFAULTS` turns them on).
 
     Returns
@@ -99,8 +101,9 @@ def run_episode(field, *, start=(*PAPER_START, 0.0), goal=PAPER_GOAL, w_h: float
         ``plan_fallback`` (no action kept a hypothesis on the map); then
         ``pcrb_det`` [m^4] and ``pcrb_trace`` [m^2], the determinant and trace of the position
         block of the posterior Cramér-Rao bound along the true path
-        (:func:`magnav.estimation.information.episode_pcrb`; a bound on the MSE only when the true start
-        is drawn from the prior, see :func:`magnav.estimation.information.mse_bound_ratio`). A run with
+        (:func:`magnav.estimation.information.episode_pcrb`; a bound on the MSE only when the
+        true start is drawn from the prior, see
+        :func:`magnav.estimation.information.mse_bound_ratio`). A run with
         the default step cap that ends there warns (:class:`StepCapWarning`).
         ``df.attrs`` holds every parameter, ``planner`` (its name) and ``planner_params``,
         the seed, ``reached_goal``, ``termination`` and

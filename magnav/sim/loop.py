@@ -144,7 +144,8 @@ def closed_loop(field, pf: ParticleFilter, planner: EERPlanner, *, start, goal, 
                 max_steps: int, cfg: Mapping, rng_truth: np.random.Generator,
                 rng_sensor: np.random.Generator, rng_plan: np.random.Generator,
                 measure: Measure, faults: Sequence = ()) -> LoopResult:
-    r"""The 10 Hz closed loop shared by :func:`run_episode` and :func:`magnav.lab.experiment.run_lab_episode`.
+    r"""The 10 Hz loop of :func:`magnav.sim.episode.run_episode` and
+    :func:`magnav.lab.experiment.run_lab_episode`.
 
     Per step k = 1 .. ``max_steps``: ``planner.plan`` from the current belief; the true pose
     moves with ``pf.motion`` (noise from ``rng_truth``); stop with ``"left_map"`` if it left
@@ -187,7 +188,8 @@ def closed_loop(field, pf: ParticleFilter, planner: EERPlanner, *, start, goal, 
         ``entropy_printed`` (bits, of the set propagated from step k-1, before resampling at
         step k), ``entropy_gauss`` (bits); ``omega, v``; ``z``; ``eer``; ``ess`` (before
         resampling); ``resampled`` (at step k, after the entropy); ``update_skipped``; ``err``;
-        ``filter_status`` (:data:`magnav.estimation.robust.STATUSES`); ``plan_fallback`` (no action was
+        ``filter_status`` (:data:`magnav.estimation.robust.STATUSES`); ``plan_fallback`` (no
+        action was
         feasible, :attr:`magnav.planning.eer.PlanResult.fallback`).
     """
     faults = check_faults(faults)
@@ -280,7 +282,8 @@ def build_filter_and_planner(field, cfg: Mapping, rng_filter: np.random.Generato
     ``cfg`` holds every key of :data:`PAPER_DEFAULTS`; the filter draws from ``rng_filter``
     and skips (rather than raises on) a measurement that every particle finds impossible,
     recording it in ``update_skipped``. The planner is ``cfg["planner"]``: a name of
-    :data:`magnav.planning.base.PLANNERS` or a planner object (:func:`magnav.planning.base.make_planner`).
+    :data:`magnav.planning.base.PLANNERS` or a planner object
+    (:func:`magnav.planning.base.make_planner`).
     """
     motion = MotionModel(dt=cfg["dt"], noise_std=tuple(cfg["motion_std"]))
     sensor = MeasurementModel(sigma=cfg["sigma"])

@@ -232,7 +232,8 @@ def plot_iqr_panel(ax: Axes, s: ArrayLike, marks: Any, *, color: Any, k: float =
     ``k`` IQR removal, the fences, and the outliers marked by where they sit relative to the
     filter's resampling steps.
 
-    ``marks`` is one frame of :func:`magnav.analysis.outliers.iqr_outliers` (``value``, ``filtered``,
+    ``marks`` is one frame of :func:`magnav.analysis.outliers.iqr_outliers` (``value``,
+    ``filtered``,
     ``outlier``, ``at_resampling``, ``after_resampling``, ``attrs["fences"]``).
     """
     s = np.asarray(s)
@@ -285,7 +286,8 @@ def plot_information_map(ax: Axes, field: GridMap, sigma: float, *,
     sigma : float
         Reading noise standard deviation [nT].
     quantity : str
-        A key of :data:`magnav.estimation.information.SUMMARY_KEYS` (default ``"crlb_std_min"`` [m]).
+        A key of :data:`magnav.estimation.information.SUMMARY_KEYS` (default
+        ``"crlb_std_min"`` [m]).
     window : int
         Odd patch width in nodes (see ``information_summary``).
     log : bool

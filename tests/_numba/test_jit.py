@@ -6,8 +6,6 @@ import json
 import subprocess
 import sys
 
-import pytest
-
 from magnav._numba import jit
 
 #: In a fresh process: warm up, then run closed-loop episodes on the numba backend, and print
