@@ -1,4 +1,4 @@
-r"""Fast kernels for the filter's Boers entropy (and helpers shared by the fast paths).
+r"""The numpy predictive sums of the filter's Boers entropy: exact, product form, truncated.
 
 Every Boers estimate (:mod:`magnav.estimation.entropy`) needs, for each propagated particle
 :math:`x_k^i`, the predictive log-density
@@ -8,10 +8,9 @@ Every Boers estimate (:mod:`magnav.estimation.entropy`) needs, for each propagat
            = \log C + \log \sum_j w_{k-1}^j \exp\!\big(-\tfrac12 d_{ij}^2\big),\qquad
     d_{ij}^2 = \sum_d \Big(\frac{x_{k,d}^i - f_d(x_{k-1}^j, u)}{\sigma_d}\Big)^2
 
-(heading difference wrapped to (-pi, pi], :math:`C = ((2\pi)^3\det Q)^{-1/2}`). The reference
-(:meth:`magnav.estimation.models.MotionModel.log_transition` +
-:func:`magnav.estimation.entropy.boers_entropy_log`)
-builds the full N x N log-matrix with about fifteen numpy passes. Two faster routes:
+(heading difference wrapped to (-pi, pi], :math:`C = ((2\pi)^3\det Q)^{-1/2}`). The reference,
+:func:`log_predictive_exact`, builds the full N x N log-matrix
+(:meth:`magnav.estimation.models.MotionModel.log_transition`). Two faster routes:
 
 * :func:`log_predictive_dense` -- **exact** (no truncation): :math:`-\tfrac12 d^2` for a block of
   rows comes from one matrix product of augmented, noise-scaled coordinates (x, y centred)
@@ -20,8 +19,7 @@ builds the full N x N log-matrix with about fifteen numpy passes. Two faster rou
   underflows (a particle far from every predecessor, or tiny weights) are recomputed with
   log-sum-exp. Rounding: the product form loses about :math:`\epsilon\max(|y|^2, |\mu|^2)`
   (:math:`\epsilon \approx 2.2\times10^{-16}`) to cancellation in :math:`d^2/2`. Only x and
-  y are centred (on the mean predicted position), so their share stays small for clouds within a
-  few hundred sigma; the heading is *not* centred (it stays in (-pi, pi], or is rotated by the
+  y are centred (on the mean predicted position); the heading is *not* centred (it stays in (-pi, pi], or is rotated by the
   circular mean when the cloud straddles +-pi), so :math:`|y_\theta| \le \pi/\sigma_\theta`
   (1200 with the default noise) and the heading term dominates: the error is at most about
   :math:`\epsilon(\pi/\sigma_\theta)^2 \approx 3\times10^{-10}` nats per :math:`\ell_i`
