@@ -19,8 +19,8 @@ Every Boers estimate (:mod:`magnav.estimation.entropy`) needs, for each propagat
   underflows (a particle far from every predecessor, or tiny weights) are recomputed with
   log-sum-exp. Rounding: the product form loses about :math:`\epsilon\max(|y|^2, |\mu|^2)`
   (:math:`\epsilon \approx 2.2\times10^{-16}`) to cancellation in :math:`d^2/2`. Only x and
-  y are centred (on the mean predicted position); the heading is *not* centred (it stays in (-pi, pi], or is rotated by the
-  circular mean when the cloud straddles +-pi), so :math:`|y_\theta| \le \pi/\sigma_\theta`
+  y are centred (on the mean predicted position); the heading is *not* centred (it stays in
+  (-pi, pi], or is rotated by the circular mean when the cloud straddles +-pi), so :math:`|y_\theta| \le \pi/\sigma_\theta`
   (1200 with the default noise) and the heading term dominates: the error is at most about
   :math:`\epsilon(\pi/\sigma_\theta)^2 \approx 3\times10^{-10}` nats per :math:`\ell_i`
   (measured: 1e-13 near heading 0, 2e-10 near +-3 rad), plus
