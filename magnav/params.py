@@ -83,6 +83,9 @@ PAPER_DEFAULTS: dict[str, Any] = {
     "eer_reference": "predicted",
     "hypothesis_noise": False,
     "stop_on": "estimate",
+    "arrival_confidence": 0.95,
+    "terminal_speeds": (1.0, 0.5, 0.25),
+    "terminal_radius": None,
     "entropy_method": "auto",
     "backend": "auto",
     "planner": "eer",
@@ -138,7 +141,20 @@ EPISODE_PROVENANCE: MappingProxyType = MappingProxyType({
                      f"measurement, so EER <= log2 M ({_CORR}#eer-weighting)",
     "hypothesis_noise": "inferred: noise-free hypothesised readings z_h = m(x_h)",
     "stop_on": "inferred: the robot stops when its estimate is within the tolerance (it does "
-               "not know the truth)",
+               "not know the truth); 'confident' stops only when the belief's probability of "
+               "being within the tolerance reaches arrival_confidence (magnav.sim.stopping)",
+    "arrival_confidence": "implementation choice: 0.95, the belief's probability of being "
+                          "within goal_tolerance at which stop_on='confident' declares arrival",
+    "terminal_speeds": "inferred: with stop_on='confident' the terminal approach "
+                       "(magnav.planning.terminal) may slow to 1/2 and 1/4 of v near the goal: "
+                       "at 0.2 m/s and 25 deg/s the turn radius is 0.46 m, three times the "
+                       "tolerance, so the robot could not hold the goal; at v/4 it circles the "
+                       "centre at 0.115 m. Slower speeds rather than a zero-speed action: the "
+                       "paper's motion noise is per 10 Hz step, so a stopped robot would still "
+                       "drift in the model, and an aircraft holds a point by loitering",
+    "terminal_radius": "implementation choice: None = twice the turn radius at v (0.92 m in "
+                       "the lab): the distance of the estimate from the goal within which the "
+                       "terminal approach takes over from the planner",
     "entropy_method": "implementation choice: exact dense kernel up to 500 particles, bounded "
                       "truncation above (magnav.estimation.predictive)",
     "backend": "implementation choice: 'auto' = the compiled 'numba' kernels "
@@ -195,6 +211,8 @@ RECEDING_DEFAULTS: MappingProxyType = MappingProxyType({
     "lam": 0.25,
     "segments": 3,
     "segment_steps": 10,
+    "objective": "integral",
+    "arrival_weight_steps": 100.0,
 })
 #: Where every value of :data:`ROADMAP_DEFAULTS` and :data:`RECEDING_DEFAULTS` comes from.
 PLANNER_PROVENANCE: MappingProxyType = MappingProxyType({
@@ -202,7 +220,11 @@ PLANNER_PROVENANCE: MappingProxyType = MappingProxyType({
            "on the planner benchmark so that the roadmap detours over the synthetic map's peak "
            "and still arrives (notebooks/fig11_planner_benchmark.ipynb)",
     "objective": "implementation choice: the time-integral of the log det (Prentice & Roy "
-                 "2009's belief roadmap trades the covariance along the way)",
+                 "2009's belief roadmap trades the covariance along the way); 'arrival' "
+                 "plans for the probability of arriving within the tolerance instead",
+    "arrival_weight_steps": "implementation choice: a failed arrival costs as much as 100 "
+                            "steps of v dt (2 m in the lab) in the receding planner's "
+                            "'arrival' objective, about the length of a second approach",
     "lam_goal": "implementation choice: weight of the goal's log det for objective='goal'",
     "replan_every": "implementation choice: a new plan every 2 s at 10 Hz",
     "spacing_steps": "implementation choice: lattice every 12.5 steps (0.25 m in the lab)",

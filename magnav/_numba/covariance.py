@@ -17,7 +17,7 @@ from numba import njit
 
 import magnav._numba.base  # noqa: F401  (the JIT cache folder, before the first kernel)
 
-__all__ = ["covariance_steps"]
+__all__ = ["covariance_steps", "covariance_steps_masked"]
 
 
 @njit(cache=True)
@@ -45,6 +45,37 @@ def covariance_steps(p6, a13, a23, gx, gy, qx, qy, qt, s2):
             inv_s = 1.0 / (u * hx + w * hy + s2)
             xx[i], xy[i], xt[i] = pxx - u * u * inv_s, pxy - u * w * inv_s, pxt - u * z * inv_s
             yy[i], yt[i], tt[i] = pyy - w * w * inv_s, pyt - w * z * inv_s, ptt - z * z * inv_s
+            det[i, t] = xx[i] * yy[i] - xy[i] * xy[i]
+    out = np.empty((6, b))
+    out[0], out[1], out[2], out[3], out[4], out[5] = xx, xy, xt, yy, yt, tt
+    return det, out
+
+
+@njit(cache=True)
+def covariance_steps_masked(p6, a13, a23, gx, gy, qx, qy, qt, s2, active):
+    """:func:`covariance_steps` where a step with ``active[i, t]`` False leaves path i's
+    covariance as it is (paths of different lengths in one batch)."""
+    b, k = a13.shape
+    det = np.empty((b, k))
+    xx, xy, xt = p6[0].copy(), p6[1].copy(), p6[2].copy()
+    yy, yt, tt = p6[3].copy(), p6[4].copy(), p6[5].copy()
+    for t in range(k):
+        for i in range(b):
+            if active[i, t]:
+                a, c = a13[i, t], a23[i, t]
+                pxx = xx[i] + 2.0 * a * xt[i] + a * a * tt[i] + qx
+                pxy = xy[i] + a * yt[i] + c * xt[i] + a * c * tt[i]
+                pyy = yy[i] + 2.0 * c * yt[i] + c * c * tt[i] + qy
+                pxt = xt[i] + a * tt[i]
+                pyt = yt[i] + c * tt[i]
+                ptt = tt[i] + qt
+                hx, hy = gx[i, t], gy[i, t]
+                u, w, z = pxx * hx + pxy * hy, pxy * hx + pyy * hy, pxt * hx + pyt * hy
+                inv_s = 1.0 / (u * hx + w * hy + s2)
+                xx[i], xy[i], xt[i] = (pxx - u * u * inv_s, pxy - u * w * inv_s,
+                                       pxt - u * z * inv_s)
+                yy[i], yt[i], tt[i] = (pyy - w * w * inv_s, pyt - w * z * inv_s,
+                                       ptt - z * z * inv_s)
             det[i, t] = xx[i] * yy[i] - xy[i] * xy[i]
     out = np.empty((6, b))
     out[0], out[1], out[2], out[3], out[4], out[5] = xx, xy, xt, yy, yt, tt

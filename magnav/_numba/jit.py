@@ -53,10 +53,11 @@ def _warm_calls() -> None:
     eer.distance(p, np.exp(lw), 5.0, 2.0, np.array([0.1, -0.1]), 0.2, 0.1)
     eer.systematic(np.exp(lw), 7, 0.5)
     b, k = 2, 3
-    covariance.covariance_steps(np.ascontiguousarray(np.tile([1e-4, 0, 0, 1e-4, 0, 1e-4],
-                                                             (b, 1)).T),
-                                *(np.zeros((b, k)) for _ in range(4)), 1e-4, 1e-4, 1e-4,
-                                150.0 ** 2)
+    p6 = np.ascontiguousarray(np.tile([1e-4, 0, 0, 1e-4, 0, 1e-4], (b, 1)).T)
+    zeros = [np.zeros((b, k)) for _ in range(4)]
+    covariance.covariance_steps(p6, *zeros, 1e-4, 1e-4, 1e-4, 150.0 ** 2)
+    covariance.covariance_steps_masked(p6, *zeros, 1e-4, 1e-4, 1e-4, 150.0 ** 2,
+                                       np.ones((b, k), dtype=np.bool_))
 
 
 def warmup() -> float:

@@ -60,7 +60,7 @@ def _field(spec: str):
 def scenario(name: str) -> dict:
     """``{"field", "start", "goal", "params"}`` of a benchmark map (module docstring); the
     maps are loaded once per process."""
-    if name == "synthetic" or name.startswith("random:"):
+    if name == "synthetic" or name.startswith(("random:", "detour:")):
         return {"field": _field(name),
                 "start": (*PAPER_START, 0.0), "goal": PAPER_GOAL, "params": {}}
     if name == "lab":
@@ -70,7 +70,7 @@ def scenario(name: str) -> dict:
         return {"field": _field("magnavjl"), "start": SURVEY_START, "goal": SURVEY_GOAL,
                 "params": dict(SURVEY_PRESET)}
     raise ValueError(f"unknown benchmark map {name!r}; known: 'synthetic', 'lab', "
-                     "'random:<seed>', 'magnavjl'")
+                     "'random:<seed>', 'detour:<seed>', 'magnavjl'")
 
 
 def run_metrics(steps: pd.DataFrame) -> pd.DataFrame:

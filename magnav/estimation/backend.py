@@ -151,11 +151,12 @@ class Backend:
         return eer, feasible, d
 
     def covariance_steps(self, p6: NDArray, a13: NDArray, a23: NDArray, gx: NDArray,
-                         gy: NDArray, q: tuple[float, float, float], s2: float
-                         ) -> tuple[NDArray, NDArray]:
+                         gy: NDArray, q: tuple[float, float, float], s2: float,
+                         active: NDArray | None = None) -> tuple[NDArray, NDArray]:
         """The EKF covariance recursion along nominal paths: position determinants (B, K) and
-        the six final entries (6, B) (:func:`magnav.estimation.ekf.covariance_steps`)."""
-        return ekf.covariance_steps(p6, a13, a23, gx, gy, *q, s2)
+        the six final entries (6, B) (:func:`magnav.estimation.ekf.covariance_steps`; the
+        steps with ``active`` False skipped)."""
+        return ekf.covariance_steps(p6, a13, a23, gx, gy, *q, s2, active)
 
 
 NumpyBackend = Backend
@@ -216,10 +217,13 @@ class NumbaBackend(Backend):
                                     spec.motion.dt)
         return eer, feasible, d
 
-    def covariance_steps(self, p6, a13, a23, gx, gy, q, s2):
-        return self._k["covariance"].covariance_steps(
-            *(np.ascontiguousarray(a) for a in (p6, a13, a23, gx, gy)), *map(float, q),
-            float(s2))
+    def covariance_steps(self, p6, a13, a23, gx, gy, q, s2, active=None):
+        args = (*(np.ascontiguousarray(a) for a in (p6, a13, a23, gx, gy)), *map(float, q),
+                float(s2))
+        k = self._k["covariance"]
+        if active is None:
+            return k.covariance_steps(*args)
+        return k.covariance_steps_masked(*args, np.ascontiguousarray(active, dtype=np.bool_))
 
     @staticmethod
     def _eer_supported(spec: EERSpec) -> bool:

@@ -25,18 +25,23 @@ __all__ = ["covariance_steps"]
 
 
 def covariance_steps(p6: NDArray, a13: NDArray, a23: NDArray, gx: NDArray, gy: NDArray,
-                     qx: float, qy: float, qt: float, s2: float) -> tuple[NDArray, NDArray]:
+                     qx: float, qy: float, qt: float, s2: float, active: NDArray | None = None
+                     ) -> tuple[NDArray, NDArray]:
     """Position determinants after each step (B, K) [m^4] and the six final entries (6, B).
 
     ``p6`` (6, B): xx, xy, xt, yy, yt, tt of the starting covariances [m^2, m rad, rad^2];
     ``a13``, ``a23`` (B, K) [m/rad]; ``gx``, ``gy`` (B, K) the map gradient [nT/m] at each
     step's new position (0: no information); ``qx``, ``qy``, ``qt`` the motion noise variances;
-    ``s2`` the reading variance [nT^2].
+    ``s2`` the reading variance [nT^2]; ``active`` (B, K) bool, optional: a step that is not
+    active leaves its path's covariance as it is (paths of different lengths in one batch).
     """
     b, k = a13.shape
     det = np.empty((b, k))
     xx, xy, xt, yy, yt, tt = (np.array(p6[i], dtype=float) for i in range(6))
     for t in range(k):
+        if active is not None:
+            keep = ~active[:, t]
+            old = (xx.copy(), xy.copy(), xt.copy(), yy.copy(), yt.copy(), tt.copy())
         a, c = a13[:, t], a23[:, t]
         pxx = xx + 2.0 * a * xt + a * a * tt + qx
         pxy = xy + a * yt + c * xt + a * c * tt
@@ -49,5 +54,8 @@ def covariance_steps(p6: NDArray, a13: NDArray, a23: NDArray, gx: NDArray, gy: N
         inv_s = 1.0 / (u * hx + w * hy + s2)
         xx, xy, xt = pxx - u * u * inv_s, pxy - u * w * inv_s, pxt - u * z * inv_s
         yy, yt, tt = pyy - w * w * inv_s, pyt - w * z * inv_s, ptt - z * z * inv_s
+        if active is not None:
+            xx, xy, xt, yy, yt, tt = (np.where(keep, o, n) for o, n in
+                                      zip(old, (xx, xy, xt, yy, yt, tt), strict=True))
         det[:, t] = xx * yy - xy * xy
     return det, np.stack([xx, xy, xt, yy, yt, tt])

@@ -26,6 +26,7 @@ import scipy.io
 
 from magnav.calibration.heading import HeadingFit, fit_heading_model
 from magnav.maps.grid import GridMap
+from magnav.maps.detour_maps import detour_anomaly_map
 from magnav.maps.random_maps import random_anomaly_map
 from magnav.maps.synthetic import gaussian_peak_map
 from magnav.params import LAB_HEADINGS_DEG
@@ -212,7 +213,7 @@ def lab_path(name: str) -> np.ndarray:
 
 #: Names accepted by :func:`load_field` besides a CSV path.
 FIELD_SPECS = ("synthetic", "synthetic_25000", "lab", "lab_heading_compensated", "magnavjl",
-               "random:<seed>")
+               "random:<seed>", "detour:<seed>")
 __all__ += ["FIELD_SPECS", "load_field"]
 
 
@@ -231,7 +232,9 @@ def load_field(spec: str = "synthetic", *, method: str = "linear") -> GridMap:
         of rows, a full regular grid; see :meth:`GridMap.from_points`); the header may be a
         commented first line (``# x,y,theta,scalar_mag``, the UF lab format);
         ``"magnavjl"`` (:func:`magnavjl_map`, the real aeromagnetic test map of MagNav.jl);
-        ``"random:<seed>"`` (:func:`magnav.maps.random_maps.random_anomaly_map` with that seed).
+        ``"random:<seed>"`` (:func:`magnav.maps.random_maps.random_anomaly_map` with that seed),
+        ``"detour:<seed>"`` (:func:`magnav.maps.detour_maps.detour_anomaly_map`: the straight
+        line misses the information).
     method : {"linear", "cubic"}
         Interpolation.
 
@@ -250,12 +253,13 @@ def load_field(spec: str = "synthetic", *, method: str = "linear") -> GridMap:
         return lab_heading_fit(method=method).map
     if spec == "magnavjl":
         return magnavjl_map(method=method)
-    if spec.startswith("random:"):
-        seed = spec.split(":", 1)[1]
-        if not seed.isdigit():
-            raise ValueError(f"map spec {spec!r}: the seed after 'random:' must be a "
-                             "non-negative integer")
-        return random_anomaly_map(int(seed), method=method)
+    for prefix, family in (("random:", random_anomaly_map), ("detour:", detour_anomaly_map)):
+        if spec.startswith(prefix):
+            seed = spec.split(":", 1)[1]
+            if not seed.isdigit():
+                raise ValueError(f"map spec {spec!r}: the seed after {prefix!r} must be a "
+                                 "non-negative integer")
+            return family(int(seed), method=method)
     path = Path(spec).expanduser()
     if path.suffix.lower() != ".csv" or not path.is_file():
         raise ValueError(f"map spec {spec!r} is neither one of {FIELD_SPECS} nor an existing "

@@ -47,8 +47,8 @@ from magnav.estimation.models import expected_positions
 from magnav.params import PAPER_DEFAULTS
 from magnav.planning.base import PlanResult
 
-__all__ = ["belief_moments", "propagate", "step_transfer", "chain_transfer", "apply_transfer",
-           "heading_errors", "step_information", "pos_logdet", "map_gradient",
+__all__ = ["belief_moments", "propagate", "straight_legs", "step_transfer", "chain_transfer",
+           "apply_transfer", "heading_errors", "step_information", "pos_logdet", "map_gradient",
            "BeliefPlanner"]
 
 
@@ -73,7 +73,8 @@ def pos_logdet(P: NDArray) -> NDArray:
 def propagate(P0: ArrayLike, thetas: ArrayLike, grads: ArrayLike, *, v: float, dt: float,
               motion_std: ArrayLike, sigma: float,
               sin_cos: tuple[NDArray, NDArray] | None = None,
-              backend: str = "numpy") -> tuple[NDArray, NDArray]:
+              backend: str = "numpy", active: NDArray | None = None
+              ) -> tuple[NDArray, NDArray]:
     """The predicted covariance recursion along a batch of nominal trajectories.
 
     Parameters
@@ -95,6 +96,9 @@ def propagate(P0: ArrayLike, thetas: ArrayLike, grads: ArrayLike, *, v: float, d
     backend : {"numpy", "numba"}
         Who runs the loop (:meth:`magnav.estimation.backend.Backend.covariance_steps`: the
         same operations, the same bits).
+    active : array (B, K) of bool, optional
+        Steps that happen (an inactive step leaves its path's covariance as it is: paths of
+        different lengths in one batch).
 
     Returns
     -------
@@ -115,11 +119,33 @@ def propagate(P0: ArrayLike, thetas: ArrayLike, grads: ArrayLike, *, v: float, d
     # the loop over the steps (prediction F P F^T + Q, then the scalar update) on the six
     # entries of the symmetric P (magnav.estimation.ekf)
     det, (xx, xy, xt, yy, yt, tt) = get_backend(backend).covariance_steps(
-        p6, a13, a23, g[..., 0], g[..., 1], (qx, qy, qt), float(sigma) ** 2)
+        p6, a13, a23, g[..., 0], g[..., 1], (qx, qy, qt), float(sigma) ** 2, active)
     out = np.log(det)
     P = np.stack([np.stack([xx, xy, xt], -1), np.stack([xy, yy, yt], -1),
                   np.stack([xt, yt, tt], -1)], axis=1)
     return out, P
+
+
+def straight_legs(field, P0: ArrayLike, p0: ArrayLike, p1: ArrayLike, *, v: float, dt: float,
+                  motion_std: ArrayLike, sigma: float, backend: str = "numpy") -> NDArray:
+    """Covariances (B, 3, 3) at the ends of straight legs ``p0`` (B, 2) -> ``p1`` (B, 2) or
+    (2,) [m], each driven at speed ``v`` for round(length / (v dt)) steps (at least 1) from
+    ``P0`` (3, 3) or (B, 3, 3): :func:`propagate` with the map's gradient at every step, the
+    legs in one batch (a shorter leg's first steps inactive)."""
+    a = np.asarray(p0, dtype=float)
+    b = np.broadcast_to(np.asarray(p1, dtype=float), a.shape)
+    d = b - a
+    k = np.maximum(1, np.rint(np.hypot(d[:, 0], d[:, 1]) / (v * dt)).astype(int))
+    kmax = int(k.max())
+    t = np.arange(1, kmax + 1)[None, :] - (kmax - k)[:, None]  # a leg's steps end together
+    active = t >= 1
+    frac = np.clip(t, 0, None) / k[:, None]
+    px = a[:, 0, None] + frac * d[:, 0, None]
+    py = a[:, 1, None] + frac * d[:, 1, None]
+    gx, gy = map_gradient(field, px, py)
+    th = np.broadcast_to(np.arctan2(d[:, 1], d[:, 0])[:, None], px.shape)
+    return propagate(P0, th, np.stack([gx, gy], axis=-1), v=v, dt=dt, motion_std=motion_std,
+                     sigma=sigma, backend=backend, active=active)[1]
 
 
 def step_transfer(thetas: ArrayLike, grads: ArrayLike, *, v: float, dt: float,

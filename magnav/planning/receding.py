@@ -17,6 +17,19 @@ with :math:`\ell_k = \log\det P_{xy,k}` [log m^4], :math:`k^\star` the first ste
 :math:`t^\star = k^\star\Delta t`. A sequence that leaves the map costs
 :data:`OFF_MAP_PENALTY` more. The first action of the best sequence is applied; the
 per-action cost is the best over the sequences that start with it.
+
+``objective="arrival"``: every sequence is completed by a straight leg from its end to the goal
+(the covariance recursion along it, :func:`magnav.planning.gaussian.straight_legs`), which
+predicts the covariance at the goal :math:`P_g` and the arrival probability
+:math:`p = P(\lVert e\rVert < r)`, :math:`e \sim \mathcal N(0, P_{g,xy})`; the cost is the
+length to the goal plus a failed arrival's price,
+
+.. math:: J = v\,t^\star + r_{rest} + L_{fail}\,(1 - p),
+
+(``arrival_weight`` :math:`L_{fail}` [m], by default 100 steps of :math:`v\Delta t`: 2 m in the
+lab), so the robot turns towards informative ground when that raises its chance of arriving.
+Near the goal it declines the terminal approach while some sequence predicts a clearly higher
+arrival probability than driving straight in (:meth:`RecedingPlanner.approach_ready`).
 """
 
 from __future__ import annotations
@@ -27,11 +40,15 @@ from itertools import product
 import numpy as np
 from numpy.typing import NDArray
 
+from magnav.estimation.arrival import disk_probability
 from magnav.params import PAPER_DEFAULTS, RECEDING_DEFAULTS
 from magnav.planning.base import register
-from magnav.planning.gaussian import BeliefPlanner, map_gradient
+from magnav.planning.gaussian import BeliefPlanner, map_gradient, straight_legs
 
-__all__ = ["RecedingPlanner", "OFF_MAP_PENALTY"]
+__all__ = ["RecedingPlanner", "OFF_MAP_PENALTY", "OBJECTIVES"]
+
+#: The costs of a sequence (module docstring).
+OBJECTIVES = ("integral", "arrival")
 
 #: Extra cost [m] of a sequence whose nominal path leaves the map.
 OFF_MAP_PENALTY = 1e6
@@ -56,6 +73,12 @@ class RecedingPlanner(BeliefPlanner):
         :math:`\\ell_f` [log m^4]; default the one-step motion noise.
     goal_tolerance : float
         Arrival distance [m] (0.15).
+    objective : {"integral", "arrival"}
+        The cost of a sequence (module docstring).
+    arrival_weight : float, optional
+        :math:`L_{fail}` [m] of ``objective="arrival"``; default 100 steps of v dt.
+    arrival_confidence : float
+        The arrival probability at which driving straight in is good enough (0.95).
     **base
         ``v``, ``omegas_deg``, ``dt``, ``motion_std``, ``sigma``.
     """
@@ -66,8 +89,23 @@ class RecedingPlanner(BeliefPlanner):
                  segments: int = RECEDING_DEFAULTS["segments"],
                  segment_steps: int = RECEDING_DEFAULTS["segment_steps"],
                  logdet_floor: float | None = None,
-                 goal_tolerance: float = PAPER_DEFAULTS["goal_tolerance"], **base) -> None:
+                 goal_tolerance: float = PAPER_DEFAULTS["goal_tolerance"],
+                 objective: str = RECEDING_DEFAULTS["objective"],
+                 arrival_weight: float | None = None,
+                 arrival_confidence: float = PAPER_DEFAULTS["arrival_confidence"],
+                 **base) -> None:
         super().__init__(field, **base)
+        if objective not in OBJECTIVES:
+            raise ValueError(f"objective must be one of {OBJECTIVES}; got {objective!r}")
+        step = self.v * self.dt
+        self.objective = objective
+        self.arrival_weight = (RECEDING_DEFAULTS["arrival_weight_steps"] * step
+                               if arrival_weight is None else float(arrival_weight))
+        if not (math.isfinite(self.arrival_weight) and self.arrival_weight >= 0):
+            raise ValueError(f"arrival_weight must be a length >= 0 [m]; got {arrival_weight!r}")
+        if not 0.0 < arrival_confidence < 1.0:
+            raise ValueError(f"arrival_confidence must be in (0, 1); got {arrival_confidence!r}")
+        self.arrival_confidence = float(arrival_confidence)
         if not (math.isfinite(lam) and lam >= 0):
             raise ValueError(f"lam must be a non-negative number; got {lam!r}")
         for nm, val in (("segments", segments), ("segment_steps", segment_steps)):
@@ -86,15 +124,22 @@ class RecedingPlanner(BeliefPlanner):
     @classmethod
     def from_config(cls, field, cfg, **kw):
         """The planner of a run configuration: ``planner_weight`` (when not None) is ``lam``,
-        ``goal_tolerance`` the run's."""
+        ``goal_tolerance`` and ``arrival_confidence`` the run's; with ``stop_on="confident"``
+        the objective is ``"arrival"``."""
         if cfg.get("planner_weight") is not None:
             kw.setdefault("lam", float(cfg["planner_weight"]))
         kw.setdefault("goal_tolerance", cfg["goal_tolerance"])
+        kw.setdefault("arrival_confidence", cfg["arrival_confidence"])
+        if cfg["stop_on"] == "confident":  # the run claims its goal only when confident
+            kw.setdefault("objective", "arrival")
         return cls(field, **cls.base_config(cfg), **kw)
 
     def params(self) -> dict:
-        return {"lam": self.lam, "segments": self.segments, "segment_steps": self.segment_steps,
-                "logdet_floor": self.logdet_floor}
+        out = {"lam": self.lam, "segments": self.segments, "segment_steps": self.segment_steps,
+               "logdet_floor": self.logdet_floor}
+        if self.objective != "integral":  # the paper-era runs keep their recorded params
+            out.update(objective=self.objective, arrival_weight=self.arrival_weight)
+        return out
 
     def rollout(self, mean: NDArray) -> tuple[NDArray, NDArray, NDArray]:
         """Nominal headings at each step's start (S, K) [rad] and positions after each step
@@ -113,11 +158,38 @@ class RecedingPlanner(BeliefPlanner):
         py = mean[1] + np.cumsum(vdt * sn, axis=1)
         return th_before, px, py, (sn, cs)
 
+    def arrival_probabilities(self, P: NDArray, p0: NDArray, goal: NDArray) -> NDArray:
+        """Predicted arrival probabilities (B,) of straight legs from ``p0`` (B, 2) with
+        covariances ``P`` (B, 3, 3) to ``goal`` (module docstring)."""
+        p_goal = straight_legs(self.field, P, p0, goal, v=self.v, dt=self.dt,
+                               motion_std=self.motion_std, sigma=self.sigma,
+                               backend=self.backend)
+        return disk_probability(p_goal[:, :2, :2], self.goal_tolerance)
+
+    def approach_ready(self, mean: NDArray, cov: NDArray, goal: NDArray) -> bool:
+        """Whether the terminal approach may take over: always, but for ``objective=
+        "arrival"`` only when driving straight in predicts ``arrival_confidence`` or no
+        sequence predicts an arrival probability higher by more than 0.05."""
+        if self.objective != "arrival":
+            return True
+        m, P = np.asarray(mean, dtype=float), np.asarray(cov, dtype=float)
+        direct = float(self.arrival_probabilities(P[None], m[None, :2], goal)[0])
+        if direct >= self.arrival_confidence:
+            return True
+        _, (_, prob) = self._sequence_terms(m, P, np.asarray(goal, dtype=float))
+        return float(prob.max()) <= direct + 0.05
+
     def sequence_costs(self, mean: NDArray, cov: NDArray, goal: NDArray) -> NDArray:
         """J of every sequence (S,) (module docstring)."""
+        j, _ = self._sequence_terms(mean, cov, goal)
+        return j
+
+    def _sequence_terms(self, mean: NDArray, cov: NDArray, goal: NDArray
+                        ) -> tuple[NDArray, tuple]:
+        """(J (S,), (final covariances, arrival probabilities) or (None, None))."""
         th, px, py, sin_cos = self._rollout(mean)
         gx, gy = map_gradient(self.field, px, py)
-        ld, _ = self.propagate(cov, th, np.stack([gx, gy], axis=-1), sin_cos=sin_cos)
+        ld, P = self.propagate(cov, th, np.stack([gx, gy], axis=-1), sin_cos=sin_cos)
         ex = np.maximum(ld - self.logdet_floor, 0.0)
         dist = np.hypot(px - goal[0], py - goal[1])
         s, k = dist.shape
@@ -127,10 +199,14 @@ class RecedingPlanner(BeliefPlanner):
         upto = np.arange(k)[None, :] <= kstar[:, None]
         rest = np.where(arrived.any(axis=1), 0.0, dist[rows, kstar])
         step = self.v * self.dt
+        off = ~self.field.contains(px, py).all(axis=1)
+        if self.objective == "arrival":
+            prob = self.arrival_probabilities(P, np.column_stack([px[:, -1], py[:, -1]]), goal)
+            j = step * (kstar + 1) + rest + self.arrival_weight * (1.0 - prob)
+            return j + OFF_MAP_PENALTY * off, (P, prob)
         j = (step * (kstar + 1) + self.lam * step * (ex * upto).sum(axis=1)
              + rest * (1.0 + self.lam * ex[rows, kstar]))
-        off = ~self.field.contains(px, py).all(axis=1)
-        return j + OFF_MAP_PENALTY * off
+        return j + OFF_MAP_PENALTY * off, (None, None)
 
     def _costs(self, mean: NDArray, cov: NDArray, goal: NDArray) -> tuple[NDArray, NDArray]:
         j = self.sequence_costs(mean, cov, goal)

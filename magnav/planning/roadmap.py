@@ -26,6 +26,15 @@ whose edges carry the predicted covariance, searched from the current belief.
   changes the weight of length (a floor lower by c adds :math:`\lambda c` per metre).
   ``objective="goal"``: the searches at lam x {0, 1/4, 1, 4} give candidate paths, and the one
   with the least :math:`\ell + \lambda_{goal}\log\det P_{xy}(T)` (``lam_goal``) is kept.
+  ``objective="arrival"`` (chance-constrained, after the idea of Bry & Roy's RRBT): the search
+  labels every node w from the current belief; each candidate is the labelled path to w and a
+  straight last leg w -> goal, its predicted covariance at the goal :math:`P_w` and arrival
+  probability :math:`P(\lVert e\rVert < r)`, :math:`e \sim \mathcal N(0, P_{w,xy})`
+  (:func:`magnav.estimation.arrival.disk_probability`, r the goal tolerance); the shortest
+  candidate whose probability reaches ``arrival_confidence`` is kept, or the most probable when
+  none does. So a plan may first take a fix on informative ground, then come in on a short
+  dead-reckoning leg; until the robot is on that last leg it declines the terminal approach
+  (:meth:`RoadmapPlanner.approach_ready`).
 * **Search.** A* (label correcting), expanding the labels within a band of the best at once
   (one covariance per node, that of its best arrival,
   as in the belief roadmap; exact for the length part, a heuristic for the covariance part),
@@ -39,30 +48,22 @@ whose edges carry the predicted covariance, searched from the current belief.
 
 from __future__ import annotations
 
-import heapq
 import math
 import time
 
 import numpy as np
 from numpy.typing import NDArray
 
+from magnav.estimation.arrival import disk_probability
 from magnav.params import PAPER_DEFAULTS, ROADMAP_DEFAULTS
 from magnav.planning.base import register
-from magnav.planning.gaussian import (
-    BeliefPlanner,
-    apply_transfer,
-    chain_transfer,
-    heading_errors,
-    map_gradient,
-    pos_logdet,
-    step_transfer,
-)
+from magnav.planning.gaussian import BeliefPlanner, heading_errors, pos_logdet, straight_legs
+from magnav.planning.lattice import BeliefLattice
 
-__all__ = ["RoadmapPlanner", "NEIGHBOURS"]
+__all__ = ["RoadmapPlanner", "OBJECTIVES"]
 
-#: Lattice offsets (di, dj) of the 16-neighbourhood.
-NEIGHBOURS = ((1, 0), (0, 1), (-1, 0), (0, -1), (1, 1), (-1, 1), (-1, -1), (1, -1),
-              (2, 1), (1, 2), (-1, 2), (-2, 1), (-2, -1), (-1, -2), (1, -2), (2, -1))
+#: What the roadmap trades against length (module docstring).
+OBJECTIVES = ("integral", "goal", "arrival")
 
 
 @register
@@ -80,8 +81,8 @@ class RoadmapPlanner(BeliefPlanner):
         Lattice spacing [m] (12.5 steps, 0.25 m at the paper's 0.02 m per step).
     margin : float, optional
         Distance of the lattice from the map border [m] (12.5 steps).
-    objective : {"integral", "goal"}
-        What is traded against length.
+    objective : {"integral", "goal", "arrival"}
+        What is traded against length (module docstring).
     lam_goal : float
         Weight of the goal's log det for ``objective="goal"`` [m per log m^4] (0.5).
     replan_every : int
@@ -93,7 +94,10 @@ class RoadmapPlanner(BeliefPlanner):
     logdet_floor : float, optional
         :math:`\\log\\det P_{floor}` [log m^4]; default the one-step motion noise.
     goal_tolerance : float
-        Within this distance of the goal [m] the target is the goal itself (0.15).
+        Within this distance of the goal [m] the target is the goal itself; the radius of the
+        arrival probability (0.15).
+    arrival_confidence : float
+        The probability an ``objective="arrival"`` plan must reach (0.95).
     band : float
         Labels within ``band`` x ``spacing`` of the best are expanded together, in one batch
         (2.0; 0 is plain A*, one node at a time).
@@ -119,7 +123,9 @@ class RoadmapPlanner(BeliefPlanner):
                  corridor: float | None = None, lookahead: float | None = None,
                  logdet_floor: float | None = None,
                  goal_tolerance: float = PAPER_DEFAULTS["goal_tolerance"],
-                 band: float = ROADMAP_DEFAULTS["band"], **base) -> None:
+                 band: float = ROADMAP_DEFAULTS["band"],
+                 arrival_confidence: float = PAPER_DEFAULTS["arrival_confidence"],
+                 **base) -> None:
         super().__init__(field, **base)
         step = self.v * self.dt
         d = ROADMAP_DEFAULTS
@@ -130,8 +136,11 @@ class RoadmapPlanner(BeliefPlanner):
         self.band = float(band)
         if not (math.isfinite(lam) and lam >= 0):
             raise ValueError(f"lam must be a non-negative number; got {lam!r}")
-        if objective not in ("integral", "goal"):
-            raise ValueError(f"objective must be 'integral' or 'goal'; got {objective!r}")
+        if objective not in OBJECTIVES:
+            raise ValueError(f"objective must be one of {OBJECTIVES}; got {objective!r}")
+        if not 0.0 < arrival_confidence < 1.0:
+            raise ValueError(f"arrival_confidence must be in (0, 1); got {arrival_confidence!r}")
+        self.arrival_confidence = float(arrival_confidence)
         for nm, val in (("spacing", spacing), ("corridor", corridor), ("lookahead", lookahead)):
             if not (math.isfinite(val) and val > 0):
                 raise ValueError(f"{nm} must be a positive number [m]; got {val!r}")
@@ -151,17 +160,21 @@ class RoadmapPlanner(BeliefPlanner):
         self.logdet_floor = (float(np.log(q[0] ** 2 * q[1] ** 2)) if logdet_floor is None
                              else float(logdet_floor))
         self.xs, self.ys = xs, ys
-        self._edges: dict | None = None
+        self._lattice: BeliefLattice | None = None
         self.plan_ms: list[float] = []
         self.reset()
 
     @classmethod
     def from_config(cls, field, cfg, **kw):
         """The planner of a run configuration: ``planner_weight`` (when not None) is ``lam``,
-        ``goal_tolerance`` the run's."""
+        ``goal_tolerance`` and ``arrival_confidence`` the run's; with ``stop_on="confident"``
+        the objective is ``"arrival"``."""
         if cfg.get("planner_weight") is not None:
             kw.setdefault("lam", float(cfg["planner_weight"]))
         kw.setdefault("goal_tolerance", cfg["goal_tolerance"])
+        kw.setdefault("arrival_confidence", cfg["arrival_confidence"])
+        if cfg["stop_on"] == "confident":  # the run claims its goal only when confident
+            kw.setdefault("objective", "arrival")
         return cls(field, **cls.base_config(cfg), **kw)
 
     def params(self) -> dict:
@@ -174,128 +187,30 @@ class RoadmapPlanner(BeliefPlanner):
         """Drop the path (a new episode)."""
         self.path: NDArray | None = None
         self._since = 0
-
-    # ------------------------------------------------------------------ edges
-    def _edge_transfers(self, p0: NDArray, p1: NDArray) -> tuple[NDArray, NDArray, NDArray]:
-        """Half-edge transfers (E, 2, 6, 6) and durations (E,) [s] of straight edges p0 -> p1.
-
-        Edges are grouped by their step count K so that every group is one batched chain.
-        """
-        d = p1 - p0
-        length = np.hypot(d[:, 0], d[:, 1])
-        k = np.maximum(2, np.rint(length / (self.v * self.dt)).astype(int))
-        heading = np.arctan2(d[:, 1], d[:, 0])
-        psi = np.empty((len(p0), 2, 6, 6))
-        for kk in np.unique(k):
-            sel = np.flatnonzero(k == kk)
-            frac = np.arange(1, kk + 1) / kk
-            px = p0[sel, 0, None] + frac * d[sel, 0, None]
-            py = p0[sel, 1, None] + frac * d[sel, 1, None]
-            gx, gy = map_gradient(self.field, px, py)
-            th = np.broadcast_to(heading[sel, None], px.shape)
-            st = step_transfer(th, np.stack([gx, gy], axis=-1), v=self.v, dt=self.dt,
-                               motion_std=self.motion_std, sigma=self.sigma)
-            h = kk // 2
-            psi[sel, 0] = chain_transfer(st[:, :h])
-            psi[sel, 1] = chain_transfer(st[:, h:])
-        return psi, k * self.dt, length
-
-    def _build(self) -> None:
-        nx, ny = self.xs.size, self.ys.size
-        ii, jj = np.meshgrid(np.arange(nx), np.arange(ny), indexing="ij")
-        src, dst = [], []
-        for di, dj in NEIGHBOURS:
-            ok = (ii + di >= 0) & (ii + di < nx) & (jj + dj >= 0) & (jj + dj < ny)
-            src.append(ii[ok] * ny + jj[ok])
-            dst.append((ii[ok] + di) * ny + jj[ok] + dj)
-        src, dst = np.concatenate(src), np.concatenate(dst)
-        xy = np.column_stack([self.xs[ii.ravel()], self.ys[jj.ravel()]])
-        psi, dur, length = self._edge_transfers(xy[src], xy[dst])
-        order = np.argsort(src, kind="stable")
-        src, dst, psi, dur, length = src[order], dst[order], psi[order], dur[order], length[order]
-        starts = np.searchsorted(src, np.arange(nx * ny + 1))
-        self._edges = {"xy": xy, "dst": dst, "psi": psi, "dur": dur, "len": length,
-                       "starts": starts}
+        #: Arc length [m] of the plan's last waypoint (the start of its straight last leg).
+        self.last_leg_s = 0.0
+        #: Predicted arrival probability of the current plan (``objective="arrival"``).
+        self.plan_arrival = float("nan")
 
     # ------------------------------------------------------------------ search
-    def _cost(self, l0: NDArray, lm: NDArray, l1: NDArray, dur: NDArray,
-              length: NDArray) -> NDArray:
-        f = self.logdet_floor
-        ex = [np.maximum(a - f, 0.0) for a in (l0, lm, l1)]
-        cost = length + self.lam * self.v * dur / 6.0 * (ex[0] + 4.0 * ex[1] + ex[2])
-        if not np.all((cost >= 0.0) & np.isfinite(cost)):  # A* needs non-negative edges
-            bad = cost[~((cost >= 0.0) & np.isfinite(cost))]
-            raise ValueError(f"roadmap edge costs must be non-negative and finite; got {bad[:3]!r} "
-                             f"(lam={self.lam!r}, logdet_floor={f!r})")
-        return cost
+    @property
+    def lattice(self) -> BeliefLattice:
+        """The belief lattice (:mod:`magnav.planning.lattice`; edges built on first use)."""
+        if self._lattice is None:
+            self._lattice = BeliefLattice(self.field, self.xs, self.ys, spacing=self.spacing,
+                                          v=self.v, dt=self.dt, motion_std=self.motion_std,
+                                          sigma=self.sigma, logdet_floor=self.logdet_floor,
+                                          band=self.band)
+        return self._lattice
 
     def _search(self, start: NDArray, P0: NDArray, goal: NDArray, lam: float
                 ) -> tuple[NDArray, float, float]:
         """A* from ``start`` (x, y) with covariance ``P0``: (path (n, 2), length, log det at
         the goal node)."""
-        e = self._edges
-        xy = e["xy"]
-        n = len(xy)
-        gnode = int(np.argmin(np.hypot(xy[:, 0] - goal[0], xy[:, 1] - goal[1])))
-        hdist = np.hypot(xy[:, 0] - xy[gnode, 0], xy[:, 1] - xy[gnode, 1])
-        # start edges: to every node within 1.5 spacings of the start (the nearest if none)
-        dist0 = np.hypot(xy[:, 0] - start[0], xy[:, 1] - start[1])
-        near = np.flatnonzero(dist0 <= 1.5 * self.spacing)
-        if near.size == 0:
-            near = np.array([int(np.argmin(dist0))])
-        psi, dur, length = self._edge_transfers(np.repeat(start[None], near.size, 0), xy[near])
-        cost = np.full(n, np.inf)
-        cov = np.empty((n, 3, 3))
-        parent = np.full(n, -1)
-        l_start = float(pos_logdet(P0))
-        saved_lam, self.lam = self.lam, lam
-        try:
-            pm = apply_transfer(psi[:, 0], np.broadcast_to(P0, (near.size, 3, 3)))
-            p1 = apply_transfer(psi[:, 1], pm)
-            c = self._cost(np.full(near.size, l_start), pos_logdet(pm), pos_logdet(p1), dur,
-                           length)
-            heap = []
-            for i, node in enumerate(near):
-                if c[i] < cost[node]:
-                    cost[node], cov[node], parent[node] = c[i], p1[i], -2
-                    heapq.heappush(heap, (c[i] + hdist[node], c[i], int(node)))
-            band = self.band * self.spacing
-            # label correcting: pop a band of the best labels at once, relax all their edges in
-            # one batch, re-open a node whenever it gets a better label; stop once no open
-            # label can improve the goal's (the heuristic is a lower bound of the rest)
-            while heap and heap[0][0] < cost[gnode]:
-                f0 = heap[0][0]
-                batch = []
-                while heap and heap[0][0] <= f0 + band:
-                    _, cu, u = heapq.heappop(heap)
-                    if cu <= cost[u] and u != gnode:
-                        batch.append(u)
-                if not batch:
-                    continue
-                us = np.unique(batch)
-                a, b = e["starts"][us], e["starts"][us + 1]
-                sl = np.concatenate([np.arange(i, j) for i, j in zip(a, b, strict=True)])
-                src = np.repeat(us, b - a)
-                nb = e["dst"][sl]
-                pm = apply_transfer(e["psi"][sl, 0], cov[src])
-                p1 = apply_transfer(e["psi"][sl, 1], pm)
-                cn = cost[src] + self._cost(pos_logdet(cov[src]), pos_logdet(pm),
-                                            pos_logdet(p1), e["dur"][sl], e["len"][sl])
-                order = np.lexsort((cn, nb))  # best label per target first
-                first = np.ones(order.size, dtype=bool)
-                first[1:] = nb[order][1:] != nb[order][:-1]
-                pick = order[first]
-                better = pick[cn[pick] < cost[nb[pick]]]
-                for i in better:
-                    node = int(nb[i])
-                    cost[node], cov[node], parent[node] = cn[i], p1[i], int(src[i])
-                    heapq.heappush(heap, (cn[i] + hdist[node], cn[i], node))
-        finally:
-            self.lam = saved_lam
-        nodes = [gnode]
-        while parent[nodes[-1]] >= 0:
-            nodes.append(int(parent[nodes[-1]]))
-        path = np.vstack([start[None], xy[nodes[::-1]], goal[None]])
+        lat = self.lattice
+        gnode = lat.nearest(goal)
+        _, cov, parent, _ = lat.labels(start, P0, lam, gnode)
+        path = np.vstack([start[None], lat.xy[lat.nodes_to(parent, gnode)], goal[None]])
         seg = np.diff(path, axis=0)
         return path, float(np.hypot(seg[:, 0], seg[:, 1]).sum()), float(pos_logdet(cov[gnode]))
 
@@ -306,11 +221,12 @@ class RoadmapPlanner(BeliefPlanner):
         :attr:`plan_ms`.
         """
         t0 = time.perf_counter()
-        if self._edges is None:
-            self._build()
+        _ = self.lattice.edges
         start, goal = np.asarray(start, dtype=float)[:2], np.asarray(goal, dtype=float)[:2]
         if self.objective == "integral":
             path = self._search(start, P0, goal, self.lam)[0]
+        elif self.objective == "arrival":
+            path = self._arrival_path(start, P0, goal)
         else:
             best = None
             for mult in (0.0, 0.25, 1.0, 4.0):
@@ -321,6 +237,33 @@ class RoadmapPlanner(BeliefPlanner):
             path = best[1]
         self.plan_ms.append((time.perf_counter() - t0) * 1e3)
         return path
+
+    def _arrival_path(self, start: NDArray, P0: NDArray, goal: NDArray) -> NDArray:
+        """The chance-constrained plan of ``objective="arrival"`` (module docstring); sets
+        :attr:`plan_arrival` and :attr:`last_leg_s`."""
+        lat = self.lattice
+        _, cov, parent, dist = lat.labels(start, P0, self.lam)
+        nodes = np.flatnonzero(np.isfinite(dist))
+        leg = lat.xy[nodes]
+        p_goal = straight_legs(self.field, cov[nodes], leg, goal, v=self.v, dt=self.dt,
+                               motion_std=self.motion_std, sigma=self.sigma,
+                               backend=self.backend)
+        prob = disk_probability(p_goal[:, :2, :2], self.goal_tolerance)
+        length = dist[nodes] + np.hypot(leg[:, 0] - goal[0], leg[:, 1] - goal[1])
+        ok = prob >= self.arrival_confidence
+        i = (int(np.flatnonzero(ok)[np.argmin(length[ok])]) if ok.any()
+             else int(np.lexsort((length, -prob))[0]))
+        path = np.vstack([start[None], lat.xy[lat.nodes_to(parent, nodes[i])], goal[None]])
+        self.plan_arrival = float(prob[i])
+        self.last_leg_s = float(np.hypot(*np.diff(path[:-1], axis=0).T).sum())
+        return path
+
+    def approach_ready(self, mean: NDArray, cov: NDArray, goal: NDArray) -> bool:
+        """Whether the terminal approach may take over: always, but for ``objective=
+        "arrival"`` only once the estimate is on the plan's straight last leg."""
+        if self.objective != "arrival" or self.path is None:
+            return True
+        return _project(self.path, np.asarray(mean, dtype=float)[:2])[0] >= self.last_leg_s
 
     # ------------------------------------------------------------------ following
     def _costs(self, mean: NDArray, cov: NDArray, goal: NDArray) -> tuple[NDArray, NDArray]:

@@ -7,9 +7,11 @@ Each step k = 1, 2, ...:
 3. the magnetometer reads the true field plus :math:`\mathcal N(0, \sigma^2)` noise;
 4. the filter predicts, updates (Boers entropy before resampling), estimates, and resamples
    when ESS < N/2;
-5. the run stops when the *estimated* position is within ``goal_tolerance`` of the goal
-   (the robot does not know the truth; ``stop_on="truth"`` changes that), when the true robot
-   leaves the map, or at ``max_steps``.
+5. the run stops by its stopping rule (:mod:`magnav.sim.stopping`): by default when the
+   *estimated* position is within ``goal_tolerance`` of the goal (the robot does not know the
+   truth; ``stop_on="truth"`` is the oracle), with ``stop_on="confident"`` when the belief's
+   probability of being within the tolerance reaches ``arrival_confidence``; or when the true
+   robot leaves the map, or at ``max_steps``.
 
 The loop itself and its set-up are in :mod:`magnav.sim.loop` (shared with the emulated lab runs,
 :func:`magnav.lab.experiment.run_lab_episode`), the run statistics in :mod:`magnav.sim.metrics`,
@@ -75,7 +77,11 @@ def run_episode(field, *, start=(*PAPER_START, 0.0), goal=PAPER_GOAL, w_h: float
         0.15 deg), ``sigma`` (150 nT), ``init_std`` (0.1 m, 0.1 m, 5 deg),
         ``resample_threshold`` (0.5), ``resampling``, ``goal_tolerance`` (0.15 m),
         ``eer_update``, ``eer_weighting``, ``eer_reference``, ``hypothesis_noise``,
-        ``stop_on`` ("estimate" or "truth"), ``entropy_method`` (the filter's Boers kernel,
+        ``stop_on`` ("estimate", "truth" or "confident", :mod:`magnav.sim.stopping`),
+        ``arrival_confidence`` (0.95), ``terminal_speeds`` ((1, 0.5, 0.25) of v) and
+        ``terminal_radius`` (None: twice the turn radius) of the terminal approach
+        (:mod:`magnav.planning.terminal`, used with "confident"), ``entropy_method`` (the
+        filter's Boers kernel,
         "auto": exact dense product up to 500 particles, bounded truncation above),
         ``backend`` ("numpy" or the compiled "numba" kernels, same results), ``planner``
         ("eer", "straight", "roadmap", "receding" or a planner object,
@@ -126,10 +132,12 @@ def run_episode(field, *, start=(*PAPER_START, 0.0), goal=PAPER_GOAL, w_h: float
                        max_steps=max_steps, cfg=cfg, rng_truth=rng_truth,
                        rng_sensor=rng_sensor, rng_plan=rng_plan, measure=measure,
                        faults=() if faults is None else faults)
-    if loop.termination == "max_steps" and not cap_given:
+    if loop.termination in ("max_steps", "not_confident") and not cap_given:
+        why = ("at the goal without the confidence to claim it (p_goal "
+               f"{loop.records[-1]['p_goal']:.3f} < {cfg['arrival_confidence']})"
+               if loop.termination == "not_confident" else "without reaching the goal")
         warnings.warn(f"the run (seed={seed!r}, w_h={w_h!r}) ended at the default step cap "
-                      f"max_steps={max_steps} without reaching the goal", StepCapWarning,
-                      stacklevel=2)
+                      f"max_steps={max_steps} {why}", StepCapWarning, stacklevel=2)
     df = loop.frame(COLUMNS)
     df.attrs.update(episode_attrs(cfg, loop, w_h=w_h, seed=seed, start=start, goal=goal,
                                   max_steps=max_steps, init_mean=init_mean))

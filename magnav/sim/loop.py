@@ -9,9 +9,11 @@ Each step k = 1, 2, ... of :func:`closed_loop`:
    TL-compensated emulated magnetometer, :func:`magnav.lab.experiment.run_lab_episode`);
 4. the filter predicts, updates (Boers entropy before resampling), estimates, and resamples
    when ESS < N/2;
-5. the run stops when the *estimated* position is within ``goal_tolerance`` of the goal
-   (the robot does not know the truth; ``stop_on="truth"`` changes that), when the true robot
-   leaves the map, or at ``max_steps``.
+5. the run stops by its stopping rule (:mod:`magnav.sim.stopping`: by default when the
+   *estimated* position is within ``goal_tolerance`` of the goal; ``stop_on="confident"`` when
+   the belief's probability of being there reaches ``arrival_confidence``, with the terminal
+   approach of :mod:`magnav.planning.terminal` near the goal), when the true robot leaves the
+   map, or at ``max_steps``.
 
 Random streams (:func:`episode_rngs`): one :class:`numpy.random.SeedSequence` from the seed is
 split into independent generators for the true motion, the sensor, the filter and the planner,
@@ -30,6 +32,7 @@ from dataclasses import field as dc_field
 import numpy as np
 import pandas as pd
 
+from magnav.estimation.arrival import credible_level, goal_probability
 from magnav.estimation.backend import compute_backend
 from magnav.estimation.entropy import LN2, gaussian_entropy
 from magnav.estimation.models import MeasurementModel, MotionModel
@@ -38,7 +41,9 @@ from magnav.estimation.robust import robust_options
 from magnav.params import PAPER_DEFAULTS
 from magnav.planning.base import make_planner
 from magnav.planning.eer import EERPlanner
+from magnav.planning.terminal import TerminalApproach
 from magnav.sim.faults import check_faults, kidnap_offset, reading_fault
+from magnav.sim.stopping import StopRule
 from magnav.validate import check_episode, check_int, check_units, check_vector
 
 __all__ = ["closed_loop", "LoopResult", "LOOP_KEYS", "COLUMNS", "prepare_episode",
@@ -49,7 +54,7 @@ __all__ = ["closed_loop", "LoopResult", "LOOP_KEYS", "COLUMNS", "prepare_episode
 COLUMNS = ("step", "t", "x", "y", "theta", "x_est", "y_est", "theta_est", "cov_xx", "cov_xy",
            "cov_yy", "cov_tt", "det_cov", "det_cov_full", "entropy", "entropy_printed",
            "entropy_gauss", "omega", "v", "z", "eer", "ess", "resampled", "update_skipped",
-           "err", "filter_status", "plan_fallback")
+           "err", "filter_status", "plan_fallback", "p_goal", "credible_level", "approach")
 LOOP_KEYS = COLUMNS
 
 
@@ -84,8 +89,8 @@ def prepare_episode(field, start, goal, params: Mapping, defaults: Mapping = PAP
             x0, x1, y0, y1 = field.extent
             raise ValueError(f"{name} ({p[0]:g}, {p[1]:g}) is not on the map: x in [{x0:g}, "
                              f"{x1:g}], y in [{y0:g}, {y1:g}] m")
-    if cfg["stop_on"] not in ("estimate", "truth"):
-        raise ValueError(f"stop_on must be 'estimate' or 'truth'; got {cfg['stop_on']!r}")
+    stop_rule(cfg)  # checks stop_on, goal_tolerance, arrival_confidence
+    terminal_approach(cfg)  # checks terminal_speeds, terminal_radius
     if max_steps is None:
         max_steps = default_max_steps(start, goal, cfg["v"], cfg["dt"])
         check_units(field, cfg["v"], cfg["dt"], max_steps)
@@ -93,6 +98,18 @@ def prepare_episode(field, start, goal, params: Mapping, defaults: Mapping = PAP
         max_steps = check_int("max_steps", max_steps, minimum=1)
         check_units(field, cfg["v"], cfg["dt"])
     return cfg, start, goal, int(max_steps)
+
+
+def stop_rule(cfg: Mapping) -> StopRule:
+    """The run's :class:`~magnav.sim.stopping.StopRule` from its configuration."""
+    return StopRule(cfg["stop_on"], float(cfg["goal_tolerance"]),
+                    float(cfg["arrival_confidence"]))
+
+
+def terminal_approach(cfg: Mapping) -> TerminalApproach:
+    """The run's :class:`~magnav.planning.terminal.TerminalApproach` from its configuration."""
+    return TerminalApproach(v=cfg["v"], omegas_deg=cfg["omegas_deg"], dt=cfg["dt"],
+                            speeds=cfg["terminal_speeds"], radius=cfg["terminal_radius"])
 
 
 def episode_rngs(seed: int) -> tuple[np.random.Generator, ...]:
@@ -113,7 +130,8 @@ class LoopResult:
     records : list of dict
         One per completed step, keys :data:`COLUMNS` plus the ``measure`` extras.
     termination : str
-        ``"goal"``, ``"left_map"`` or ``"max_steps"``.
+        One of :data:`magnav.sim.stopping.TERMINATIONS`: ``"goal"``, ``"not_confident"``,
+        ``"max_steps"`` or ``"left_map"``.
     final_xy : ndarray (2,)
         True position of the last recorded step (the start when no step was recorded).
     cycle_s : list of float
@@ -151,8 +169,10 @@ def closed_loop(field, pf: ParticleFilter, planner: EERPlanner, *, start, goal, 
     moves with ``pf.motion`` (noise from ``rng_truth``); stop with ``"left_map"`` if it left
     ``field``; ``z, extra = measure(truth, v, omega, rng_sensor)``; ``pf.predict``,
     ``pf.update(z)``, ``pf.estimate``, ``pf.ess``, ``pf.resample_if_needed``; record; stop with
-    ``"goal"`` when the estimated (``cfg["stop_on"] == "estimate"``) or true position is within
-    ``cfg["goal_tolerance"]`` of ``goal``.
+    ``"goal"`` when the stopping rule fires (:class:`magnav.sim.stopping.StopRule`; at the cap
+    ``"not_confident"`` or ``"max_steps"``). With ``stop_on="confident"`` the terminal approach
+    (:class:`magnav.planning.terminal.TerminalApproach`) plans instead of ``planner`` while the
+    estimate is near the goal (and the planner's ``approach_ready``, when it has one, agrees).
 
     Parameters
     ----------
@@ -169,7 +189,8 @@ def closed_loop(field, pf: ParticleFilter, planner: EERPlanner, *, start, goal, 
     max_steps : int
         Step cap.
     cfg : mapping
-        Uses ``dt``, ``stop_on`` and ``goal_tolerance``.
+        Uses ``dt``, ``stop_on``, ``goal_tolerance``, ``arrival_confidence``, ``v``,
+        ``omegas_deg``, ``terminal_speeds`` and ``terminal_radius``.
     rng_truth, rng_sensor, rng_plan : numpy.random.Generator
         Streams of the true motion, the sensor (passed to ``measure``) and the planner.
     measure : callable
@@ -189,25 +210,37 @@ def closed_loop(field, pf: ParticleFilter, planner: EERPlanner, *, start, goal, 
         step k), ``entropy_gauss`` (bits); ``omega, v``; ``z``; ``eer``; ``ess`` (before
         resampling); ``resampled`` (at step k, after the entropy); ``update_skipped``; ``err``;
         ``filter_status`` (:data:`magnav.estimation.robust.STATUSES`); ``plan_fallback`` (no
-        action was
-        feasible, :attr:`magnav.planning.eer.PlanResult.fallback`).
+        action was feasible, :attr:`magnav.planning.base.PlanResult.fallback`); ``p_goal``
+        (the belief's probability of being within ``goal_tolerance`` of the goal, before
+        resampling); ``credible_level`` (the smallest credible level of the belief whose disk
+        around the estimate holds the truth, :func:`magnav.estimation.arrival.credible_level`);
+        ``approach`` (the terminal approach chose the action).
     """
     faults = check_faults(faults)
     motion = pf.motion
     truth = np.array(start, dtype=float)
     records: list[dict] = []
     cycle_s: list[float] = []
-    termination = "max_steps"
-    dt, tol, stop_on = cfg["dt"], cfg["goal_tolerance"], cfg["stop_on"]
+    rule = stop_rule(cfg)
+    terminal = terminal_approach(cfg) if rule.confident else None
+    ready = getattr(planner, "approach_ready", None)
+    dt = cfg["dt"]
     t_start = time.perf_counter()
     # the belief at k = 0 is the Gaussian N(start, diag(init_std^2)): its exact entropy stands in
     # for the filter's (undefined before the first propagation) when reference="filter"
     h_initial = (gaussian_entropy(np.diag(np.square(np.asarray(cfg["init_std"], dtype=float))))
                  if getattr(planner, "reference", None) == "filter" else None)
+    est = pf.estimate() if terminal is not None else None
+    termination = None
     for k in range(1, max_steps + 1):
         t0 = time.perf_counter()
-        plan = planner.plan(pf.particles, pf.weights, goal, w_h=w_h, rng=rng_plan,
-                            filter_entropy=pf.entropy if k > 1 else h_initial)
+        approach = (terminal is not None and terminal.engaged(est.mean, goal)
+                    and (ready is None or ready(est.mean, est.cov, goal)))
+        if approach:
+            plan = terminal.plan(est.mean, goal)
+        else:
+            plan = planner.plan(pf.particles, pf.weights, goal, w_h=w_h, rng=rng_plan,
+                                filter_entropy=pf.entropy if k > 1 else h_initial)
         truth = motion.sample(truth, plan.v, plan.omega, rng_truth)
         if faults:
             jump = kidnap_offset(faults, k)
@@ -222,28 +255,40 @@ def closed_loop(field, pf: ParticleFilter, planner: EERPlanner, *, start, goal, 
         pf.update(z)
         est = pf.estimate()
         ess = pf.ess()
+        w = pf.weights
+        p_goal = goal_probability(pf.particles, w, goal, rule.goal_tolerance)
+        level = credible_level(pf.particles, w, est.mean[:2], truth[:2])
         resampled = pf.resample_if_needed()
         cycle_s.append(time.perf_counter() - t0)
-        c = est.cov
-        records.append({
-            "step": k, "t": k * dt, "x": truth[0], "y": truth[1], "theta": truth[2],
-            "x_est": est.mean[0], "y_est": est.mean[1], "theta_est": est.mean[2],
-            "cov_xx": c[0, 0], "cov_xy": c[0, 1], "cov_yy": c[1, 1], "cov_tt": c[2, 2],
-            "det_cov": est.det_pos_cov, "det_cov_full": est.det_cov,
-            "entropy": pf.entropy / LN2, "entropy_printed": pf.entropy_printed / LN2,
-            "entropy_gauss": _gauss_bits(c), "omega": plan.omega, "v": plan.v, "z": z,
-            "eer": plan.eer, "ess": ess, "resampled": resampled,
-            "update_skipped": pf.last_update_skipped,
-            "err": math.hypot(truth[0] - est.mean[0], truth[1] - est.mean[1]),
-            "filter_status": pf.last_status, "plan_fallback": plan.fallback, **extra})
-        ref = truth[:2] if stop_on == "truth" else est.mean[:2]
-        if math.hypot(ref[0] - goal[0], ref[1] - goal[1]) < tol:
+        records.append(_record(k, dt, truth, est, pf, plan, z, ess, resampled, p_goal, level,
+                               approach, extra))
+        if rule.arrived(truth[:2], est.mean[:2], goal, p_goal, ess):
             termination = "goal"
             break
+    if termination is None:
+        termination = rule.at_cap(None if est is None else est.mean[:2], goal)
     final = (np.array([records[-1]["x"], records[-1]["y"]]) if records
              else np.array(start, dtype=float)[:2])
     return LoopResult(records=records, termination=termination, final_xy=final,
                       cycle_s=cycle_s, wall_s=time.perf_counter() - t_start)
+
+
+def _record(k, dt, truth, est, pf, plan, z, ess, resampled, p_goal, level, approach, extra
+            ) -> dict:
+    """The record of step k (keys :data:`COLUMNS` plus the ``measure`` extras)."""
+    c = est.cov
+    return {
+        "step": k, "t": k * dt, "x": truth[0], "y": truth[1], "theta": truth[2],
+        "x_est": est.mean[0], "y_est": est.mean[1], "theta_est": est.mean[2],
+        "cov_xx": c[0, 0], "cov_xy": c[0, 1], "cov_yy": c[1, 1], "cov_tt": c[2, 2],
+        "det_cov": est.det_pos_cov, "det_cov_full": est.det_cov,
+        "entropy": pf.entropy / LN2, "entropy_printed": pf.entropy_printed / LN2,
+        "entropy_gauss": _gauss_bits(c), "omega": plan.omega, "v": plan.v, "z": z,
+        "eer": plan.eer, "ess": ess, "resampled": resampled,
+        "update_skipped": pf.last_update_skipped,
+        "err": math.hypot(truth[0] - est.mean[0], truth[1] - est.mean[1]),
+        "filter_status": pf.last_status, "plan_fallback": plan.fallback, "p_goal": p_goal,
+        "credible_level": level, "approach": approach, **extra}
 
 
 def episode_attrs(cfg: Mapping, loop: LoopResult, *, w_h: float, seed: int, start: np.ndarray,
@@ -254,6 +299,8 @@ def episode_attrs(cfg: Mapping, loop: LoopResult, *, w_h: float, seed: int, star
     ``cfg`` items (tuples as lists), ``w_h``, ``seed``, ``start``, ``goal``, ``max_steps``,
     ``init_mean`` (``start`` when None), ``termination``, ``reached_goal`` (the *true* final
     position within ``goal_tolerance``), ``stopped_at_goal`` (the loop stopped on its goal rule),
+    ``arrival_probability`` (the belief's probability of being within the tolerance of the goal
+    at the last step, the stop; NaN for an empty run),
     ``cycle_ms_median`` / ``cycle_ms_max`` (wall time of a cycle [ms]; NaN for an empty run),
     ``wall_s``. Shared by :func:`magnav.sim.episode.run_episode` and
     :func:`magnav.lab.experiment.run_lab_episode`.
@@ -268,6 +315,8 @@ def episode_attrs(cfg: Mapping, loop: LoopResult, *, w_h: float, seed: int, star
         "reached_goal": bool(math.hypot(final[0] - goal[0], final[1] - goal[1])
                              < cfg["goal_tolerance"]),
         "stopped_at_goal": loop.termination == "goal",
+        "arrival_probability": (float(loop.records[-1]["p_goal"]) if loop.records
+                                else float("nan")),
         "cycle_ms_median": float(np.median(cycle_s) * 1e3) if cycle_s else float("nan"),
         "cycle_ms_max": float(np.max(cycle_s) * 1e3) if cycle_s else float("nan"),
         "wall_s": loop.wall_s,

@@ -13,7 +13,7 @@ from collections.abc import Sequence
 import numpy as np
 import pandas as pd
 
-__all__ = ["summarize_episode", "trajectory_metrics", "cumulative_path_length",
+__all__ = ["summarize_episode", "arrival_outcome", "trajectory_metrics", "cumulative_path_length",
            "det_cov_trend", "position_rmse", "mean_log_det", "final_dist_goal",
            "TRAJECTORY_KEYS"]
 
@@ -102,12 +102,24 @@ def trajectory_metrics(df: pd.DataFrame, start: Sequence[float], goal: Sequence[
     }
 
 
+def arrival_outcome(termination: str, reached_goal: bool) -> dict:
+    """``arrived`` (stopped with ``"goal"`` and the truth within the tolerance),
+    ``false_arrival`` (stopped with ``"goal"``, the truth outside), ``not_confident`` (ended
+    ``"not_confident"``: at the goal by its estimate, not sure of it), as 0/1."""
+    goal = termination == "goal"
+    return {"arrived": int(goal and reached_goal), "false_arrival": int(goal and not reached_goal),
+            "not_confident": int(termination == "not_confident")}
+
+
 def summarize_episode(df: pd.DataFrame) -> dict:
     """One row of run-level statistics for a sweep table.
 
     ``w_h``, ``seed``, ``steps``, ``reached_goal`` (the true final distance to the goal <
-    ``goal_tolerance``; runs stop on the *estimate*, see :func:`magnav.sim.episode.run_episode`),
-    ``termination``, ``cycle_ms_median``, the keys of :func:`trajectory_metrics`, and
+    ``goal_tolerance``, whatever the stopping rule, :mod:`magnav.sim.stopping`),
+    ``termination``, :func:`arrival_outcome` (``arrived``, ``false_arrival``,
+    ``not_confident``), ``arrival_probability`` (the belief's probability of the goal at the
+    stop), ``cycle_ms_median``, the keys of :func:`trajectory_metrics` (``time_s`` is the time
+    to the stop [s], ``path_length`` [m]), and
     ``n_resampled``, ``n_skipped``, ``planner`` (``"eer"`` when the attrs do not say) and
     ``mse_pcrb_ratio`` (mean squared position error over the mean trace of the bound, the
     frame's ``pcrb_trace``: at least 1 within Monte Carlo error when the true start is drawn
@@ -118,6 +130,8 @@ def summarize_episode(df: pd.DataFrame) -> dict:
     row = {"planner": a.get("planner", "eer"), "w_h": a["w_h"], "seed": a["seed"],
            "steps": len(df),
            "reached_goal": a["reached_goal"], "termination": a["termination"],
+           **arrival_outcome(a["termination"], bool(a["reached_goal"])),
+           "arrival_probability": a.get("arrival_probability", float("nan")),
            "cycle_ms_median": a["cycle_ms_median"]}
     if len(df) == 0:
         return {**row, **dict.fromkeys(TRAJECTORY_KEYS, float("nan")), "n_resampled": 0,

@@ -1,0 +1,216 @@
+r"""The belief lattice of the roadmap planner: nodes, edge covariance transfers, the search.
+
+* **Graph.** Lattice nodes ``xs`` x ``ys`` [m]; edges to the 16 neighbours (8 adjacent, 8
+  "knight" moves, so that paths bend by 26.6 deg steps). An edge is driven straight at speed
+  ``v``: :math:`K = \mathrm{round}(\ell / (v\Delta t))` steps at the edge's heading.
+* **Edge covariance.** The recursion of the bound (:mod:`magnav.planning.gaussian`, with the
+  map's gradient at every step's position) as two covariance transfers per edge (first and
+  second half), so relaxing an edge from any covariance costs two 6 x 6 products.
+* **Edge cost.** Length plus ``lam`` times the time-integral of the log det of the predicted
+  position covariance above a floor (Simpson's rule over the edge's start, middle and end),
+
+  .. math:: C = \ell + \lambda v \int_0^T \big(\log\det P_{xy}(t) - \log\det P_{floor}\big)^+
+            dt,
+
+  never negative (an edge whose cost is negative or not finite is refused: the search would
+  not terminate).
+* **Search** (:meth:`BeliefLattice.labels`): label correcting, one covariance per node (that
+  of its best label, as in the belief roadmap), expanding the labels within ``band`` of the
+  best at once; A* towards a goal node (heuristic: straight-line distance, stop once no open
+  label can improve the goal's), or every node (Dijkstra, no goal).
+"""
+
+from __future__ import annotations
+
+import heapq
+
+import numpy as np
+from numpy.typing import NDArray
+
+from magnav.planning.gaussian import (
+    apply_transfer,
+    chain_transfer,
+    map_gradient,
+    pos_logdet,
+    step_transfer,
+)
+
+__all__ = ["BeliefLattice", "NEIGHBOURS"]
+
+#: Lattice offsets (di, dj) of the 16-neighbourhood.
+NEIGHBOURS = ((1, 0), (0, 1), (-1, 0), (0, -1), (1, 1), (-1, 1), (-1, -1), (1, -1),
+              (2, 1), (1, 2), (-1, 2), (-2, 1), (-2, -1), (-1, -2), (1, -2), (2, -1))
+
+
+class BeliefLattice:
+    """A lattice over the map with each edge's covariance transfer (module docstring).
+
+    Parameters
+    ----------
+    field : GridMap
+        The map [nT] (its gradient is the information of each step).
+    xs, ys : ndarray
+        Node coordinates [m].
+    spacing : float
+        The lattice spacing [m] (the start connects to the nodes within 1.5 spacings).
+    v, dt : float
+        Speed [m/s] and time step [s] of the edges.
+    motion_std : (3,)
+        Motion noise standard deviations [m, m, rad].
+    sigma : float
+        Reading noise [nT].
+    logdet_floor : float
+        :math:`\\log\\det P_{floor}` [log m^4] of the edge cost.
+    band : float
+        Labels within ``band`` [m] of the best are expanded together.
+    """
+
+    def __init__(self, field, xs: NDArray, ys: NDArray, *, spacing: float, v: float, dt: float,
+                 motion_std: NDArray, sigma: float, logdet_floor: float, band: float) -> None:
+        self.field, self.xs, self.ys, self.spacing = field, xs, ys, spacing
+        self.v, self.dt, self.motion_std, self.sigma = v, dt, motion_std, sigma
+        self.logdet_floor, self.band = logdet_floor, band
+        self._edges: dict | None = None
+
+    @property
+    def xy(self) -> NDArray:
+        """Node positions (n, 2) [m]."""
+        return self.edges["xy"]
+
+    def edge_transfers(self, p0: NDArray, p1: NDArray) -> tuple[NDArray, NDArray, NDArray]:
+        """Half-edge transfers (E, 2, 6, 6), durations (E,) [s] and lengths (E,) [m] of the
+        straight edges p0 -> p1 (grouped by step count K, each group one batched chain)."""
+        d = p1 - p0
+        length = np.hypot(d[:, 0], d[:, 1])
+        k = np.maximum(2, np.rint(length / (self.v * self.dt)).astype(int))
+        heading = np.arctan2(d[:, 1], d[:, 0])
+        psi = np.empty((len(p0), 2, 6, 6))
+        for kk in np.unique(k):
+            sel = np.flatnonzero(k == kk)
+            frac = np.arange(1, kk + 1) / kk
+            px = p0[sel, 0, None] + frac * d[sel, 0, None]
+            py = p0[sel, 1, None] + frac * d[sel, 1, None]
+            gx, gy = map_gradient(self.field, px, py)
+            th = np.broadcast_to(heading[sel, None], px.shape)
+            st = step_transfer(th, np.stack([gx, gy], axis=-1), v=self.v, dt=self.dt,
+                               motion_std=self.motion_std, sigma=self.sigma)
+            h = kk // 2
+            psi[sel, 0] = chain_transfer(st[:, :h])
+            psi[sel, 1] = chain_transfer(st[:, h:])
+        return psi, k * self.dt, length
+
+    @property
+    def edges(self) -> dict:
+        """The lattice's edges (built on first use): ``xy``, ``dst``, ``psi``, ``dur``,
+        ``len`` and the CSR ``starts`` of each node's edges."""
+        if self._edges is None:
+            self._edges = self._build()
+        return self._edges
+
+    def _build(self) -> dict:
+        nx, ny = self.xs.size, self.ys.size
+        ii, jj = np.meshgrid(np.arange(nx), np.arange(ny), indexing="ij")
+        src, dst = [], []
+        for di, dj in NEIGHBOURS:
+            ok = (ii + di >= 0) & (ii + di < nx) & (jj + dj >= 0) & (jj + dj < ny)
+            src.append(ii[ok] * ny + jj[ok])
+            dst.append((ii[ok] + di) * ny + jj[ok] + dj)
+        src, dst = np.concatenate(src), np.concatenate(dst)
+        xy = np.column_stack([self.xs[ii.ravel()], self.ys[jj.ravel()]])
+        psi, dur, length = self.edge_transfers(xy[src], xy[dst])
+        order = np.argsort(src, kind="stable")
+        src, dst, psi, dur, length = src[order], dst[order], psi[order], dur[order], length[order]
+        starts = np.searchsorted(src, np.arange(nx * ny + 1))
+        return {"xy": xy, "dst": dst, "psi": psi, "dur": dur, "len": length, "starts": starts}
+
+    def cost(self, l0: NDArray, lm: NDArray, l1: NDArray, dur: NDArray, length: NDArray,
+             lam: float) -> NDArray:
+        """Edge costs from the log dets at an edge's start, middle and end (module
+        docstring); ValueError when one is negative or not finite."""
+        f = self.logdet_floor
+        ex = [np.maximum(a - f, 0.0) for a in (l0, lm, l1)]
+        cost = length + lam * self.v * dur / 6.0 * (ex[0] + 4.0 * ex[1] + ex[2])
+        if not np.all((cost >= 0.0) & np.isfinite(cost)):  # A* needs non-negative edges
+            bad = cost[~((cost >= 0.0) & np.isfinite(cost))]
+            raise ValueError(f"roadmap edge costs must be non-negative and finite; got "
+                             f"{bad[:3]!r} (lam={lam!r}, logdet_floor={f!r})")
+        return cost
+
+    def nearest(self, p: NDArray) -> int:
+        """The node nearest to ``p`` (x, y)."""
+        xy = self.xy
+        return int(np.argmin(np.hypot(xy[:, 0] - p[0], xy[:, 1] - p[1])))
+
+    def labels(self, start: NDArray, P0: NDArray, lam: float, goal_node: int | None = None
+               ) -> tuple[NDArray, NDArray, NDArray, NDArray]:
+        """``(cost (n,), cov (n, 3, 3), parent (n,), length (n,))`` of the search from
+        ``start`` (x, y) with covariance ``P0``: A* to ``goal_node``, or every node when it is
+        None (module docstring); ``length`` [m] is that of each node's labelled path;
+        ``parent`` is -2 for the nodes reached straight from the start, -1 for nodes not
+        reached (their cost and length inf)."""
+        e = self.edges
+        xy = e["xy"]
+        n = len(xy)
+        hdist = (np.zeros(n) if goal_node is None else
+                 np.hypot(xy[:, 0] - xy[goal_node, 0], xy[:, 1] - xy[goal_node, 1]))
+        # start edges: to every node within 1.5 spacings of the start (the nearest if none)
+        spacing = self.spacing
+        dist0 = np.hypot(xy[:, 0] - start[0], xy[:, 1] - start[1])
+        near = np.flatnonzero(dist0 <= 1.5 * spacing)
+        if near.size == 0:
+            near = np.array([int(np.argmin(dist0))])
+        psi, dur, length = self.edge_transfers(np.repeat(start[None], near.size, 0), xy[near])
+        cost = np.full(n, np.inf)
+        dist = np.full(n, np.inf)
+        cov = np.empty((n, 3, 3))
+        parent = np.full(n, -1)
+        pm = apply_transfer(psi[:, 0], np.broadcast_to(P0, (near.size, 3, 3)))
+        p1 = apply_transfer(psi[:, 1], pm)
+        c = self.cost(np.full(near.size, float(pos_logdet(P0))), pos_logdet(pm), pos_logdet(p1),
+                      dur, length, lam)
+        heap = []
+        for i, node in enumerate(near):
+            if c[i] < cost[node]:
+                cost[node], cov[node], parent[node], dist[node] = c[i], p1[i], -2, length[i]
+                heapq.heappush(heap, (c[i] + hdist[node], c[i], int(node)))
+        band = self.band * spacing
+        stop = np.inf if goal_node is None else None
+        # label correcting: pop a band of the best labels at once, relax all their edges in
+        # one batch, re-open a node whenever it gets a better label; towards a goal, stop once
+        # no open label can improve the goal's (the heuristic is a lower bound of the rest)
+        while heap and heap[0][0] < (cost[goal_node] if stop is None else stop):
+            f0 = heap[0][0]
+            batch = []
+            while heap and heap[0][0] <= f0 + band:
+                _, cu, u = heapq.heappop(heap)
+                if cu <= cost[u] and u != goal_node:
+                    batch.append(u)
+            if not batch:
+                continue
+            us = np.unique(batch)
+            a, b = e["starts"][us], e["starts"][us + 1]
+            sl = np.concatenate([np.arange(i, j) for i, j in zip(a, b, strict=True)])
+            src = np.repeat(us, b - a)
+            nb = e["dst"][sl]
+            pm = apply_transfer(e["psi"][sl, 0], cov[src])
+            p1 = apply_transfer(e["psi"][sl, 1], pm)
+            cn = cost[src] + self.cost(pos_logdet(cov[src]), pos_logdet(pm), pos_logdet(p1),
+                                       e["dur"][sl], e["len"][sl], lam)
+            order = np.lexsort((cn, nb))  # best label per target first
+            first = np.ones(order.size, dtype=bool)
+            first[1:] = nb[order][1:] != nb[order][:-1]
+            pick = order[first]
+            better = pick[cn[pick] < cost[nb[pick]]]
+            for i in better:
+                node = int(nb[i])
+                cost[node], cov[node], parent[node] = cn[i], p1[i], int(src[i])
+                dist[node] = dist[src[i]] + e["len"][sl[i]]
+                heapq.heappush(heap, (cn[i] + hdist[node], cn[i], node))
+        return cost, cov, parent, dist
+
+    def nodes_to(self, parent: NDArray, node: int) -> list[int]:
+        """The nodes of the searched path from the start to ``node``, in order."""
+        nodes = [int(node)]
+        while parent[nodes[-1]] >= 0:
+            nodes.append(int(parent[nodes[-1]]))
+        return nodes[::-1]
