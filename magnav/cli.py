@@ -15,7 +15,9 @@ CONFIG.toml (see docs/sweeps.md and data/sweeps/*.toml)::
     n_particles = 250
 
 Every key and value is checked before anything runs; a bad one stops the command with one
-line ``error: [table] key: problem`` and exit status 2.
+line ``error: [table] key: problem`` and exit status 2. A file with a ``[benchmark]`` table
+instead of ``[sweep]`` is a planner benchmark over maps, planners and stopping rules
+(:mod:`magnav.analysis.benchmark_config`, e.g. ``data/sweeps/planner_benchmark.toml``).
 """
 
 from __future__ import annotations
@@ -272,6 +274,30 @@ def time_sweep(config: str | Path, *, executor: str = "joblib", n_jobs: int = 2,
             "sweep_episodes_per_s": len(runs) / seconds}
 
 
+def _is_benchmark(path: Path) -> bool:
+    try:
+        with open(path, "rb") as fh:
+            return "benchmark" in tomllib.load(fh)
+    except (OSError, tomllib.TOMLDecodeError):
+        return False  # load_config reports it
+
+
+def _benchmark(args) -> int:
+    """``python -m magnav sweep BENCHMARK.toml --store DIR`` (joblib, ``--n-jobs``)."""
+    from magnav.analysis.benchmark_config import parse_benchmark_config, run_benchmark_config
+
+    if args.local_cluster is not None or args.scheduler or args.retry_failed:
+        raise ConfigError("a [benchmark] runs on local joblib processes (--n-jobs); "
+                          "--local-cluster, --scheduler and --retry-failed are for [sweep] files")
+    with open(args.config, "rb") as fh:
+        cfg = parse_benchmark_config(tomllib.load(fh))
+    runs, table = run_benchmark_config(cfg, args.store, n_jobs=args.n_jobs or 2,
+                                       progress=not args.no_progress)
+    print(f"{len(runs)} runs in {args.store}; {len(table)} cells in "
+          f"{Path(args.store) / 'planner_benchmark.csv'}")
+    return 0
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``python -m magnav``; returns the exit status (2: bad configuration or
     arguments)."""
@@ -290,6 +316,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     level = log.level
     log.setLevel(logging.INFO)
     try:
+        if _is_benchmark(args.config):
+            return _benchmark(args)
         cfg = load_config(args.config)
         runs, _ = sweep(cfg, args.store, progress=not args.no_progress,
                         retry_failed=args.retry_failed, **_executor(args))

@@ -77,6 +77,7 @@ PAPER_DEFAULTS: dict[str, Any] = {
     "init_std": (0.1, 0.1, math.radians(5.0)),
     "resample_threshold": 0.5,
     "resampling": "systematic",
+    "roughening": 0.0,
     "goal_tolerance": 0.15,
     "eer_update": "horizon_end",
     "eer_weighting": "corrected",
@@ -133,6 +134,10 @@ EPISODE_PROVENANCE: MappingProxyType = MappingProxyType({
                 "5 deg around the start",
     "resample_threshold": "paper, Sec. IV (resampling threshold N/2)",
     "resampling": "inferred: the paper does not name the scheme; systematic (low variance)",
+    "roughening": "implementation choice: 0, the paper's filter; K > 0 jitters the particles "
+                  "after each resampling (Gordon et al. 1993), which the confident-arrival "
+                  "benchmark uses (K = 0.1) so that a sharp reading does not leave an "
+                  "overconfident set of copies (magnav.estimation.particle_filter.roughen)",
     "goal_tolerance": "inferred: the paper gives no stopping rule; 0.15 m",
     "eer_update": "inferred: one hypothetical measurement at the horizon end "
                   f"({_CORR}#future-entropy-indices)",

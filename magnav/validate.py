@@ -190,11 +190,12 @@ SCHEMA: dict[str, Callable[[str, Any], Any]] = {
     "weights": numbers_list(low=0.0), "w_h_values": numbers_list(low=0.0),
     "compare": numbers_list(2, low=0.0), "amplitude": real(), "sigma": real(0.0, strict=True),
     "resolution": real(0.0, strict=True), "iqr_k": real(0.0, strict=True),
-    "ridge": real(0.0), "show_heading_differences": boolean(),
-    "store_dir": optional(text()), "backend": optional(text()), "scheduler": optional(text()),
+    "ridge": real(0.0), "show_heading_differences": boolean(), "store_dir": optional(text()),
+    "backend": optional(text()), "executor": optional(text()), "scheduler": optional(text()),
     "maps": text_list(), "planners": text_list(), "pareto_maps": text_list(),
+    "baseline_maps": text_list(), "nav_maps": text_list(), "nav_grid": numbers_list(2, low=2),
     "n_seeds": integer(1), "pareto_seeds": integer(1), "trace_seed": integer(0),
-    "pareto_weights": weights_by_planner(),
+    "pareto_weights": weights_by_planner(), "roughening": real(0.0),
 }
 
 
@@ -344,12 +345,9 @@ _NUMBERS = {"v": dict(minimum=0.0, exclusive=True), "alpha": dict(minimum=0.0, e
 
 
 def check_episode(cfg: Mapping, start: np.ndarray, goal: np.ndarray) -> None:
-    """Check the parameters of an episode (``cfg``: every key of PAPER_DEFAULTS).
-
-    Refuses numbers given as strings, ``v <= 0``, ``goal_tolerance <= 0``, a negative ``w_d``,
-    a start heading outside [-2 pi, 2 pi] (degrees?), and a goal within ``goal_tolerance`` of
-    the start.
-    """
+    """Check an episode's parameters (``cfg``: every key of PAPER_DEFAULTS): refuses numbers
+    given as strings, ``v <= 0``, ``goal_tolerance <= 0``, a negative ``w_d``, a start heading
+    outside [-2 pi, 2 pi] (degrees?), and a goal within ``goal_tolerance`` of the start."""
     for k, lo in _INTS.items():
         check_int(k, cfg[k], minimum=lo)
     for k, kw in _NUMBERS.items():

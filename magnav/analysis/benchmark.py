@@ -7,21 +7,28 @@ goal) and ``"magnavjl"`` (MagNav.jl's aeromagnetic map with
 :data:`magnav.params.SURVEY_PRESET`).
 
 :func:`run_benchmark` gives one tidy row per run and :func:`aggregate` one row per
-(map, planner, weight), each metric's mean over seeds with a 95 % percentile-bootstrap
-interval (``<metric>_lo``, ``<metric>_hi``):
+(map, planner, weight, stopping rule), each metric's mean over seeds with a 95 %
+percentile-bootstrap interval (``<metric>_lo``, ``<metric>_hi``):
 
 ``completion`` (stopped at the goal by its rule before the step cap), ``within_tol`` (the
-true final position within the goal tolerance), ``rmse_x``, ``rmse_y``, ``mae_x``, ``mae_y``
+true final position within the goal tolerance), ``arrived`` (stopped with "goal" and the
+truth within the tolerance), ``false_arrival`` (stopped with "goal", the truth outside),
+``not_confident`` (at the goal by the estimate, not confident, at the step cap; only with
+``stop_on="confident"``, :mod:`magnav.sim.stopping`), ``rmse_x``, ``rmse_y``, ``mae_x``, ``mae_y``
 [m] (over the steps of a run), ``final_err`` [m] (true final error), ``mean_trace`` [m^2]
 and ``mean_logdet`` [ln m^4] (time-averages of the trace and natural log det of the filter's
 position covariance), ``path_length`` [m], ``time_s`` [s], ``mse_pcrb_ratio``,
-``cycle_ms_median`` [ms].
+``cycle_ms_median`` [ms]; and, pooled over every step of the cell's runs, the coverage of the
+belief's 50 / 90 / 95 % credible disks (``cov50``, ``cov90``, ``cov95``: the fraction of steps
+whose truth lies inside, :func:`magnav.estimation.arrival.credible_level`; a calibrated
+belief covers each at its level).
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from functools import lru_cache
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -32,6 +39,7 @@ from magnav.params import (
     LAB_GOAL,
     LAB_PLANNER_DEFAULTS,
     LAB_START,
+    PAPER_DEFAULTS,
     PAPER_GOAL,
     PAPER_START,
     SURVEY_GOAL,
@@ -40,11 +48,11 @@ from magnav.params import (
 )
 from magnav.sim.sweep import run_sweep
 
-__all__ = ["scenario", "run_benchmark", "aggregate", "run_metrics", "METRICS",
+__all__ = ["scenario", "run_benchmark", "aggregate", "run_metrics", "METRICS", "COVERAGE_LEVELS",
            "DEFAULT_WEIGHTS"]
 
 #: Metrics of :func:`aggregate` (module docstring).
-METRICS = ("completion", "within_tol", "rmse_x", "rmse_y", "mae_x", "mae_y", "final_err",
+METRICS = ("completion", "within_tol", "arrived", "false_arrival", "not_confident", "rmse_x", "rmse_y", "mae_x", "mae_y", "final_err",
            "mean_trace", "mean_logdet", "path_length", "time_s", "mse_pcrb_ratio",
            "cycle_ms_median")
 #: The trade-off weight of each planner when none is given: ``w_h`` for 'eer', ``lam``
@@ -73,23 +81,38 @@ def scenario(name: str) -> dict:
                      "'random:<seed>', 'detour:<seed>', 'magnavjl'")
 
 
+#: Credible levels whose coverage :func:`aggregate` pools.
+COVERAGE_LEVELS = (0.5, 0.9, 0.95)
+
+
 def run_metrics(steps: pd.DataFrame) -> pd.DataFrame:
-    """Per-run ``rmse_x, rmse_y, mae_x, mae_y, mean_trace, mean_logdet`` from a tidy steps
-    table with a ``seed`` column (one group per seed)."""
+    """Per-run ``rmse_x, rmse_y, mae_x, mae_y, mean_trace, mean_logdet`` and the number of
+    steps whose truth lies inside the 50 / 90 / 95 % credible disk (``n_in50``, ``n_in90``,
+    ``n_in95``) from a tidy steps table with a ``seed`` column (one group per seed)."""
     ex, ey = steps.x - steps.x_est, steps.y - steps.y_est
     d = pd.DataFrame({"seed": steps.seed, "ex2": ex**2, "ey2": ey**2, "aex": ex.abs(),
                       "aey": ey.abs(), "tr": steps.cov_xx + steps.cov_yy,
                       "ld": np.log(steps.det_cov.to_numpy(dtype=float))})
+    level = steps.credible_level.to_numpy(dtype=float)
+    for c in COVERAGE_LEVELS:
+        d[_cov_name(c, "n_in")] = level <= c
     g = d.groupby("seed", sort=False)
-    return pd.DataFrame({"rmse_x": np.sqrt(g.ex2.mean()), "rmse_y": np.sqrt(g.ey2.mean()),
-                         "mae_x": g.aex.mean(), "mae_y": g.aey.mean(),
-                         "mean_trace": g.tr.mean(), "mean_logdet": g.ld.mean()}).reset_index()
+    out = pd.DataFrame({"rmse_x": np.sqrt(g.ex2.mean()), "rmse_y": np.sqrt(g.ey2.mean()),
+                        "mae_x": g.aex.mean(), "mae_y": g.aey.mean(),
+                        "mean_trace": g.tr.mean(), "mean_logdet": g.ld.mean()})
+    for c in COVERAGE_LEVELS:
+        out[_cov_name(c, "n_in")] = g[_cov_name(c, "n_in")].sum().astype(int)
+    return out.reset_index()
+
+
+def _cov_name(level: float, prefix: str) -> str:
+    return f"{prefix}{round(level * 100):d}"
 
 
 def run_benchmark(planners: Sequence[str], maps: Sequence[str], seeds: Sequence[int], *,
                   weights: Mapping[str, Sequence] | None = None, n_jobs: int = 2,
                   max_steps: int | None = None, progress: bool = False,
-                  **params) -> pd.DataFrame:
+                  store: str | Path | None = None, **params) -> pd.DataFrame:
     """Run every planner on every map for every seed (and trade-off weight).
 
     Parameters
@@ -107,13 +130,19 @@ def run_benchmark(planners: Sequence[str], maps: Sequence[str], seeds: Sequence[
         Worker processes of :func:`run_sweep`.
     max_steps : int, optional
         Step cap (default: :func:`magnav.sim.loop.default_max_steps`).
+    store : path, optional
+        A folder: each (map, planner, stopping rule) cell runs into its own resumable store
+        ``<store>/<map>-<planner>-<stop_on>`` (:class:`magnav.io.store.SweepStore`), so that a
+        long benchmark stopped halfway continues where it stopped.
     **params
-        Fixed :func:`run_episode` parameters (e.g. ``n_particles``), over the scenario's.
+        Fixed :func:`run_episode` parameters (e.g. ``n_particles``, ``stop_on``), over the
+        scenario's.
 
     Returns
     -------
     pandas.DataFrame
-        One row per run: ``map``, ``planner``, ``weight``, ``seed`` and the columns of
+        One row per run: ``map``, ``planner``, ``weight``, ``stop_on``, ``seed`` and the columns
+        of
         :func:`magnav.sim.episode.summarize_episode`, ``completion``, ``within_tol`` and
         :func:`run_metrics`.
     """
@@ -132,10 +161,16 @@ def run_benchmark(planners: Sequence[str], maps: Sequence[str], seeds: Sequence[
                 grid = {"w_h": [0.0], "seed": seeds}
                 if ws != [None]:
                     grid["planner_weight"] = ws
+            rule = params.get("stop_on", PAPER_DEFAULTS["stop_on"])
+            cell = None if store is None else (Path(store) / f"{m}-{pl}-{rule}".replace(":", "_"))
             runs, steps = run_sweep(sc["field"], grid, n_jobs=n_jobs, keep_steps=True,
                                     progress=progress, name=f"{m}/{pl}", start=sc["start"],
-                                    goal=sc["goal"], max_steps=max_steps,
+                                    goal=sc["goal"], max_steps=max_steps, store=cell,
                                     **{**sc["params"], **params, "planner": pl})
+            if "status" in runs and (runs.status != "ok").any():
+                bad = runs[runs.status != "ok"].iloc[0]
+                raise RuntimeError(f"a run of {m}/{pl} failed in {cell}: {bad.error} (rerun with "
+                                   "retry_failed, or inspect the store)")
             wcol = "w_h" if pl == "eer" else "planner_weight"
             if wcol not in runs:
                 runs[wcol] = np.nan
@@ -144,23 +179,25 @@ def run_benchmark(planners: Sequence[str], maps: Sequence[str], seeds: Sequence[
                                steps.groupby("_w", sort=False)], ignore_index=True)
             runs = runs.assign(_w=runs[wcol].fillna(0.0) if wcol in steps else 0.0)
             runs = runs.merge(extra, on=["seed", "_w"], how="left")
-            runs = runs.assign(map=m, planner=pl, weight=runs[wcol],
+            runs = runs.assign(map=m, planner=pl, weight=runs[wcol], stop_on=rule,
                                completion=runs.termination.eq("goal").astype(float),
                                within_tol=runs.reached_goal.astype(float)).drop(columns="_w")
             rows.append(runs)
     out = pd.concat(rows, ignore_index=True)
-    first = ["map", "planner", "weight", "seed"]
+    first = ["map", "planner", "weight", "stop_on", "seed"]
     return out[first + [c for c in out.columns if c not in first]]
 
 
 def aggregate(runs: pd.DataFrame, *, seed: int = 0) -> pd.DataFrame:
-    """One row per (map, planner, weight): ``n`` runs, ``n_no_steps`` of them without a
-    recorded step (the robot left the map at once: their per-step metrics are undefined and
-    they are left out of those, said here), and every metric of :data:`METRICS` with ``_lo`` /
-    ``_hi`` 95 % bootstrap bounds over the runs (:func:`magnav.analysis.intervals.bootstrap_ci`
-    with ``seed``; one defined value gives a zero-width interval)."""
+    """One row per (map, planner, weight, stop_on): ``n`` runs, ``n_no_steps`` of them
+    without a recorded step (the robot left the map at once: their per-step metrics are
+    undefined and they are left out of those, said here), every metric of :data:`METRICS` with
+    ``_lo`` / ``_hi`` 95 % bootstrap bounds over the runs
+    (:func:`magnav.analysis.intervals.bootstrap_ci` with ``seed``; one defined value gives a
+    zero-width interval), and the pooled coverages ``cov50``, ``cov90``, ``cov95`` with
+    ``n_steps`` (module docstring)."""
     out = []
-    keys = ["map", "planner", "weight"]
+    keys = ["map", "planner", "weight"] + (["stop_on"] if "stop_on" in runs else [])
     for k, grp in runs.assign(weight=runs.weight.fillna(-1.0)).groupby(keys, sort=False):
         row = dict(zip(keys, k, strict=True))
         row["weight"] = None if row["weight"] == -1.0 else row["weight"]
@@ -168,6 +205,8 @@ def aggregate(runs: pd.DataFrame, *, seed: int = 0) -> pd.DataFrame:
         no_steps = grp["steps"].to_numpy() == 0 if "steps" in grp else np.zeros(len(grp), bool)
         row["n_no_steps"] = int(no_steps.sum())
         for m in METRICS:
+            if m not in grp:
+                continue
             v = grp[m].to_numpy(dtype=float)
             defined = v[~no_steps] if m not in ("completion", "within_tol") else v
             if not np.isfinite(defined).all():
@@ -177,5 +216,10 @@ def aggregate(runs: pd.DataFrame, *, seed: int = 0) -> pd.DataFrame:
             else:
                 row[m] = row[f"{m}_lo"] = row[f"{m}_hi"] = (float(defined[0]) if defined.size
                                                              else float("nan"))
+        if "n_in95" in grp:
+            row["n_steps"] = int(grp["steps"].sum())
+            for c in COVERAGE_LEVELS:
+                row[_cov_name(c, "cov")] = (float(grp[_cov_name(c, "n_in")].sum()) / row["n_steps"]
+                                            if row["n_steps"] else float("nan"))
         out.append(row)
     return pd.DataFrame(out)

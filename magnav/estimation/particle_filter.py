@@ -27,7 +27,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from magnav.estimation.angles import wrap_angle
+from magnav.estimation.angles import circular_mean, wrap_angle
 from magnav.estimation.backend import check_entropy_method, get_backend
 from magnav.estimation.entropy import logsumexp
 from magnav.estimation.estimate import Estimate
@@ -41,15 +41,27 @@ from magnav.estimation.robust import (
 )
 from magnav.validate import check_int, check_number
 
-__all__ = ["ParticleFilter", "FilterDegeneracyError"]
+__all__ = ["ParticleFilter", "FilterDegeneracyError", "roughen"]
 
 
 class FilterDegeneracyError(RuntimeError):
     """Every particle has zero likelihood for a measurement (the filter has lost the robot)."""
 
 
+def roughen(particles: NDArray, k: float, rng: np.random.Generator) -> NDArray:
+    r"""Gordon et al.'s roughening: each particle plus :math:`\mathcal N(0, (k E_d N^{-1/3})^2)`
+    per dimension d (x, y, heading), :math:`E_d` the range of the (equally weighted) particles
+    along it, the heading's around its circular mean; heading wrapped."""
+    n = particles.shape[0]
+    th = wrap_angle(particles[:, 2] - circular_mean(particles[:, 2], np.full(n, 1.0 / n)))
+    spread = np.array([np.ptp(particles[:, 0]), np.ptp(particles[:, 1]), np.ptp(th)])
+    out = particles + rng.standard_normal(particles.shape) * (k * spread * n ** (-1.0 / 3.0))
+    out[:, 2] = wrap_angle(out[:, 2])
+    return out
+
+
 class ParticleFilter:
-    """Bootstrap particle filter with log-domain weights and Boers entropy.
+    r"""Bootstrap particle filter with log-domain weights and Boers entropy.
 
     Parameters
     ----------
@@ -86,6 +98,12 @@ class ParticleFilter:
         "numpy" (the readable reference) or the compiled kernels of :mod:`magnav._numba.predictive`
         (same random draws, same numbers to rounding; bilinear maps only); "auto" is "numba"
         on a bilinear map, else "numpy" (:func:`magnav._numba.predictive.compute_backend`).
+    roughening : float
+        K of Gordon et al.'s (1993) roughening, 0 (the paper's filter) to switch it off: after
+        each resampling every particle is jittered by :math:`\mathcal N(0, \operatorname{diag}
+        (K E_d N^{-1/3})^2)`, :math:`E_d` the particles' range along x, y and (wrapped around
+        the circular mean) heading, so that a very informative reading does not leave copies of
+        a few particles that under-state the spread (sample impoverishment).
     robust : RobustOptions, optional
         Outlier mixture, evidence gate, missing readings and Augmented-MCL recovery
         (:mod:`magnav.estimation.robust`); off by default. :attr:`last_status` is one of
@@ -97,7 +115,8 @@ class ParticleFilter:
                  resampling: str = "systematic", rng: np.random.Generator,
                  compute_entropy: bool = True, on_degenerate: str = "raise",
                  entropy_method: str = "exact", entropy_cutoff: float = 7.0,
-                 backend: str = "numpy", robust: RobustOptions | None = None) -> None:
+                 backend: str = "numpy", robust: RobustOptions | None = None,
+                 roughening: float = 0.0) -> None:
         if not isinstance(rng, np.random.Generator):
             raise TypeError("rng must be a numpy.random.Generator (np.random.default_rng(seed))")
         check_int("n_particles", n_particles, minimum=2)
@@ -129,6 +148,7 @@ class ParticleFilter:
         self.entropy_printed: float = float("nan")
         self.last_update_skipped = False
         self.last_resampled = False
+        self.roughening = check_number("roughening", roughening, minimum=0.0)
         self.robust = RobustOptions() if robust is None else robust
         if not isinstance(self.robust, RobustOptions):
             raise TypeError(f"robust must be a RobustOptions; got {robust!r}")
@@ -286,6 +306,8 @@ class ParticleFilter:
         self.particles = self.particles[idx]
         self.log_weights = np.full(self.n, -np.log(self.n))
         self.last_resampled = True
+        if self.roughening > 0:
+            self.particles = roughen(self.particles, self.roughening, self.rng)
 
     def inject(self, p: float) -> int:
         r"""Resample, then replace each particle with probability ``p`` by a draw from

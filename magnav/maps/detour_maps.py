@@ -39,7 +39,7 @@ def detour_parameters(seed: int, *, start: Sequence[float] = PAPER_START,
     normal = np.array([-u[1], u[0]])
     rng = np.random.default_rng(seed)
     n = int(rng.integers(2, 5))
-    along = np.concatenate([[rng.uniform(length - 0.6, length + 0.2)],
+    along = np.concatenate([[rng.uniform(length - 0.8, length - 0.2)],
                             rng.uniform(0.2 * length, length - 1.0, n - 1)])
     width = rng.uniform(0.25, 0.35, n)
     lateral = np.maximum(rng.uniform(0.75, 1.0, n), 3.0 * width)

@@ -28,6 +28,9 @@ length to the goal plus a failed arrival's price,
 
 (``arrival_weight`` :math:`L_{fail}` [m], by default 100 steps of :math:`v\Delta t`: 2 m in the
 lab), so the robot turns towards informative ground when that raises its chance of arriving.
+It plans once per segment (every ``segment_steps`` steps, holding the first segment's action,
+as an MPC at 1 Hz) rather than at every 10 Hz step: each plan completes 216 sequences by legs
+of up to a few hundred steps.
 Near the goal it declines the terminal approach while some sequence predicts a clearly higher
 arrival probability than driving straight in (:meth:`RecedingPlanner.approach_ready`).
 """
@@ -106,6 +109,7 @@ class RecedingPlanner(BeliefPlanner):
         if not 0.0 < arrival_confidence < 1.0:
             raise ValueError(f"arrival_confidence must be in (0, 1); got {arrival_confidence!r}")
         self.arrival_confidence = float(arrival_confidence)
+        self.reset()
         if not (math.isfinite(lam) and lam >= 0):
             raise ValueError(f"lam must be a non-negative number; got {lam!r}")
         for nm, val in (("segments", segments), ("segment_steps", segment_steps)):
@@ -199,7 +203,7 @@ class RecedingPlanner(BeliefPlanner):
         upto = np.arange(k)[None, :] <= kstar[:, None]
         rest = np.where(arrived.any(axis=1), 0.0, dist[rows, kstar])
         step = self.v * self.dt
-        off = ~self.field.contains(px, py).all(axis=1)
+        off = self._leaves_map(px, py)
         if self.objective == "arrival":
             prob = self.arrival_probabilities(P, np.column_stack([px[:, -1], py[:, -1]]), goal)
             j = step * (kstar + 1) + rest + self.arrival_weight * (1.0 - prob)
@@ -208,7 +212,31 @@ class RecedingPlanner(BeliefPlanner):
              + rest * (1.0 + self.lam * ex[rows, kstar]))
         return j + OFF_MAP_PENALTY * off, (None, None)
 
+    def _leaves_map(self, px: NDArray, py: NDArray) -> NDArray:
+        """Whether each sequence's nominal path (S, K) leaves the map; with ``objective=
+        "arrival"``, the map shrunk by 5 steps of v dt (the belief's error near an edge)."""
+        if self.objective != "arrival":
+            return ~self.field.contains(px, py).all(axis=1)
+        x0, x1, y0, y1 = self.field.extent
+        m = 5.0 * self.v * self.dt
+        return ((px < x0 + m) | (px > x1 - m) | (py < y0 + m) | (py > y1 - m)).any(axis=1)
+
+    def reset(self) -> None:
+        """Forget the held plan of ``objective="arrival"`` (a new episode)."""
+        self._held: tuple | None = None
+        self._since = 0
+
     def _costs(self, mean: NDArray, cov: NDArray, goal: NDArray) -> tuple[NDArray, NDArray]:
+        if self.objective == "arrival":  # one plan per segment (module docstring)
+            if self._held is None or self._since >= self.segment_steps:
+                self._held, self._since = self._plan_costs(mean, cov, goal), 0
+            self._since += 1
+            cost = self._held[0]
+            nxt = self.expected_step(mean)
+            return cost, np.hypot(nxt[:, 0] - goal[0], nxt[:, 1] - goal[1])
+        return self._plan_costs(mean, cov, goal)
+
+    def _plan_costs(self, mean: NDArray, cov: NDArray, goal: NDArray) -> tuple[NDArray, NDArray]:
         j = self.sequence_costs(mean, cov, goal)
         first = self.sequences[:, 0]
         cost = np.full(self.omegas.size, np.max(j))

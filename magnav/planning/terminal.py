@@ -10,7 +10,9 @@ terminal approach takes over from the planner:
   goal's centre is reachable without circling: outside both turning circles of radius
   :math:`f\rho` tangent to the estimated heading (a turn, then a straight leg, as in a Dubins
   path); the slowest otherwise;
-* turn rate: the one whose heading after one step points closest to the goal's bearing.
+* turn rate: the one whose heading after one step points closest to the goal's bearing, among
+  those whose nominal path held for a second stays ``margin`` inside the map (the goal may be
+  near an edge, and a robot turning back through it should not swing off the map).
 
 So the robot drives through the goal's centre at cruise speed; if its belief is not yet
 confident there, it turns back on a tight circle (radius :math:`\rho/4` = 0.115 m in the lab)
@@ -56,6 +58,11 @@ class TerminalApproach:
     radius : float, optional
         Distance [m] of the estimate from the goal within which the approach takes over;
         default twice the turn radius at ``v``.
+    extent : (x0, x1, y0, y1), optional
+        The map's extent [m]; with it, turn rates whose one-second nominal path leaves the map
+        shrunk by ``margin`` are avoided (module docstring).
+    margin : float
+        [m], 0.1.
     """
 
     name = "terminal"
@@ -64,7 +71,8 @@ class TerminalApproach:
                  omegas_deg: ArrayLike = PAPER_DEFAULTS["omegas_deg"],
                  dt: float = PAPER_DEFAULTS["dt"],
                  speeds: Sequence[float] = PAPER_DEFAULTS["terminal_speeds"],
-                 radius: float | None = PAPER_DEFAULTS["terminal_radius"]) -> None:
+                 radius: float | None = PAPER_DEFAULTS["terminal_radius"],
+                 extent: Sequence[float] | None = None, margin: float = 0.1) -> None:
         om = np.deg2rad(np.asarray(omegas_deg, dtype=float))
         if om.ndim != 1 or om.size == 0 or not np.all(np.isfinite(om)) or not np.any(om):
             raise ValueError(f"omegas_deg must hold finite turn rates, one non-zero; got "
@@ -80,6 +88,8 @@ class TerminalApproach:
         self.radius = 2.0 * self.turn_radius if radius is None else float(radius)
         if not (math.isfinite(self.radius) and self.radius > 0):
             raise ValueError(f"terminal_radius must be a positive length [m]; got {radius!r}")
+        self.extent = None if extent is None else tuple(float(e) for e in extent)
+        self.margin = float(margin)
 
     def params(self) -> dict:
         """``speeds`` and ``radius`` [m]."""
@@ -101,6 +111,17 @@ class TerminalApproach:
                 return float(f * self.v)
         return float(self.speeds[-1] * self.v)
 
+    def _leaves_map(self, mean: NDArray, v: float, steps: int = 10) -> NDArray:
+        """Whether each turn rate's nominal path, held for ``steps`` steps at ``v``, leaves the
+        map shrunk by :attr:`margin`."""
+        x0, x1, y0, y1 = self.extent
+        t = np.arange(1, steps + 1)[:, None] * self.dt
+        th = mean[2] + self.omegas[None, :] * t
+        px = mean[0] + np.cumsum(v * self.dt * np.cos(th - self.omegas * self.dt), axis=0)
+        py = mean[1] + np.cumsum(v * self.dt * np.sin(th - self.omegas * self.dt), axis=0)
+        m = self.margin
+        return ((px < x0 + m) | (px > x1 - m) | (py < y0 + m) | (py > y1 - m)).any(axis=0)
+
     def plan(self, mean: NDArray, goal: ArrayLike) -> PlanResult:
         """The approach action from the estimate ``mean`` (x, y, theta): ``cost`` is each
         turn rate's heading error to the goal's bearing after one step [rad], ``d`` the
@@ -109,8 +130,13 @@ class TerminalApproach:
         dist = math.hypot(g[0] - mean[0], g[1] - mean[1])
         bearing = math.atan2(g[1] - mean[1], g[0] - mean[0])
         cost = np.abs(wrap_angle(bearing - (mean[2] + self.omegas * self.dt)))
+        v = self.speed(mean, g)
+        if self.extent is not None:
+            off = self._leaves_map(mean, v)
+            if not off.all():
+                cost = np.where(off, np.inf, cost)
         j = int(np.argmin(cost))
         nan = np.full(self.omegas.size, np.nan)
-        return PlanResult(index=j, v=self.speed(mean, g), omega=float(self.omegas[j]),
+        return PlanResult(index=j, v=v, omega=float(self.omegas[j]),
                           eer=float("nan"), omegas=self.omegas, eers=nan,
                           d=np.full(self.omegas.size, dist), cost=cost)

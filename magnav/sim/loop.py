@@ -106,10 +106,12 @@ def stop_rule(cfg: Mapping) -> StopRule:
                     float(cfg["arrival_confidence"]))
 
 
-def terminal_approach(cfg: Mapping) -> TerminalApproach:
-    """The run's :class:`~magnav.planning.terminal.TerminalApproach` from its configuration."""
+def terminal_approach(cfg: Mapping, field=None) -> TerminalApproach:
+    """The run's :class:`~magnav.planning.terminal.TerminalApproach` from its configuration
+    (on ``field``'s extent when given)."""
     return TerminalApproach(v=cfg["v"], omegas_deg=cfg["omegas_deg"], dt=cfg["dt"],
-                            speeds=cfg["terminal_speeds"], radius=cfg["terminal_radius"])
+                            speeds=cfg["terminal_speeds"], radius=cfg["terminal_radius"],
+                            extent=None if field is None else field.extent)
 
 
 def episode_rngs(seed: int) -> tuple[np.random.Generator, ...]:
@@ -222,7 +224,7 @@ def closed_loop(field, pf: ParticleFilter, planner: EERPlanner, *, start, goal, 
     records: list[dict] = []
     cycle_s: list[float] = []
     rule = stop_rule(cfg)
-    terminal = terminal_approach(cfg) if rule.confident else None
+    terminal = terminal_approach(cfg, field) if rule.confident else None
     ready = getattr(planner, "approach_ready", None)
     dt = cfg["dt"]
     t_start = time.perf_counter()
@@ -340,7 +342,7 @@ def build_filter_and_planner(field, cfg: Mapping, rng_filter: np.random.Generato
                         measurement=sensor, resample_threshold=cfg["resample_threshold"],
                         resampling=cfg["resampling"], rng=rng_filter, on_degenerate="skip",
                         entropy_method=cfg["entropy_method"], backend=cfg["backend"],
-                        robust=robust_options(cfg))
+                        robust=robust_options(cfg), roughening=cfg["roughening"])
     planner = make_planner(cfg.get("planner", "eer"), field, cfg)
     return pf, planner
 

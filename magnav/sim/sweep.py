@@ -28,7 +28,7 @@ from tqdm.auto import tqdm
 
 from magnav.io.store import SweepStore, config_hash, normalize_values, run_key
 from magnav.params import PAPER_GOAL, PAPER_START
-from magnav.sim.episode import run_episode
+from magnav.sim.episode import StepCapWarning, run_episode
 from magnav.sim.executors import EXECUTORS, resolve_executor, run_tasks
 from magnav.sim.loop import COLUMNS
 from magnav.sim.metrics import summarize_episode
@@ -40,8 +40,13 @@ LOG = logging.getLogger("magnav")
 
 
 def _run_one(field, kw: dict, episode_kw: dict, keep_steps: bool):
-    """One sweep run (a picklable top-level task): ``(summary row, steps frame or None)``."""
-    df = run_episode(field, **episode_kw, **kw)
+    """One sweep run (a picklable top-level task): ``(summary row, steps frame or None)``.
+
+    The run's own :class:`~magnav.sim.episode.StepCapWarning` is not printed from the worker:
+    its termination is in the row, and :func:`run_sweep` warns once for the whole sweep."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", StepCapWarning)
+        df = run_episode(field, **episode_kw, **kw)
     summary = {**{k: v for k, v in kw.items() if k not in ("w_h", "seed")},
                **summarize_episode(df)}
     steps = None
@@ -97,6 +102,19 @@ def _in_memory(field, combos, values, episode_kw, keep_steps, executor, n_jobs, 
     runs = pd.DataFrame([r[0] for r in results])
     steps = pd.concat([r[1] for r in results], ignore_index=True) if keep_steps else None
     return runs, steps
+
+
+def _warn_step_cap(runs: pd.DataFrame, episode_kw: Mapping) -> None:
+    """One :class:`~magnav.sim.episode.StepCapWarning` for the runs of the sweep that ended at
+    the default step cap (none when the cap was given)."""
+    if episode_kw.get("max_steps") is not None or "termination" not in runs:
+        return
+    capped = runs.termination.isin(["max_steps", "not_confident"])
+    if capped.any():
+        counts = runs.termination[capped].value_counts().to_dict()
+        warnings.warn(f"{int(capped.sum())} of {len(runs)} runs ended at the default step cap "
+                      f"without claiming the goal ({counts}); their terminations are in the "
+                      "runs table", StepCapWarning, stacklevel=3)
 
 
 def _field_sha256(field) -> str:
@@ -219,6 +237,7 @@ def run_sweep(field, grid: Mapping[str, Iterable], *, n_jobs: int = 2,
     else:
         runs, steps = _into_store(field, combos, values, episode_kw, keep_steps, store, config,
                                   retry_failed, executor, n_jobs, scheduler, progress, name)
+    _warn_step_cap(runs, episode_kw)
     if out_dir is not None:
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)

@@ -1,0 +1,117 @@
+"""The planner benchmark from a TOML file, into a resumable store.
+
+``python -m magnav sweep data/sweeps/planner_benchmark.toml --store DIR`` (the full benchmark of
+``docs/planners.md``) runs, for every stopping rule, every planner on every map and seed
+(:func:`magnav.analysis.benchmark.run_benchmark` with ``store``: one Parquet store per cell, so a
+stopped run continues where it stopped) and writes ``DIR/planner_benchmark.csv``
+(:func:`magnav.analysis.benchmark.aggregate`) and ``DIR/planner_runs.csv`` (one row per run)::
+
+    [benchmark]
+    maps = ["synthetic", "lab", "random:0"]     # magnav.analysis.benchmark.scenario names
+    planners = ["eer", "straight", "roadmap", "receding"]
+    seeds = 50                                  # seeds 0 .. 49 (or a list of seeds)
+    stop_on = ["estimate", "confident"]         # the stopping rules (magnav.sim.stopping)
+
+    [params]                                    # run_episode keywords of every run
+    n_particles = 250
+
+    [confident]                                 # further keywords of the confident runs
+    roughening = 0.1
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+
+import pandas as pd
+
+from magnav.analysis.benchmark import aggregate, run_benchmark, scenario
+from magnav.io.tables import write_table
+from magnav.params import PAPER_DEFAULTS
+from magnav.planning.base import PLANNERS
+from magnav.sim.stopping import STOP_RULES
+
+__all__ = ["BenchmarkConfig", "parse_benchmark_config", "run_benchmark_config"]
+
+_KEYS = ("maps", "planners", "seeds", "stop_on")
+_PARAM_KEYS = ("max_steps", *PAPER_DEFAULTS)
+
+
+@dataclass(frozen=True)
+class BenchmarkConfig:
+    """A checked benchmark configuration (:func:`parse_benchmark_config`)."""
+
+    maps: list
+    planners: list
+    seeds: list
+    stop_on: list
+    params: dict
+    confident: dict
+
+
+def _names(key: str, v, known=None) -> list:
+    if not (isinstance(v, list) and v and all(isinstance(x, str) for x in v)):
+        raise ValueError(f"[benchmark] {key}: must be a non-empty list of names; got {v!r}")
+    if len(set(v)) != len(v):
+        raise ValueError(f"[benchmark] {key}: repeated names in {v!r}")
+    bad = [x for x in v if known is not None and x not in known]
+    if bad:
+        raise ValueError(f"[benchmark] {key}: unknown {bad!r}; known: {sorted(known)}")
+    return list(v)
+
+
+def parse_benchmark_config(raw: Mapping) -> BenchmarkConfig:
+    """Check the tables of a benchmark TOML (module docstring); ValueError names the key."""
+    for table in raw:
+        if table not in ("benchmark", "params", "confident"):
+            raise ValueError(f"[{table}]: unknown table; known: [benchmark], [params], "
+                             "[confident]")
+    b = raw["benchmark"]
+    for k in b:
+        if k not in _KEYS:
+            raise ValueError(f"[benchmark] {k}: unknown key; known: {', '.join(_KEYS)}")
+    missing = [k for k in _KEYS if k not in b]
+    if missing:
+        raise ValueError(f"[benchmark] {missing[0]}: missing")
+    maps = _names("maps", b["maps"])
+    for m in maps:
+        try:
+            scenario(m)
+        except (ValueError, FileNotFoundError, KeyError) as exc:
+            raise ValueError(f"[benchmark] maps: {m!r}: {exc}") from exc
+    seeds = b["seeds"]
+    if isinstance(seeds, int) and not isinstance(seeds, bool) and seeds >= 1:
+        seeds = list(range(seeds))
+    if not (isinstance(seeds, list) and seeds and all(
+            isinstance(s, int) and not isinstance(s, bool) and s >= 0 for s in seeds)):
+        raise ValueError(f"[benchmark] seeds: must be a count >= 1 or a list of ints >= 0; "
+                         f"got {b['seeds']!r}")
+    tables = {}
+    for t in ("params", "confident"):
+        body = dict(raw.get(t, {}))
+        bad = [k for k in body if k not in _PARAM_KEYS or k in ("planner", "stop_on")]
+        if bad:
+            raise ValueError(f"[{t}] {bad[0]}: not a keyword a benchmark run takes")
+        tables[t] = body
+    return BenchmarkConfig(maps=maps, planners=_names("planners", b["planners"], PLANNERS),
+                           seeds=seeds, stop_on=_names("stop_on", b["stop_on"], STOP_RULES),
+                           params=tables["params"], confident=tables["confident"])
+
+
+def run_benchmark_config(cfg: BenchmarkConfig, store: str | Path, *, n_jobs: int = 2,
+                         progress: bool = True) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """Run ``cfg`` into ``store``; ``(runs, table)``, both also written into ``store``."""
+    store = Path(store)
+    parts = []
+    for rule in cfg.stop_on:
+        extra = cfg.confident if rule == "confident" else {}
+        parts.append(run_benchmark(cfg.planners, cfg.maps, cfg.seeds, n_jobs=n_jobs,
+                                   progress=progress, store=store, stop_on=rule,
+                                   **{**cfg.params, **extra}))
+    runs = pd.concat(parts, ignore_index=True)
+    table = aggregate(runs)
+    write_table(runs, store / "planner_runs.csv")
+    write_table(table, store / "planner_benchmark.csv")
+    return runs, table
