@@ -93,14 +93,16 @@ def run_metrics(steps: pd.DataFrame) -> pd.DataFrame:
     d = pd.DataFrame({"seed": steps.seed, "ex2": ex**2, "ey2": ey**2, "aex": ex.abs(),
                       "aey": ey.abs(), "tr": steps.cov_xx + steps.cov_yy,
                       "ld": np.log(steps.det_cov.to_numpy(dtype=float))})
-    level = steps.credible_level.to_numpy(dtype=float)
-    for c in COVERAGE_LEVELS:
-        d[_cov_name(c, "n_in")] = level <= c
+    covered = "credible_level" in steps  # frames of the closed loop have it; a log may not
+    if covered:
+        level = steps.credible_level.to_numpy(dtype=float)
+        for c in COVERAGE_LEVELS:
+            d[_cov_name(c, "n_in")] = level <= c
     g = d.groupby("seed", sort=False)
     out = pd.DataFrame({"rmse_x": np.sqrt(g.ex2.mean()), "rmse_y": np.sqrt(g.ey2.mean()),
                         "mae_x": g.aex.mean(), "mae_y": g.aey.mean(),
                         "mean_trace": g.tr.mean(), "mean_logdet": g.ld.mean()})
-    for c in COVERAGE_LEVELS:
+    for c in COVERAGE_LEVELS if covered else ():
         out[_cov_name(c, "n_in")] = g[_cov_name(c, "n_in")].sum().astype(int)
     return out.reset_index()
 
