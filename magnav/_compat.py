@@ -44,7 +44,7 @@ MOVED: dict[str, tuple[str, ...]] = {
     "magnav.planners": (_P + "base", _P + "straight", _P + "eer", _P + "roadmap",
                         _P + "receding"),
     "magnav.plan_common": (_P + "gaussian",),
-    "magnav.roadmap": (_P + "roadmap",),
+    "magnav.roadmap": (_P + "roadmap", _P + "lattice"),
     "magnav.receding": (_P + "receding",),
     "magnav.tl_design": (_C + "design",),
     "magnav.tolles_lawson": (_C + "tolles_lawson", _C + "tl_fit", _C + "design"),

@@ -48,10 +48,10 @@ from magnav.params import PAPER_DEFAULTS, RECEDING_DEFAULTS
 from magnav.planning.base import register
 from magnav.planning.gaussian import BeliefPlanner, map_gradient, straight_legs
 
-__all__ = ["RecedingPlanner", "OFF_MAP_PENALTY", "OBJECTIVES"]
+__all__ = ["RecedingPlanner", "OFF_MAP_PENALTY", "RECEDING_OBJECTIVES"]
 
 #: The costs of a sequence (module docstring).
-OBJECTIVES = ("integral", "arrival")
+RECEDING_OBJECTIVES = ("integral", "arrival")
 
 #: Extra cost [m] of a sequence whose nominal path leaves the map.
 OFF_MAP_PENALTY = 1e6
@@ -98,8 +98,8 @@ class RecedingPlanner(BeliefPlanner):
                  arrival_confidence: float = PAPER_DEFAULTS["arrival_confidence"],
                  **base) -> None:
         super().__init__(field, **base)
-        if objective not in OBJECTIVES:
-            raise ValueError(f"objective must be one of {OBJECTIVES}; got {objective!r}")
+        if objective not in RECEDING_OBJECTIVES:
+            raise ValueError(f"objective must be one of {RECEDING_OBJECTIVES}; got {objective!r}")
         step = self.v * self.dt
         self.objective = objective
         self.arrival_weight = (RECEDING_DEFAULTS["arrival_weight_steps"] * step

@@ -60,10 +60,10 @@ from magnav.planning.base import register
 from magnav.planning.gaussian import BeliefPlanner, heading_errors, pos_logdet, straight_legs
 from magnav.planning.lattice import BeliefLattice
 
-__all__ = ["RoadmapPlanner", "OBJECTIVES"]
+__all__ = ["RoadmapPlanner", "ROADMAP_OBJECTIVES"]
 
 #: What the roadmap trades against length (module docstring).
-OBJECTIVES = ("integral", "goal", "arrival")
+ROADMAP_OBJECTIVES = ("integral", "goal", "arrival")
 
 
 @register
@@ -136,8 +136,8 @@ class RoadmapPlanner(BeliefPlanner):
         self.band = float(band)
         if not (math.isfinite(lam) and lam >= 0):
             raise ValueError(f"lam must be a non-negative number; got {lam!r}")
-        if objective not in OBJECTIVES:
-            raise ValueError(f"objective must be one of {OBJECTIVES}; got {objective!r}")
+        if objective not in ROADMAP_OBJECTIVES:
+            raise ValueError(f"objective must be one of {ROADMAP_OBJECTIVES}; got {objective!r}")
         if not 0.0 < arrival_confidence < 1.0:
             raise ValueError(f"arrival_confidence must be in (0, 1); got {arrival_confidence!r}")
         self.arrival_confidence = float(arrival_confidence)

@@ -89,8 +89,8 @@ def prepare_episode(field, start, goal, params: Mapping, defaults: Mapping = PAP
             x0, x1, y0, y1 = field.extent
             raise ValueError(f"{name} ({p[0]:g}, {p[1]:g}) is not on the map: x in [{x0:g}, "
                              f"{x1:g}], y in [{y0:g}, {y1:g}] m")
-    stop_rule(cfg)  # checks stop_on, goal_tolerance, arrival_confidence
-    terminal_approach(cfg)  # checks terminal_speeds, terminal_radius
+    if stop_rule(cfg).confident:  # checks stop_on, goal_tolerance, arrival_confidence
+        terminal_approach(cfg)  # checks terminal_speeds, terminal_radius
     if max_steps is None:
         max_steps = default_max_steps(start, goal, cfg["v"], cfg["dt"])
         check_units(field, cfg["v"], cfg["dt"], max_steps)

@@ -112,7 +112,7 @@ def test_edge_cost_is_length_plus_lam_times_the_excess_log_det():
     l0, lm, l1 = np.array([f + 1.0, f - 3.0]), np.array([f + 2.0, f - 3.0]), np.array([f + 3.0,
                                                                                        f])
     dur, length = np.array([1.5, 0.5]), np.array([0.3, 0.1])
-    got = rp._cost(l0, lm, l1, dur, length)
+    got = rp.lattice.cost(l0, lm, l1, dur, length, rp.lam)
     want0 = 0.3 + 2.0 * rp.v * 1.5 / 6.0 * (1.0 + 4.0 * 2.0 + 3.0)
     np.testing.assert_allclose(got, [want0, 0.1])  # below the floor: no information cost
     assert got[0] > length[0]  # information is a cost added to the length, never a credit
