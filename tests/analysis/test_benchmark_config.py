@@ -1,0 +1,186 @@
+"""The planner benchmark from a TOML file (magnav.analysis.benchmark_config) and its command
+line route (``python -m magnav sweep BENCHMARK.toml``): every parsing error names its key, seeds
+as a count, a tiny benchmark into a store that resumes with identical tables."""
+
+import logging
+import tomllib
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from magnav.analysis.benchmark_config import (
+    BenchmarkConfig,
+    parse_benchmark_config,
+    run_benchmark_config,
+)
+from magnav.cli import main
+from magnav.io.store import SweepStore
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def _raw(**changes):
+    raw = {"benchmark": {"maps": ["random:1"], "planners": ["straight"], "seeds": 2,
+                         "stop_on": ["estimate", "confident"]},
+           "params": {"n_particles": 30, "max_steps": 15},
+           "confident": {"roughening": 0.1}}
+    for key, value in changes.items():
+        table, _, name = key.partition("__")
+        if value is None:
+            raw[table].pop(name) if name else raw.pop(table)
+        elif name:
+            raw[table][name] = value
+        else:
+            raw[table] = value
+    return raw
+
+
+def test_a_good_config():
+    cfg = parse_benchmark_config(_raw())
+    assert isinstance(cfg, BenchmarkConfig)
+    assert cfg.maps == ["random:1"] and cfg.planners == ["straight"]
+    assert cfg.seeds == [0, 1]  # a count: seeds 0 .. n - 1
+    assert cfg.stop_on == ["estimate", "confident"]
+    assert cfg.params == {"n_particles": 30, "max_steps": 15}
+    assert cfg.confident == {"roughening": 0.1}
+    assert parse_benchmark_config(_raw(benchmark__seeds=[4, 9])).seeds == [4, 9]
+    # [params] and [confident] are optional
+    cfg = parse_benchmark_config(_raw(params=None, confident=None))
+    assert cfg.params == {} and cfg.confident == {}
+
+
+def test_the_shipped_benchmark_parses():
+    with open(ROOT / "data" / "sweeps" / "planner_benchmark.toml", "rb") as fh:
+        cfg = parse_benchmark_config(tomllib.load(fh))
+    assert cfg.seeds == list(range(50)) and cfg.stop_on == ["estimate", "confident"]
+    assert {"synthetic", "lab", "magnavjl", "detour:0"} <= set(cfg.maps)
+    assert cfg.planners == ["eer", "straight", "roadmap", "receding"]
+
+
+@pytest.mark.parametrize(("changes", "message"), [
+    ({"extra": {"a": 1}}, r"^\[extra\]: unknown table"),
+    ({"benchmark__repeats": 3}, r"^\[benchmark\] repeats: unknown key"),
+    ({"benchmark__maps": None}, r"^\[benchmark\] maps: missing"),
+    ({"benchmark__stop_on": None}, r"^\[benchmark\] stop_on: missing"),
+    ({"benchmark__maps": "lab"}, r"^\[benchmark\] maps: must be a non-empty list"),
+    ({"benchmark__maps": []}, r"^\[benchmark\] maps: must be a non-empty list"),
+    ({"benchmark__maps": ["lab", "lab"]}, r"^\[benchmark\] maps: repeated"),
+    ({"benchmark__maps": ["moon"]}, r"^\[benchmark\] maps: 'moon'"),
+    ({"benchmark__maps": ["random:x"]}, r"^\[benchmark\] maps: 'random:x'"),
+    ({"benchmark__planners": ["astar"]}, r"^\[benchmark\] planners: unknown \['astar'\]"),
+    ({"benchmark__planners": [1]}, r"^\[benchmark\] planners: must be a non-empty list"),
+    ({"benchmark__stop_on": ["sure"]}, r"^\[benchmark\] stop_on: unknown \['sure'\]"),
+    ({"benchmark__seeds": 0}, r"^\[benchmark\] seeds:"),
+    ({"benchmark__seeds": -3}, r"^\[benchmark\] seeds:"),
+    ({"benchmark__seeds": True}, r"^\[benchmark\] seeds:"),
+    ({"benchmark__seeds": 2.5}, r"^\[benchmark\] seeds:"),
+    ({"benchmark__seeds": "5"}, r"^\[benchmark\] seeds:"),
+    ({"benchmark__seeds": []}, r"^\[benchmark\] seeds:"),
+    ({"benchmark__seeds": [0, -1]}, r"^\[benchmark\] seeds:"),
+    ({"params__n_particle": 30}, r"^\[params\] n_particle: not a keyword"),
+    ({"params__planner": "eer"}, r"^\[params\] planner: not a keyword"),
+    ({"params__stop_on": "truth"}, r"^\[params\] stop_on: not a keyword"),
+    ({"confident__stop_on": "truth"}, r"^\[confident\] stop_on: not a keyword"),
+])
+def test_parsing_errors_name_the_key(changes, message):
+    with pytest.raises(ValueError, match=message):
+        parse_benchmark_config(_raw(**changes))
+
+
+@pytest.mark.xfail(strict=True, raises=KeyError, reason=(
+    "magnav/analysis/benchmark_config.py:71 reads raw['benchmark'] before checking that the "
+    "table exists: a KeyError, not a ValueError that names [benchmark]"))
+def test_a_missing_benchmark_table_is_named():
+    with pytest.raises(ValueError, match=r"\[benchmark\]"):
+        parse_benchmark_config(_raw(benchmark=None))
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "magnav/analysis/benchmark_config.py:92-96 checks only the names of the [params] and "
+    "[confident] keys, not their values (the [sweep] route checks every value before "
+    "anything runs, magnav/cli.py check_config): n_particles = 'many' parses, every run is "
+    "dispatched and fails"))
+def test_a_bad_parameter_value_is_refused_when_parsed():
+    with pytest.raises(ValueError, match=r"\[params\] n_particles"):
+        parse_benchmark_config(_raw(params__n_particles="many"))
+
+
+@pytest.fixture(scope="module")
+def tiny(tmp_path_factory):
+    store = tmp_path_factory.mktemp("benchmark")
+    cfg = parse_benchmark_config(_raw())
+    runs, table = run_benchmark_config(cfg, store, n_jobs=1, progress=False)
+    return cfg, store, runs, table
+
+
+def test_a_tiny_benchmark_writes_both_tables(tiny):
+    _, store, runs, table = tiny
+    assert len(runs) == 2 * 2  # two rules x two seeds
+    assert sorted(runs.stop_on.unique()) == ["confident", "estimate"]
+    assert (runs.steps <= 15).all()
+    assert len(table) == 2 and set(table.stop_on) == {"estimate", "confident"}
+    for name, frame in (("planner_runs.csv", runs), ("planner_benchmark.csv", table)):
+        written = pd.read_csv(store / name)
+        assert len(written) == len(frame) and list(written.columns) == list(frame.columns)
+    # one store per cell; the [confident] keywords only in the confident cell's
+    cells = {p.name: SweepStore(p).read_config() for p in store.iterdir() if p.is_dir()}
+    assert set(cells) == {"random_1-straight-estimate", "random_1-straight-confident"}
+    assert cells["random_1-straight-confident"]["params"]["roughening"] == 0.1
+    assert "roughening" not in cells["random_1-straight-estimate"]["params"]
+    assert cells["random_1-straight-estimate"]["params"]["n_particles"] == 30
+
+
+def test_a_second_call_resumes_with_identical_tables(tiny, caplog):
+    cfg, store, runs, table = tiny
+    before = {n: (store / n).read_text() for n in ("planner_runs.csv", "planner_benchmark.csv")}
+    with caplog.at_level(logging.INFO, logger="magnav"):
+        runs2, table2 = run_benchmark_config(cfg, store, n_jobs=1, progress=False)
+    assert caplog.text.count("0 to run, 2 already stored") == 2  # both cells
+    pd.testing.assert_frame_equal(runs2, runs)
+    pd.testing.assert_frame_equal(table2, table)
+    for n, text in before.items():
+        assert (store / n).read_text() == text
+
+
+TOML = """
+[benchmark]
+maps = ["random:1"]
+planners = ["straight"]
+seeds = 2
+stop_on = ["confident"]
+
+[params]
+n_particles = 30
+max_steps = 12
+"""
+
+
+def test_the_command_line_runs_a_benchmark_file(tmp_path, capsys):
+    path = tmp_path / "bench.toml"
+    path.write_text(TOML)
+    store = tmp_path / "store"
+    assert main(["sweep", str(path), "--store", str(store), "--n-jobs", "1",
+                 "--no-progress"]) == 0
+    out = capsys.readouterr().out
+    assert "2 to run, 0 already stored" in out
+    assert f"2 runs in {store}; 1 cells in {store / 'planner_benchmark.csv'}" in out
+    assert (store / "planner_benchmark.csv").is_file() and (store / "planner_runs.csv").is_file()
+    assert main(["sweep", str(path), "--store", str(store), "--n-jobs", "1",
+                 "--no-progress"]) == 0
+    assert "0 to run, 2 already stored" in capsys.readouterr().out
+
+
+def test_the_command_line_refuses_a_bad_benchmark_file_with_one_line(tmp_path, capsys):
+    path = tmp_path / "bench.toml"
+    path.write_text(TOML.replace('planners = ["straight"]', 'planners = ["astar"]'))
+    assert main(["sweep", str(path), "--store", str(tmp_path / "s"), "--no-progress"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("error: [benchmark] planners: unknown")
+    assert not (tmp_path / "s").exists()
+    path.write_text(TOML)
+    for extra in (["--retry-failed"], ["--local-cluster", "1"], ["--scheduler", "tcp://x:1"]):
+        assert main(["sweep", str(path), "--store", str(tmp_path / "s"), "--no-progress",
+                     *extra]) == 2
+        err = capsys.readouterr().err
+        assert "error: a [benchmark] runs on local joblib processes" in err
