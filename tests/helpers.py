@@ -100,3 +100,50 @@ def check_truncated_sums(s, w_in, y, mu, wt, r: float, period: float) -> None:
     assert np.all(w_in >= w_near - 1e-12 * wt.sum()) and np.all(w_in <= wt.sum() * (1 + 1e-12))
     extra = s - s_near
     assert np.all(extra <= (w_in - w_near) * math.exp(-0.5 * r * r) + tol)
+
+
+# ------------------------------------------------------------ runs that cannot get confident
+#: The start of :func:`flat_run` [m, m, rad] on :func:`flat_map`.
+FLAT_START = (1.0, 1.0, 0.0)
+
+
+@cache
+def flat_map():
+    """A uniform 25,000 nT field over 3 m x 2 m: no reading informs the filter, the belief only
+    widens, so a confident run never claims its goal."""
+    from magnav.maps.grid import GridMap
+
+    x, y = np.linspace(0.0, 3.0, 31), np.linspace(0.0, 2.0, 21)
+    return GridMap(x, y, np.full((y.size, x.size), 25000.0))
+
+
+def flat_run(d: float, max_steps, seed: int = 0, n_particles: int = 60, **kw):
+    """A confident straight-planner run on :func:`flat_map` to a goal ``d`` m ahead."""
+    from magnav.sim.episode import run_episode
+
+    return run_episode(flat_map(), start=FLAT_START, goal=(FLAT_START[0] + d, FLAT_START[1]),
+                       seed=seed, w_h=0.0, planner="straight", n_particles=n_particles,
+                       stop_on="confident", max_steps=max_steps, **kw)
+
+
+def estimate_within(df, tol: float = 0.15) -> np.ndarray:
+    """Whether the estimate after each step of a :func:`flat_run` frame is within ``tol`` of
+    its goal."""
+    g = df.attrs["goal"]
+    return np.hypot(df.x_est.to_numpy() - g[0], df.y_est.to_numpy() - g[1]) < tol
+
+
+@cache
+def default_cap_goal(within: bool, seed: int = 0, n_particles: int = 60) -> float:
+    """A goal distance d [m] whose :func:`flat_run` has its estimate within (``within``) or
+    outside the tolerance at its default step cap (found by trying, so that the tests do not
+    depend on the terminal approach's exact loops; a run with a cap is the prefix of a longer
+    one: the planners do not know the cap)."""
+    from magnav.sim.loop import default_max_steps
+
+    for d in np.round(np.arange(0.3, 1.6, 0.05), 2):
+        cap = default_max_steps(FLAT_START, (FLAT_START[0] + d, FLAT_START[1]), 0.2, 0.1)
+        if bool(estimate_within(flat_run(d, cap, seed, n_particles))[-1]) == within:
+            return float(d)
+    raise AssertionError(f"no goal distance ends {'within' if within else 'outside'} the "
+                         "tolerance at the default cap")

@@ -10,7 +10,6 @@ import pytest
 
 from magnav.analysis.benchmark import scenario
 from magnav.estimation.arrival import credible_level, goal_probability
-from magnav.maps.grid import GridMap
 from magnav.maps.synthetic import gaussian_peak_map
 from magnav.planning.straight import StraightPlanner
 from magnav.sim.episode import StepCapWarning, run_episode
@@ -22,6 +21,7 @@ from magnav.sim.loop import (
     prepare_episode,
 )
 from magnav.sim.metrics import arrival_outcome, summarize_episode
+from tests.helpers import estimate_within, flat_map, flat_run
 
 FIELD = gaussian_peak_map()
 #: On the flank of the peak map's peak (informative readings: the filter resamples), a goal
@@ -124,16 +124,16 @@ def test_arrival_probability_attribute_and_summary_of_a_confident_arrival():
 
 
 def test_summary_of_runs_that_end_at_the_cap_or_leave_the_map():
-    x, y = np.linspace(0.0, 3.0, 31), np.linspace(0.0, 2.0, 21)
-    flat = GridMap(x, y, np.full((y.size, x.size), 25000.0))
-    kw = dict(seed=0, w_h=0.0, planner="straight", n_particles=60, stop_on="confident")
-    df = run_episode(flat, start=(1.0, 1.0, 0.0), goal=(1.3, 1.0), max_steps=14, **kw)
+    long = flat_run(0.3, 200)
+    cap = int(np.argmax(estimate_within(long))) + 1  # the first step at the goal by estimate
+    df = flat_run(0.3, cap)
     s = summarize_episode(df)
     assert s["termination"] == "not_confident"
     assert (s["arrived"], s["false_arrival"], s["not_confident"]) == (0, 0, 1)
     assert s["arrival_probability"] == df.p_goal.iloc[-1] < 0.95
     # the robot leaves the map at its first step: no record, no probability
-    df = run_episode(flat, start=(2.995, 1.0, 0.0), goal=(1.3, 1.0), max_steps=14, **kw)
+    df = run_episode(flat_map(), start=(2.995, 1.0, 0.0), goal=(1.3, 1.0), max_steps=14,
+                     seed=0, w_h=0.0, planner="straight", n_particles=60, stop_on="confident")
     assert len(df) == 0 and df.attrs["termination"] == "left_map"
     assert math.isnan(df.attrs["arrival_probability"])
     s = summarize_episode(df)

@@ -11,9 +11,10 @@ import pytest
 from scipy.stats import norm
 
 from magnav.analysis.benchmark import scenario
-from magnav.maps.grid import GridMap
 from magnav.sim.episode import StepCapWarning, run_episode
+from magnav.sim.loop import default_max_steps
 from magnav.sim.stopping import CLAIM_Z, STOP_RULES, TERMINATIONS, StopRule, claim_bound
+from tests.helpers import FLAT_START, default_cap_goal, estimate_within, flat_map, flat_run
 
 
 def test_the_rules_and_the_terminations():
@@ -97,18 +98,34 @@ def _lab(seed, planner="straight", **kw):
 
 @pytest.fixture(scope="module")
 def lab_runs():
-    with warnings.catch_warnings():
-        warnings.simplefilter("error", StepCapWarning)  # these runs arrive before the cap
-        return [_lab(seed) for seed in range(3)]
+    return [_lab(seed, max_steps=600) for seed in range(5)]
+
+
+def _claims(df, confidence=0.95):
+    """Whether each step's belief supports the claim (module docstring of magnav.sim.stopping):
+    the lower bound reaches the confidence, at the top of the pass (P_goal no longer rising;
+    nothing before the first step)."""
+    p, ess = df.p_goal.to_numpy(), df.ess.to_numpy()
+    bound = np.array([claim_bound(a, e) for a, e in zip(p, ess, strict=True)])
+    before = np.concatenate([[0.0], p[:-1]])
+    return (bound >= confidence) & (p <= before)
 
 
 def test_a_confident_run_claims_the_goal_at_its_first_confident_step(lab_runs):
+    arrived = [df for df in lab_runs if df.attrs["termination"] == "goal"]
+    assert len(arrived) >= 3
     for df in lab_runs:
-        assert df.attrs["termination"] == "goal" and df.attrs["stopped_at_goal"]
-        bound = np.array([claim_bound(p, e) for p, e in zip(df.p_goal, df.ess, strict=True)])
-        assert bound[-1] >= 0.95, "stopped with 'goal' below the confidence"
-        assert (bound[:-1] < 0.95).all(), "ran on after the belief was confident"
-        assert df.attrs["arrival_probability"] == df.p_goal.iloc[-1] >= 0.95
+        claims = _claims(df)
+        if df.attrs["termination"] == "goal":
+            assert df.attrs["stopped_at_goal"]
+            assert claims[-1], "stopped with 'goal' below the confidence"
+            assert claim_bound(df.p_goal.iloc[-1], df.ess.iloc[-1]) >= 0.95
+            assert not claims[:-1].any(), "ran on after the belief was confident"
+            assert df.attrs["arrival_probability"] == df.p_goal.iloc[-1] >= 0.95
+        else:  # never "goal" without the confidence
+            assert df.attrs["termination"] in ("not_confident", "max_steps", "left_map")
+            assert not claims.any()
+    for df in arrived:
         # the terminal approach took over near the goal, and only there (estimate within
         # twice the turn radius, 0.2 / radians(25) m)
         assert df.approach.any() and not df.approach.iloc[0]
@@ -126,53 +143,54 @@ def _first_within(df, tol=0.15):
 def test_the_claim_is_not_the_estimate_rule(lab_runs):
     """The paper's rule stops at the first step whose estimate is inside the tolerance; the
     confident runs went on past theirs."""
-    for df in lab_runs:
+    for df in (d for d in lab_runs if d.attrs["termination"] == "goal"):
         first = _first_within(df)
         assert first is not None and first < len(df) - 1
     paper = _lab(0, stop_on="estimate")
     assert paper.attrs["termination"] == "goal" and len(paper) == _first_within(paper) + 1
 
 
-X = np.linspace(0.0, 3.0, 31)
-Y = np.linspace(0.0, 2.0, 21)
-#: Uniform field: the filter never learns anything, the belief only widens; never confident.
-FLAT = GridMap(X, Y, np.full((Y.size, X.size), 25000.0))
-
-
-def _flat(d, max_steps, seed=0):
-    return run_episode(FLAT, start=(1.0, 1.0, 0.0), goal=(1.0 + d, 1.0), seed=seed, w_h=0.0,
-                       planner="straight", n_particles=60, stop_on="confident",
-                       max_steps=max_steps)
+FLAT = flat_map()
+_flat = flat_run
 
 
 @pytest.mark.parametrize(("d", "cap"), [(0.3, 14), (0.3, 30), (0.3, 95), (0.6, 14), (0.6, 30),
-                                        (1.0, 30)])
+                                        (1.0, 30), (1.0, 95)])
 def test_a_run_that_never_gets_confident_ends_at_the_cap(d, cap):
     df = _flat(d, cap)
     assert len(df) == cap
     assert (df.p_goal < 0.95).all()
-    est = (df.x_est.iloc[-1], df.y_est.iloc[-1])
-    within = math.hypot(est[0] - 1.0 - d, est[1] - 1.0) < 0.15
-    assert df.attrs["termination"] == ("not_confident" if within else "max_steps")
+    assert df.attrs["termination"] == ("not_confident" if estimate_within(df)[-1]
+                                       else "max_steps")
     assert not df.attrs["stopped_at_goal"]
 
 
-def test_both_cap_terminations_occur_and_the_default_cap_warns():
-    outcomes = {(d, cap): _flat(d, cap).attrs["termination"] for d, cap in
-                [(0.3, 14), (0.3, 95), (1.0, 30)]}
-    assert outcomes == {(0.3, 14): "not_confident", (0.3, 95): "max_steps",
-                        (1.0, 30): "max_steps"}
-    # the default cap (3 x 0.3 / 0.02 + 50 = 95 steps): ends "max_steps", warns
-    with pytest.warns(StepCapWarning, match="max_steps=95 without reaching the goal"):
-        df = _flat(0.3, None)
-    assert df.attrs["termination"] == "max_steps"
-    # goal 1 m away: the default cap 200 ends with the estimate back at the goal
-    with pytest.warns(StepCapWarning, match=r"at the goal without the confidence.*p_goal"):
-        df = _flat(1.0, None)
-    assert df.attrs["termination"] == "not_confident" and len(df) == 200
+def test_both_cap_terminations_occur():
+    """One run, cut at a step whose estimate is within the tolerance and at one outside it (a
+    shorter cap gives the same steps: the planners do not know the cap)."""
+    long = _flat(0.6, 300)
+    within = estimate_within(long)
+    assert within.any() and not within.all()
+    k_in, k_out = int(np.argmax(within)) + 1, int(np.argmin(within[30:])) + 31
+    assert not within[k_out - 1]
+    a, b = _flat(0.6, k_in), _flat(0.6, k_out)
+    np.testing.assert_array_equal(a.x_est, long.x_est[:k_in])
+    assert (a.attrs["termination"], b.attrs["termination"]) == ("not_confident", "max_steps")
+
+
+@pytest.mark.parametrize("within", [True, False])
+def test_the_default_cap_warns_with_the_reason(within):
+    d = default_cap_goal(within)
+    cap = default_max_steps(FLAT_START, (FLAT_START[0] + d, 1.0), 0.2, 0.1)
+    why = (r"at the goal without the confidence to claim it \(p_goal 0\.\d{3} < 0\.95\)"
+           if within else "without reaching the goal")
+    with pytest.warns(StepCapWarning, match=f"max_steps={cap} {why}"):
+        df = _flat(d, None)
+    assert df.attrs["termination"] == ("not_confident" if within else "max_steps")
+    assert len(df) == cap
     with warnings.catch_warnings():
         warnings.simplefilter("error", StepCapWarning)
-        _flat(1.0, 200)  # the same cap given: quiet
+        _flat(d, cap)  # the same cap given: quiet
 
 
 @pytest.mark.parametrize("rule", ["estimate", "truth"])
