@@ -87,12 +87,13 @@ def test_the_lab_map_allows_a_confident_arrival_at_most_goals():
     np.testing.assert_allclose(again.to_numpy(), nav.iloc[:3].to_numpy(), rtol=1e-12)
 
 
-@pytest.mark.parametrize("seed", [0, 1, 2])
+@pytest.mark.parametrize("seed", [0, 1, 2, 3])
 def test_on_the_detour_maps_only_a_detour_allows_a_confident_arrival(seed):
-    """What the family is for (magnav.maps.detour_maps): the straight line dead-reckons, the
-    bound allows the confidence along the roadmap's plan past an anomaly."""
+    """What the family is for (magnav.maps.detour_maps): the bound does not allow the confidence
+    along the straight line (nearly flat ground), it does along the roadmap's plan past the
+    anomaly beside the goal."""
     sc = scenario(f"detour:{seed}")
     nav = navigability_map(sc["field"], sc["start"], np.array([sc["goal"]]))
-    assert nav.p_straight[0] < 0.5
+    assert nav.p_straight[0] < 0.9
     assert nav.p_planned[0] >= 0.95
     assert nav.planned_length[0] > nav.straight_length[0]

@@ -76,6 +76,20 @@ def test_each_rule_looks_at_its_own_evidence():
     assert StopRule("estimate", 0.25).within((1.0, 1.2), (1.0, 1.0)) is True
 
 
+def test_the_claim_waits_for_the_top_of_the_pass():
+    """A confident claim is made once P_goal has stopped rising (P_k <= P_k-1), not at the
+    first step over the threshold (the tolerance circle's edge)."""
+    conf = StopRule("confident", 0.15, 0.95)
+    g = (1.0, 1.0)
+    assert not conf.arrived(g, g, g, p_goal=0.99, ess=math.inf, p_before=0.98)  # still rising
+    assert conf.arrived(g, g, g, p_goal=0.99, ess=math.inf, p_before=0.99)
+    assert conf.arrived(g, g, g, p_goal=0.99, ess=math.inf, p_before=0.995)
+    assert conf.arrived(g, g, g, p_goal=0.99, ess=math.inf)  # no previous step given
+    assert not conf.arrived(g, g, g, p_goal=0.9, ess=math.inf, p_before=0.99)  # past, too low
+    # the paper's rules do not look at P_goal at all
+    assert StopRule("estimate", 0.15).arrived(g, g, g, p_goal=0.0, ess=1.0, p_before=1.0)
+
+
 def test_at_the_cap():
     goal = (1.0, 1.0)
     conf = StopRule("confident", 0.15)
