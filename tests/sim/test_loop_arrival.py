@@ -15,6 +15,7 @@ from magnav.planning.straight import StraightPlanner
 from magnav.sim.episode import StepCapWarning, run_episode
 from magnav.sim.loop import (
     COLUMNS,
+    READY_EVERY_S,
     build_filter_and_planner,
     closed_loop,
     episode_rngs,
@@ -94,7 +95,10 @@ def test_a_planner_may_decline_the_approach():
 
     planner = Declining(FIELD)
     loop, _ = _loop(planner=planner)
-    assert planner.asked >= 1  # asked while the approach is engaged (not necessarily every step)
+    # engaged at every one of the 40 steps (it drives through the goal and on, staying within
+    # the radius): asked once per READY_EVERY_S of approach, its answer held in between
+    every = round(READY_EVERY_S / 0.1)
+    assert planner.asked == math.ceil(len(loop.records) / every)
     assert not any(r["approach"] for r in loop.records)
     # the terminal approach would have slowed down: declining keeps the planner's cruise speed
     assert {r["v"] for r in loop.records} == {0.2}
