@@ -71,17 +71,25 @@ def coverage_table(runs: pd.DataFrame) -> pd.DataFrame:
 
 
 def arrival_targets(table: pd.DataFrame, coverage: pd.DataFrame, *,
-                    lab_map: str = "lab") -> pd.DataFrame:
+                    lab_map: str = "lab", max_left_map: float = 0.05) -> pd.DataFrame:
     """The targets of the confident stop against an :func:`magnav.analysis.benchmark.aggregate`
     table (its ``stop_on="confident"`` rows) and a :func:`coverage_table`: one row each with
-    ``target``, ``value``, ``required``, ``met``."""
+    ``target``, ``value``, ``required``, ``where`` (the worst cell; for the lab target also the
+    planners that do not complete there: their true robot leaves the map in more than
+    ``max_left_map`` of the runs, as the paper's EER planner does at w_h = 5), ``met``."""
     conf = table[table["stop_on"] == "confident"]
-    lab = conf[(conf["map"] == lab_map) & (conf["completion"] > 0)]
+    on_lab = conf[conf["map"] == lab_map]
+    lab = on_lab[on_lab["left_map"] <= max_left_map]
+    worst_lab = lab.loc[lab["arrived"].idxmin()] if len(lab) else None
+    gone = on_lab.loc[on_lab["left_map"] > max_left_map, "planner"].tolist()
     worst_false = conf.loc[conf["false_arrival"].idxmax()] if len(conf) else None
     total = coverage[coverage["planner"] == "all"].iloc[0]
-    rows = [{"target": "lab map: true arrival of every planner that completes",
+    rows = [{"target": "lab map: true arrival of every planner that completes (leaves the map "
+                       f"in at most {max_left_map:.0%} of its runs)",
              "value": float(lab["arrived"].min()) if len(lab) else float("nan"),
-             "required": ">= 0.95"},
+             "required": ">= 0.95",
+             "where": ("" if worst_lab is None else f"{lab_map}/{worst_lab['planner']}")
+             + (f"; not completing: {', '.join(gone)}" if gone else "")},
             {"target": "every map and planner: false arrival",
              "value": float(conf["false_arrival"].max()) if len(conf) else float("nan"),
              "required": "<= 0.05",

@@ -14,7 +14,8 @@ percentile-bootstrap interval (``<metric>_lo``, ``<metric>_hi``):
 true final position within the goal tolerance), ``arrived`` (stopped with "goal" and the
 truth within the tolerance), ``false_arrival`` (stopped with "goal", the truth outside),
 ``not_confident`` (at the goal by the estimate, not confident, at the step cap; only with
-``stop_on="confident"``, :mod:`magnav.sim.stopping`), ``rmse_x``, ``rmse_y``, ``mae_x``, ``mae_y``
+``stop_on="confident"``, :mod:`magnav.sim.stopping`), ``left_map`` (the true robot left the
+map), ``rmse_x``, ``rmse_y``, ``mae_x``, ``mae_y``
 [m] (over the steps of a run), ``final_err`` [m] (true final error), ``mean_trace`` [m^2]
 and ``mean_logdet`` [ln m^4] (time-averages of the trace and natural log det of the filter's
 position covariance), ``path_length`` [m], ``time_s`` [s], ``mse_pcrb_ratio``,
@@ -48,13 +49,16 @@ from magnav.params import (
 )
 from magnav.sim.sweep import run_sweep
 
-__all__ = ["scenario", "run_benchmark", "aggregate", "run_metrics", "METRICS", "COVERAGE_LEVELS",
-           "DEFAULT_WEIGHTS"]
+__all__ = ["scenario", "run_benchmark", "aggregate", "run_metrics", "METRICS", "RATE_METRICS",
+           "COVERAGE_LEVELS", "DEFAULT_WEIGHTS"]
 
 #: Metrics of :func:`aggregate` (module docstring).
-METRICS = ("completion", "within_tol", "arrived", "false_arrival", "not_confident", "rmse_x", "rmse_y", "mae_x", "mae_y", "final_err",
-           "mean_trace", "mean_logdet", "path_length", "time_s", "mse_pcrb_ratio",
-           "cycle_ms_median")
+METRICS = ("completion", "within_tol", "arrived", "false_arrival", "not_confident", "left_map",
+           "rmse_x", "rmse_y", "mae_x", "mae_y", "final_err", "mean_trace", "mean_logdet",
+           "path_length", "time_s", "mse_pcrb_ratio", "cycle_ms_median")
+#: The metrics that are rates over every run (a run without a step counts in them).
+RATE_METRICS = ("completion", "within_tol", "arrived", "false_arrival", "not_confident",
+                "left_map")
 #: The trade-off weight of each planner when none is given: ``w_h`` for 'eer', ``lam``
 #: (``planner_weight``) for 'roadmap' and 'receding', none for 'straight'.
 DEFAULT_WEIGHTS = {"eer": 5.0, "straight": None, "roadmap": 0.25, "receding": 0.25}
@@ -183,7 +187,9 @@ def run_benchmark(planners: Sequence[str], maps: Sequence[str], seeds: Sequence[
             runs = runs.merge(extra, on=["seed", "_w"], how="left")
             runs = runs.assign(map=m, planner=pl, weight=runs[wcol], stop_on=rule,
                                completion=runs.termination.eq("goal").astype(float),
-                               within_tol=runs.reached_goal.astype(float)).drop(columns="_w")
+                               within_tol=runs.reached_goal.astype(float),
+                               left_map=runs.termination.eq("left_map").astype(float)
+                               ).drop(columns="_w")
             rows.append(runs)
     out = pd.concat(rows, ignore_index=True)
     first = ["map", "planner", "weight", "stop_on", "seed"]
@@ -210,7 +216,7 @@ def aggregate(runs: pd.DataFrame, *, seed: int = 0) -> pd.DataFrame:
             if m not in grp:
                 continue
             v = grp[m].to_numpy(dtype=float)
-            defined = v[~no_steps] if m not in ("completion", "within_tol") else v
+            defined = v if m in RATE_METRICS else v[~no_steps]
             if not np.isfinite(defined).all():
                 raise ValueError(f"{m} is not finite in a run of {k} that has steps")
             if defined.size >= 2:

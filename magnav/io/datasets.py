@@ -25,8 +25,8 @@ import pooch
 import scipy.io
 
 from magnav.calibration.heading import HeadingFit, fit_heading_model
-from magnav.maps.grid import GridMap
 from magnav.maps.detour_maps import detour_anomaly_map
+from magnav.maps.grid import GridMap
 from magnav.maps.random_maps import random_anomaly_map
 from magnav.maps.synthetic import gaussian_peak_map
 from magnav.params import LAB_HEADINGS_DEG

@@ -47,6 +47,7 @@ from magnav.estimation.arrival import disk_probability
 from magnav.params import PAPER_DEFAULTS, RECEDING_DEFAULTS
 from magnav.planning.base import register
 from magnav.planning.gaussian import BeliefPlanner, map_gradient, straight_legs
+from magnav.planning.safety import edge_margin, turn_slack
 
 __all__ = ["RecedingPlanner", "OFF_MAP_PENALTY", "RECEDING_OBJECTIVES"]
 
@@ -172,15 +173,18 @@ class RecedingPlanner(BeliefPlanner):
 
     def approach_ready(self, mean: NDArray, cov: NDArray, goal: NDArray) -> bool:
         """Whether the terminal approach may take over: always, but for ``objective=
-        "arrival"`` only when driving straight in predicts ``arrival_confidence`` or no
-        sequence predicts an arrival probability higher by more than 0.05."""
+        "arrival"`` only when driving straight in predicts ``arrival_confidence``, no
+        sequence predicts an arrival probability higher by more than 0.05, or every sequence
+        comes too near the map's edge (the approach can slow down, this planner cannot)."""
         if self.objective != "arrival":
             return True
         m, P = np.asarray(mean, dtype=float), np.asarray(cov, dtype=float)
         direct = float(self.arrival_probabilities(P[None], m[None, :2], goal)[0])
         if direct >= self.arrival_confidence:
             return True
-        _, (_, prob) = self._sequence_terms(m, P, np.asarray(goal, dtype=float))
+        j, (_, prob) = self._sequence_terms(m, P, np.asarray(goal, dtype=float))
+        if j.min() >= OFF_MAP_PENALTY:  # every sequence runs off the map: the approach slows
+            return True
         return float(prob.max()) <= direct + 0.05
 
     def sequence_costs(self, mean: NDArray, cov: NDArray, goal: NDArray) -> NDArray:
@@ -203,23 +207,29 @@ class RecedingPlanner(BeliefPlanner):
         upto = np.arange(k)[None, :] <= kstar[:, None]
         rest = np.where(arrived.any(axis=1), 0.0, dist[rows, kstar])
         step = self.v * self.dt
-        off = self._leaves_map(px, py)
         if self.objective == "arrival":
             prob = self.arrival_probabilities(P, np.column_stack([px[:, -1], py[:, -1]]), goal)
             j = step * (kstar + 1) + rest + self.arrival_weight * (1.0 - prob)
-            return j + OFF_MAP_PENALTY * off, (P, prob)
+            depth = self._edge_violation(px, py, th[:, -1] + self._omega[:, -1] * self.dt)
+            return j + OFF_MAP_PENALTY * ((depth > 0) + depth), (P, prob)
+        off = ~self.field.contains(px, py).all(axis=1)
         j = (step * (kstar + 1) + self.lam * step * (ex * upto).sum(axis=1)
              + rest * (1.0 + self.lam * ex[rows, kstar]))
         return j + OFF_MAP_PENALTY * off, (None, None)
 
-    def _leaves_map(self, px: NDArray, py: NDArray) -> NDArray:
-        """Whether each sequence's nominal path (S, K) leaves the map; with ``objective=
-        "arrival"``, the map shrunk by 5 steps of v dt (the belief's error near an edge)."""
-        if self.objective != "arrival":
-            return ~self.field.contains(px, py).all(axis=1)
+    def _edge_violation(self, px: NDArray, py: NDArray, th_end: NDArray) -> NDArray:
+        """How far [m] each sequence's nominal path (S, K) comes outside the map shrunk by
+        :func:`magnav.planning.safety.edge_margin` (the truth's wander about its nominal path),
+        or its end pose (heading
+        ``th_end`` (S,)) from a turning circle inside it
+        (:func:`magnav.planning.safety.turn_slack`); 0 for a safe sequence. Infeasible
+        sequences rank by it, so that a robot already near an edge turns away the most."""
         x0, x1, y0, y1 = self.field.extent
-        m = 5.0 * self.v * self.dt
-        return ((px < x0 + m) | (px > x1 - m) | (py < y0 + m) | (py > y1 - m)).any(axis=1)
+        m = edge_margin(self.motion_std, float(np.max(np.abs(self.omegas))), self.dt)
+        inside = np.minimum(np.minimum(px - x0, x1 - px), np.minimum(py - y0, y1 - py)) - m
+        rho = self.v / float(np.max(np.abs(self._omega)))
+        end = turn_slack(px[:, -1], py[:, -1], th_end, rho, self.field.extent, m)
+        return np.maximum(-np.minimum(inside.min(axis=1), end), 0.0)
 
     def reset(self) -> None:
         """Forget the held plan of ``objective="arrival"`` (a new episode)."""

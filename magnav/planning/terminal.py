@@ -11,8 +11,12 @@ terminal approach takes over from the planner:
   :math:`f\rho` tangent to the estimated heading (a turn, then a straight leg, as in a Dubins
   path); the slowest otherwise;
 * turn rate: the one whose heading after one step points closest to the goal's bearing, among
-  those whose nominal path held for a second stays ``margin`` inside the map (the goal may be
-  near an edge, and a robot turning back through it should not swing off the map).
+  those after which the pose is still *recoverable* at that speed (a turning circle of radius
+  :math:`f\rho` fits in the map shrunk by ``margin``, :mod:`magnav.planning.safety`): the goal
+  may be near an edge, and a robot turning back through it should not swing off the map. When
+  no turn rate keeps the pose recoverable at that speed, the next slower speed is tried (its
+  circle is smaller); when none does at any speed, the slowest speed and the turn rate whose
+  circle lies deepest inside.
 
 So the robot drives through the goal's centre at cruise speed; if its belief is not yet
 confident there, it turns back on a tight circle (radius :math:`\rho/4` = 0.115 m in the lab)
@@ -38,6 +42,7 @@ from numpy.typing import ArrayLike, NDArray
 from magnav.estimation.angles import wrap_angle
 from magnav.params import PAPER_DEFAULTS
 from magnav.planning.base import PlanResult
+from magnav.planning.safety import turn_slack
 
 __all__ = ["TerminalApproach"]
 
@@ -59,10 +64,14 @@ class TerminalApproach:
         Distance [m] of the estimate from the goal within which the approach takes over;
         default twice the turn radius at ``v``.
     extent : (x0, x1, y0, y1), optional
-        The map's extent [m]; with it, turn rates whose one-second nominal path leaves the map
-        shrunk by ``margin`` are avoided (module docstring).
+        The map's extent [m]; with it, actions after which the pose is not recoverable in the
+        map shrunk by ``margin`` are avoided (module docstring).
     margin : float
-        [m], 0.1.
+        [m], 0.1: the estimate's error once localised near the goal (the approach replans at
+        every step from the belief, so the truth's open-loop wander,
+        :func:`magnav.planning.safety.edge_margin`, would be too cautious: on the lab map,
+        whose goal is 0.5 m from an edge, a 0.25 m margin leaves the approach only its
+        slowest speed there).
     """
 
     name = "terminal"
@@ -111,16 +120,20 @@ class TerminalApproach:
                 return float(f * self.v)
         return float(self.speeds[-1] * self.v)
 
-    def _leaves_map(self, mean: NDArray, v: float, steps: int = 10) -> NDArray:
-        """Whether each turn rate's nominal path, held for ``steps`` steps at ``v``, leaves the
-        map shrunk by :attr:`margin`."""
-        x0, x1, y0, y1 = self.extent
-        t = np.arange(1, steps + 1)[:, None] * self.dt
-        th = mean[2] + self.omegas[None, :] * t
-        px = mean[0] + np.cumsum(v * self.dt * np.cos(th - self.omegas * self.dt), axis=0)
-        py = mean[1] + np.cumsum(v * self.dt * np.sin(th - self.omegas * self.dt), axis=0)
-        m = self.margin
-        return ((px < x0 + m) | (px > x1 - m) | (py < y0 + m) | (py > y1 - m)).any(axis=0)
+    def _safe_action(self, mean: NDArray, cost: NDArray, v: float, margin: float
+                     ) -> tuple[float, NDArray]:
+        """The speed [m/s] and the turn rates' costs once the actions whose next pose is not
+        recoverable are ruled out (module docstring)."""
+        th1 = mean[2] + self.omegas * self.dt
+        slack = None
+        for f in self.speeds[self.speeds * self.v <= v + 1e-12]:
+            step = f * self.v * self.dt
+            x1, y1 = mean[0] + step * math.cos(mean[2]), mean[1] + step * math.sin(mean[2])
+            slack = turn_slack(x1, y1, th1, f * self.turn_radius, self.extent, margin)
+            if (slack >= 0.0).any():
+                return float(f * self.v), np.where(slack >= 0.0, cost, np.inf)
+        # no speed keeps the pose recoverable: the slowest, turning where its circle is deepest
+        return float(self.speeds[-1] * self.v), np.where(slack == slack.max(), cost, np.inf)
 
     def plan(self, mean: NDArray, goal: ArrayLike) -> PlanResult:
         """The approach action from the estimate ``mean`` (x, y, theta): ``cost`` is each
@@ -132,9 +145,7 @@ class TerminalApproach:
         cost = np.abs(wrap_angle(bearing - (mean[2] + self.omegas * self.dt)))
         v = self.speed(mean, g)
         if self.extent is not None:
-            off = self._leaves_map(mean, v)
-            if not off.all():
-                cost = np.where(off, np.inf, cost)
+            v, cost = self._safe_action(np.asarray(mean, dtype=float), cost, v, self.margin)
         j = int(np.argmin(cost))
         nan = np.full(self.omegas.size, np.nan)
         return PlanResult(index=j, v=v, omega=float(self.omegas[j]),

@@ -47,7 +47,12 @@ from magnav.sim.stopping import StopRule
 from magnav.validate import check_episode, check_int, check_units, check_vector
 
 __all__ = ["closed_loop", "LoopResult", "LOOP_KEYS", "COLUMNS", "prepare_episode",
-           "episode_rngs", "default_max_steps", "build_filter_and_planner", "episode_attrs"]
+           "episode_rngs", "default_max_steps", "build_filter_and_planner", "episode_attrs",
+           "READY_EVERY_S"]
+
+#: How often [s] the loop asks a planner's ``approach_ready`` while the terminal approach is
+#: engaged (its answer holds in between: a planner's segment is 1 s).
+READY_EVERY_S = 1.0
 
 #: Keys of every record of :func:`closed_loop` (before the ``measure`` extras), which are also
 #: the columns of the frame of :func:`magnav.sim.episode.run_episode`.
@@ -174,7 +179,8 @@ def closed_loop(field, pf: ParticleFilter, planner: EERPlanner, *, start, goal, 
     ``"goal"`` when the stopping rule fires (:class:`magnav.sim.stopping.StopRule`; at the cap
     ``"not_confident"`` or ``"max_steps"``). With ``stop_on="confident"`` the terminal approach
     (:class:`magnav.planning.terminal.TerminalApproach`) plans instead of ``planner`` while the
-    estimate is near the goal (and the planner's ``approach_ready``, when it has one, agrees).
+    estimate is near the goal (and the planner's ``approach_ready``, when it has one, agrees;
+    it is asked once per second of approach, :data:`READY_EVERY_S`, not at every step).
 
     Parameters
     ----------
@@ -233,11 +239,19 @@ def closed_loop(field, pf: ParticleFilter, planner: EERPlanner, *, start, goal, 
     h_initial = (gaussian_entropy(np.diag(np.square(np.asarray(cfg["init_std"], dtype=float))))
                  if getattr(planner, "reference", None) == "filter" else None)
     est = pf.estimate() if terminal is not None else None
+    ready_every = max(1, round(READY_EVERY_S / dt))
+    asked, answer = None, True  # the step at which ``ready`` was last asked, and its answer
+    p_before = 0.0  # the previous step's P_goal (the confident claim waits for its top)
     termination = None
     for k in range(1, max_steps + 1):
         t0 = time.perf_counter()
-        approach = (terminal is not None and terminal.engaged(est.mean, goal)
-                    and (ready is None or ready(est.mean, est.cov, goal)))
+        approach = terminal is not None and terminal.engaged(est.mean, goal)
+        if not approach:
+            asked = None
+        elif ready is not None:
+            if asked is None or k - asked >= ready_every:
+                asked, answer = k, bool(ready(est.mean, est.cov, goal))
+            approach = answer
         if approach:
             plan = terminal.plan(est.mean, goal)
         else:
@@ -264,9 +278,10 @@ def closed_loop(field, pf: ParticleFilter, planner: EERPlanner, *, start, goal, 
         cycle_s.append(time.perf_counter() - t0)
         records.append(_record(k, dt, truth, est, pf, plan, z, ess, resampled, p_goal, level,
                                approach, extra))
-        if rule.arrived(truth[:2], est.mean[:2], goal, p_goal, ess):
+        if rule.arrived(truth[:2], est.mean[:2], goal, p_goal, ess, p_before):
             termination = "goal"
             break
+        p_before = p_goal
     if termination is None:
         termination = rule.at_cap(None if est is None else est.mean[:2], goal)
     final = (np.array([records[-1]["x"], records[-1]["y"]]) if records

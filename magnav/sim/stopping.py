@@ -21,7 +21,12 @@ tolerance r (``goal_tolerance``) and the belief's probability of being within r 
               \mathrm{arrival\_confidence},\qquad z = 1.645,
 
     so that the particle noise of a check made at every step does not turn a belief just short
-    of the confidence into a claim (the run records :math:`P_{goal}` itself, ``p_goal``).
+    of the confidence into a claim (the run records :math:`P_{goal}` itself, ``p_goal``); and
+    the claim is made at the top of the belief's pass through the goal, once :math:`P_{goal}`
+    has stopped rising (:math:`P_{goal,k} \le P_{goal,k-1}`): a robot driving through the
+    goal's centre is surest of it there, and a claim at the first step over the threshold would
+    be made at the tolerance circle's edge, where a belief just over the confidence is wrong
+    most often.
 
 A run that stops by its rule ends with termination ``"goal"``. At the step cap a
 ``"confident"`` run whose estimate is within r of the goal ends ``"not_confident"`` (it is at
@@ -71,14 +76,16 @@ class StopRule:
         """Whether the point ``xy`` is within the tolerance of ``goal``."""
         return math.hypot(xy[0] - goal[0], xy[1] - goal[1]) < self.goal_tolerance
 
-    def arrived(self, truth, estimate, goal, p_goal: float, ess: float = math.inf) -> bool:
+    def arrived(self, truth, estimate, goal, p_goal: float, ess: float = math.inf,
+                p_before: float = math.inf) -> bool:
         """Whether the run stops at its goal now (``ess``: the effective sample size of the
-        particles ``p_goal`` was computed from)."""
+        particles ``p_goal`` was computed from; ``p_before``: the previous step's
+        :math:`P_{goal}`, by default infinite: no rise)."""
         if self.stop_on == "estimate":
             return self.within(estimate, goal)
         if self.stop_on == "truth":
             return self.within(truth, goal)
-        return claim_bound(p_goal, ess) >= self.arrival_confidence
+        return p_goal <= p_before and claim_bound(p_goal, ess) >= self.arrival_confidence
 
     def at_cap(self, estimate, goal) -> str:
         """The termination of a run that reached its step cap: ``"not_confident"`` (a

@@ -27,10 +27,12 @@ def plot_arrival_rates(ax: Axes, table: pd.DataFrame, maps: Sequence[str],
                        planners: Sequence[str], *, stop_on: str = "confident") -> None:
     """Bars of the true arrival rate (solid) and the false arrival rate (hatched, below the
     axis) of each planner on each map, with their 95 % bootstrap intervals, from the rows of
-    ``table`` with that ``stop_on``."""
+    ``table`` with that ``stop_on``; above a bar, the share of its runs whose true robot left
+    the map (``left_map``), when there are any."""
     rows = table[table["stop_on"] == stop_on]
     width = 0.8 / max(len(planners), 1)
     x = np.arange(len(maps))
+    low = 0.55
     for i, pl in enumerate(planners):
         d = rows[rows.planner == pl].set_index("map").reindex(maps)
         xi = x - 0.4 + (i + 0.5) * width
@@ -41,11 +43,19 @@ def plot_arrival_rates(ax: Axes, table: pd.DataFrame, maps: Sequence[str],
             ax.bar(xi, sign * v, width, color=c, alpha=0.85 if sign > 0 else 0.45,
                    hatch=hatch, edgecolor=c, label=pl if sign > 0 else None)
             ax.errorbar(xi, sign * v, yerr=err, fmt="none", ecolor="k", lw=0.8, capsize=2)
+        low = max(low, float(np.nanmax(d["false_arrival_hi"].to_numpy(dtype=float),
+                                       initial=0.0)) + 0.1)
+        if "left_map" in d:
+            for xj, top, gone in zip(xi, d["arrived_hi"], d["left_map"], strict=True):
+                if gone > 0:
+                    ax.text(xj, top + 0.02, f"{gone:.0%}\nleft", ha="center", va="bottom",
+                            fontsize=6)
     ax.axhline(0.0, color="k", lw=0.8)
     ax.axhline(0.95, color="k", ls=":", lw=0.8)
     ax.axhline(-0.05, color="k", ls=":", lw=0.8)
-    ax.set_xticks(x, maps, rotation=20)
-    ax.set_ylim(-0.55, 1.05)
+    ax.set_xticks(x, maps)
+    ax.set_ylim(-min(low, 1.05), 1.2)
+    ax.yaxis.set_major_formatter(lambda y, _: f"{abs(y):.1f}")
     ax.set_ylabel("true arrival (up) / false arrival (down)")
     ax.legend(fontsize=7, ncol=len(planners), loc="lower left")
     ax.grid(axis="y", alpha=0.3)
