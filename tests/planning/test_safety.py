@@ -1,56 +1,75 @@
-"""magnav.planning.safety: turning circles inside the map, the edge margin of the motion noise."""
+"""Keeping off the map's edge (magnav.planning.safety): the turning circles' slack by hand, a
+recoverable pose really can circle on the map, the margin of the paper's motion noise."""
 
 import math
 
 import numpy as np
 import pytest
 
+from magnav.estimation.models import MotionModel
 from magnav.planning.safety import edge_margin, recoverable, turn_slack
 
 EXTENT = (0.0, 6.0, 0.0, 4.5)
+RHO = 0.2 / math.radians(25.0)
 
 
-def test_slack_is_the_better_circles_distance_from_the_shrunk_bounds_by_hand():
-    # heading +x at (5.5, 2.25), radius 0.23: circles centred at (5.5, 2.48) and (5.5, 2.02);
-    # the x bound is 6 - 0.1 - 0.23 = 5.67, so both have slack 0.17 (y is far from its bounds)
-    s = turn_slack(5.5, 2.25, 0.0, 0.23, EXTENT, 0.1)
-    assert s == pytest.approx(0.17)
-    # radius 0.46: bound 5.44 < 5.5: not recoverable, by 0.06
-    assert turn_slack(5.5, 2.25, 0.0, 0.46, EXTENT, 0.1) == pytest.approx(-0.06)
-    assert not recoverable(5.5, 2.25, 0.0, 0.46, EXTENT, 0.1)
-    # heading +y near the right edge: the left circle (centre x - r) fits, the right does not
-    s = turn_slack(5.6, 2.25, math.pi / 2, 0.3, EXTENT, 0.0)
-    assert s == pytest.approx(min(5.3 - 0.3, 6.0 - 0.3 - 5.3, 2.25 - 0.3, 4.5 - 0.3 - 2.25))
+def test_edge_margin_of_the_paper_noise():
+    # 3 x 0.01 m x sqrt(pi / (25 deg/s x 0.1 s)) = 3 x 0.01 x sqrt(72)
+    assert edge_margin((0.01, 0.01, math.radians(0.15)), math.radians(25.0), 0.1) == \
+        pytest.approx(0.03 * math.sqrt(72.0))
+    assert edge_margin((0.02, 0.02, 0.0), math.radians(25.0), 0.1, n_sigma=1.0) == \
+        pytest.approx(0.02 * math.sqrt(72.0))
+    # a per-axis noise: the mean of the two variances
+    assert edge_margin((0.03, 0.04, 0.0), 1.0, 0.1, n_sigma=1.0) == pytest.approx(
+        math.sqrt((0.03 ** 2 + 0.04 ** 2) / 2) * math.sqrt(math.pi / 0.1))
 
 
-def test_a_circle_that_fits_keeps_every_point_of_it_on_the_map():
+def test_turn_slack_by_hand():
+    # in the middle heading east: circles centred at (3, 2.25 +- r); bounds x in [m + r,
+    # 6 - m - r], y in [m + r, 4.5 - m - r]
+    r, m = 0.5, 0.1
+    s = turn_slack(3.0, 2.25, 0.0, r, EXTENT, m)
+    # left circle centre (3, 2.75): min(3 - 0.6, 5.4 - 3, 2.75 - 0.6, 3.9 - 2.75) = 1.15
+    assert s == pytest.approx(1.15)
+    # 0.3 m from the east edge heading east: both circles' centres at x = 5.7 > 5.4
+    assert turn_slack(5.7, 2.25, 0.0, r, EXTENT, m) == pytest.approx(5.4 - 5.7)
+    # the same place heading north: the left circle's centre at x = 5.2
+    assert turn_slack(5.7, 2.25, math.pi / 2, r, EXTENT, m) == pytest.approx(5.4 - 5.2)
+    # a zero radius: the distance of the point itself from the shrunk map
+    assert turn_slack(1.0, 0.3, 1.0, 0.0, EXTENT, 0.1) == pytest.approx(0.2)
+
+
+def test_broadcast_and_bad_radius():
+    x = np.array([3.0, 5.7, 5.7])
+    th = np.array([0.0, 0.0, math.pi / 2])
+    s = turn_slack(x, 2.25, th, 0.5, EXTENT, 0.1)
+    assert s.shape == (3,)
+    np.testing.assert_array_equal(recoverable(x, 2.25, th, 0.5, EXTENT, 0.1), s >= 0)
+    assert recoverable(x, 2.25, th, 0.5, EXTENT, 0.1).tolist() == [True, False, True]
+    for bad in (-0.1, float("nan"), float("inf")):
+        with pytest.raises(ValueError, match="radius"):
+            turn_slack(1.0, 1.0, 0.0, bad, EXTENT)
+
+
+def test_a_recoverable_pose_can_circle_on_the_map_forever():
+    motion = MotionModel()
     rng = np.random.default_rng(0)
-    x, y = rng.uniform(0, 6, 400), rng.uniform(0, 4.5, 400)
-    th = rng.uniform(-math.pi, math.pi, 400)
-    r = 0.46
-    ok = recoverable(x, y, th, r, EXTENT, 0.0)
-    assert 0 < ok.sum() < ok.size
-    phi = np.linspace(0, 2 * math.pi, 73)
-    for xi, yi, ti in zip(x[ok], y[ok], th[ok], strict=True):
-        best = False
-        for side in (1.0, -1.0):  # the circle the slack vouches for holds every point
-            cx, cy = xi - side * r * math.sin(ti), yi + side * r * math.cos(ti)
-            px, py = cx + r * np.cos(phi), cy + r * np.sin(phi)
-            best |= bool(((px >= -1e-12) & (px <= 6 + 1e-12) & (py >= -1e-12)
-                          & (py <= 4.5 + 1e-12)).all())
-        assert best
-
-
-def test_edge_margin_is_three_sigma_of_the_half_turn_random_walk():
-    # paper: 0.01 m per step, 25 deg/s, 10 Hz: pi / (0.436 * 0.1) = 72 steps, 3 * 0.01 * sqrt(72)
-    m = edge_margin((0.01, 0.01, math.radians(0.15)), math.radians(25.0), 0.1)
-    assert m == pytest.approx(3 * 0.01 * math.sqrt(math.pi / (math.radians(25.0) * 0.1)))
-    assert 0.24 < m < 0.26
-    assert edge_margin((0.02, 0.02, 0.0), math.radians(25.0), 0.1) == pytest.approx(2 * m)
-
-
-def test_bad_radius_is_refused():
-    with pytest.raises(ValueError, match="radius"):
-        turn_slack(1.0, 1.0, 0.0, -0.1, EXTENT)
-    with pytest.raises(ValueError, match="radius"):
-        turn_slack(1.0, 1.0, 0.0, float("nan"), EXTENT)
+    om = math.radians(25.0)
+    checked = 0
+    for _ in range(300):
+        pose = np.array([rng.uniform(0.0, 6.0), rng.uniform(0.0, 4.5), rng.uniform(-3.2, 3.2)])
+        if not recoverable(*pose, RHO, EXTENT):
+            continue
+        # the better circle: the one with the larger slack
+        nx, ny = -math.sin(pose[2]), math.cos(pose[2])
+        slacks = [min(pose[0] + s * RHO * nx - RHO, 6.0 - RHO - pose[0] - s * RHO * nx,
+                      pose[1] + s * RHO * ny - RHO, 4.5 - RHO - pose[1] - s * RHO * ny)
+                  for s in (1.0, -1.0)]
+        assert max(slacks) == pytest.approx(float(turn_slack(*pose, RHO, EXTENT)))
+        side = 1.0 if slacks[0] >= slacks[1] else -1.0
+        p = pose.copy()
+        for _ in range(150):  # more than a full circle (144 steps)
+            p = motion.mean(p, 0.2, side * om)
+            assert -1e-9 <= p[0] <= 6.0 + 1e-9 and -1e-9 <= p[1] <= 4.5 + 1e-9
+        checked += 1
+    assert checked > 50
