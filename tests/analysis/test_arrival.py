@@ -78,14 +78,14 @@ def test_coverage_is_pooled_over_steps_not_averaged_over_runs():
     assert total.cov95 == pytest.approx(114 / 120)
 
 
-def _table(lab_arrived=(0.97, 0.96), lab_completion=(1.0, 0.8), false=(0.0, 0.02, 0.04)):
+def _table(lab_arrived=(0.97, 0.96), lab_left=(0.0, 0.05), false=(0.0, 0.02, 0.04)):
     """An aggregate table: two planners on the lab map and one on a detour map, confident;
     a baseline row of the paper's rule with a large false arrival (not a target's)."""
     return pd.DataFrame({
         "map": ["lab", "lab", "detour:0", "lab"],
         "planner": ["roadmap", "straight", "roadmap", "straight"],
         "stop_on": ["confident", "confident", "confident", "estimate"],
-        "completion": [lab_completion[0], lab_completion[1], 0.9, 1.0],
+        "left_map": [lab_left[0], lab_left[1], 0.0, 0.0],
         "arrived": [lab_arrived[0], lab_arrived[1], 0.85, 0.5],
         "false_arrival": [*false, 0.5]})
 
@@ -98,12 +98,15 @@ def _coverage(cov95):
 
 def test_arrival_targets_met():
     t = arrival_targets(_table(), _coverage(0.94))
-    assert list(t.target) == ["lab map: true arrival of every planner that completes",
-                              "every map and planner: false arrival",
-                              "coverage of the 95 % credible disk, every step of every run"]
+    assert list(t.target) == [
+        "lab map: true arrival of every planner that completes (leaves the map in at most 5% "
+        "of its runs)",
+        "every map and planner: false arrival",
+        "coverage of the 95 % credible disk, every step of every run"]
     assert t.value.tolist() == pytest.approx([0.96, 0.04, 0.94])
     assert t.required.tolist() == [">= 0.95", "<= 0.05", "in [0.90, 0.99]"]
     assert t.met.tolist() == [True, True, True]
+    assert t.loc[0, "where"] == "lab/straight"      # the worst true arrival on the lab map
     assert t.loc[1, "where"] == "detour:0/roadmap"  # the worst false arrival; the baseline row
     # of the paper's rule (0.5) is not a target of the confident stop
 
@@ -120,10 +123,17 @@ def test_arrival_targets_not_met(kw, cov95, met):
     assert arrival_targets(_table(**kw), _coverage(cov95)).met.tolist() == met
 
 
-def test_a_lab_planner_that_never_completes_is_not_held_to_the_arrival_target():
-    t = arrival_targets(_table(lab_arrived=(0.97, 0.0), lab_completion=(1.0, 0.0)),
-                        _coverage(0.95))
+def test_a_lab_planner_that_leaves_the_map_is_not_held_to_the_arrival_target():
+    t = arrival_targets(_table(lab_arrived=(0.97, 0.0), lab_left=(0.0, 0.6)), _coverage(0.95))
     assert t.value.iloc[0] == pytest.approx(0.97) and t.met.iloc[0]
+    assert t.loc[0, "where"] == "lab/roadmap; not completing: straight"
+    # at the bound it still counts; the bound is a parameter
+    at = arrival_targets(_table(lab_arrived=(0.97, 0.5), lab_left=(0.0, 0.05)), _coverage(0.95))
+    assert at.value.iloc[0] == pytest.approx(0.5) and not at.met.iloc[0]
+    loose = arrival_targets(_table(lab_arrived=(0.97, 0.0), lab_left=(0.0, 0.6)),
+                            _coverage(0.95), max_left_map=0.7)
+    assert loose.value.iloc[0] == 0.0 and not loose.met.iloc[0]
+    assert "5%" in t.target.iloc[0] and "70%" in loose.target.iloc[0]
     # no lab row at all: the target is not met (NaN)
     none = arrival_targets(_table().assign(map="detour:0"), _coverage(0.95))
     assert math.isnan(none.value.iloc[0]) and not none.met.iloc[0]

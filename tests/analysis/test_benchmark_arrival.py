@@ -67,12 +67,19 @@ def test_aggregate_pools_the_coverage_over_steps_per_stopping_rule():
 
 
 def test_aggregate_of_the_arrival_counts():
-    runs = _runs([{"stop_on": "confident", "seed": s, "steps": 5, "arrived": a,
-                   "false_arrival": f, "not_confident": n}
-                  for s, (a, f, n) in enumerate([(1, 0, 0), (1, 0, 0), (0, 1, 0), (0, 0, 1)])])
+    outcomes = [(1, 0, 0, 0), (1, 0, 0, 0), (0, 1, 0, 0), (0, 0, 1, 0), (0, 0, 0, 1)]
+    runs = _runs([{"stop_on": "confident", "seed": s, "steps": 5 if gone == 0 else 0,
+                   "arrived": a, "false_arrival": f, "not_confident": n, "left_map": gone,
+                   **({"rmse_x": float("nan")} if gone else {})}
+                  for s, (a, f, n, gone) in enumerate(outcomes)])
     row = aggregate(runs).iloc[0]
-    assert (row.arrived, row.false_arrival, row.not_confident) == (0.5, 0.25, 0.25)
-    assert row.arrived_lo <= 0.5 <= row.arrived_hi
+    # rates over every run, the one that left the map at once included; per-step metrics
+    # over the runs with steps
+    assert row.n == 5 and row.n_no_steps == 1
+    assert (row.arrived, row.false_arrival, row.not_confident, row.left_map) == (
+        0.4, 0.2, 0.2, 0.2)
+    assert row.arrived_lo <= 0.4 <= row.arrived_hi
+    assert row.rmse_x == 0.5
     assert "cov95" not in aggregate(runs)  # no counts, no coverage
 
 
@@ -91,6 +98,7 @@ def test_confident_rows_and_their_counts(confident):
     assert (runs.termination == "max_steps").all()
     assert (runs.completion == 0).all() and (runs.arrived == 0).all()
     assert (runs.false_arrival == 0).all() and (runs.not_confident == 0).all()
+    assert (runs.left_map == runs.termination.eq("left_map")).all()
     for c in ("n_in50", "n_in90", "n_in95"):
         assert ((runs[c] >= 0) & (runs[c] <= runs.steps)).all()
     assert (runs.n_in50 <= runs.n_in90).all() and (runs.n_in90 <= runs.n_in95).all()

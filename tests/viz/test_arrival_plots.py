@@ -30,7 +30,8 @@ def _table():
             a, f = 0.5 + 0.2 * i + 0.1 * j, 0.05 * (i + j)
             rows.append({"map": m, "planner": pl, "stop_on": "confident", "arrived": a,
                          "arrived_lo": a - 0.1, "arrived_hi": a + 0.05, "false_arrival": f,
-                         "false_arrival_lo": 0.0, "false_arrival_hi": f + 0.02})
+                         "false_arrival_lo": 0.0, "false_arrival_hi": f + 0.02,
+                         "left_map": 0.25 if (m, pl) == ("lab", "roadmap") else 0.0})
     rows.append({**rows[0], "stop_on": "estimate", "arrived": 0.3})  # another rule: left out
     return pd.DataFrame(rows)
 
@@ -47,7 +48,12 @@ def test_arrival_rates_draw_a_bar_up_and_one_down_per_planner_and_map():
     assert [tx.get_text() for tx in ax.get_xticklabels()] == MAPS
     assert ax.get_ylabel() == "true arrival (up) / false arrival (down)"
     assert [t.get_text() for t in ax.get_legend().get_texts()] == PLANNERS
-    assert ax.get_ylim() == (-0.55, 1.05)
+    # room below for the largest false arrival's interval (0.17 here: the least, 0.55)
+    assert ax.get_ylim() == (-0.55, 1.2)
+    # the share of runs that left the map, above the one bar that has some
+    notes = [tx for tx in ax.texts]
+    assert [tx.get_text() for tx in notes] == ["25%\nleft"]
+    assert notes[0].get_position()[1] == pytest.approx(0.6 + 0.05 + 0.02)
     # the colours are the planners'
     assert {tuple(b.get_facecolor()[:3]) for b in bars} == {
         matplotlib.colors.to_rgb(ap.PLANNER_COLORS[p]) for p in PLANNERS}
@@ -57,6 +63,18 @@ def test_arrival_rates_of_a_map_without_rows_draw_nothing_there():
     fig, ax = plt.subplots()
     ap.plot_arrival_rates(ax, _table(), [*MAPS, "synthetic"], PLANNERS)
     assert sum(np.isfinite(b.get_height()) for b in ax.patches) == 8
+
+
+def test_arrival_rates_make_room_for_a_large_false_arrival():
+    t = _table().assign(false_arrival_hi=0.7, left_map=0.0)
+    fig, ax = plt.subplots()
+    ap.plot_arrival_rates(ax, t, MAPS, PLANNERS)
+    assert ax.get_ylim()[0] == pytest.approx(-0.8)
+    assert len(ax.texts) == 0  # no run left the map
+    # without the column (an older table) nothing is written above the bars
+    fig, ax = plt.subplots()
+    ap.plot_arrival_rates(ax, _table().drop(columns="left_map"), MAPS, PLANNERS)
+    assert len(ax.texts) == 0
 
 
 def _nav(field):
