@@ -6,6 +6,7 @@ import pytest
 
 from magnav.analysis.benchmark import (
     METRICS,
+    RATE_METRICS,
     aggregate,
     run_benchmark,
     run_metrics,
@@ -53,14 +54,17 @@ def test_aggregate_counts_runs_without_steps_and_leaves_them_out_of_the_step_met
     counted (n_no_steps) and left out of those metrics, not silently averaged as NaN."""
     base = {m: 1.0 for m in METRICS}
     rows = [{"map": "m", "planner": "straight", "weight": np.nan, "seed": s, "steps": 10,
-             **base, "rmse_x": r} for s, r in enumerate((1.0, 2.0, 3.0))]
+             **base, "left_map": 0.0, "rmse_x": r} for s, r in enumerate((1.0, 2.0, 3.0))]
+    # the rates are defined for it (summarize_episode: 0 / 1 counts), the rest are NaN
     rows.append({"map": "m", "planner": "straight", "weight": np.nan, "seed": 3, "steps": 0,
-                 **{m: np.nan for m in METRICS}, "completion": 0.0, "within_tol": 0.0})
+                 **{m: np.nan for m in METRICS},
+                 **{m: 0.0 for m in RATE_METRICS}, "left_map": 1.0})
     agg = aggregate(pd.DataFrame(rows))
     row = agg.iloc[0]
     assert row.n == 4 and row.n_no_steps == 1 and row.weight is None
     assert row.rmse_x == pytest.approx(2.0)  # over the three runs with steps
-    assert row.completion == pytest.approx(0.75)  # every run counts for completion
+    assert row.completion == pytest.approx(0.75)  # every run counts for the rates
+    assert row.left_map == pytest.approx(0.25) and row.arrived == pytest.approx(0.75)
     bad = pd.DataFrame(rows[:3]).assign(rmse_x=[1.0, np.nan, 3.0])
     with pytest.raises(ValueError, match="rmse_x is not finite"):
         aggregate(bad)
