@@ -15,26 +15,26 @@ Every Boers estimate (:mod:`magnav.estimation.entropy`) needs, for each propagat
 * :func:`log_predictive_dense` -- **exact** (no truncation): :math:`-\tfrac12 d^2` for a block of
   rows comes from one matrix product of augmented, noise-scaled coordinates (x, y centred)
   :math:`[y, -\tfrac12|y|^2, 1]\cdot[\mu, 1, -\tfrac12|\mu|^2]^T`, then one ``exp`` and one
-  matrix-vector product with the weights (rescaled by their maximum). Rows whose sum
-  underflows (a particle far from every predecessor, or tiny weights) are recomputed with
-  log-sum-exp. Rounding: the product form loses about :math:`\epsilon\max(|y|^2, |\mu|^2)`
-  (:math:`\epsilon \approx 2.2\times10^{-16}`) to cancellation in :math:`d^2/2`. Only x and
-  y are centred (on the mean predicted position); the heading is *not* centred (it stays in
-  (-pi, pi], or is rotated by the circular mean when the cloud straddles +-pi), so :math:`|y_\theta| \le \pi/\sigma_\theta`
-  (1200 with the default noise) and the heading term dominates: the error is at most about
-  :math:`\epsilon(\pi/\sigma_\theta)^2 \approx 3\times10^{-10}` nats per :math:`\ell_i`
-  (measured: 1e-13 near heading 0, 2e-10 near +-3 rad), plus
-  :math:`\epsilon\,(\Delta_{xy}/\sigma)^2` for an x-y spread :math:`\Delta_{xy}`.
-  O(N^2) work but only three passes over memory; the fastest exact method at the paper's N.
+  matrix-vector product with the weights (rescaled by their maximum). Rows whose sum underflows (a
+  particle far from every predecessor, or tiny weights) are recomputed with log-sum-exp. Rounding:
+  the product form loses about :math:`\epsilon\max(|y|^2, |\mu|^2)` (:math:`\epsilon \approx
+  2.2\times10^{-16}`) to cancellation in :math:`d^2/2`. Only x and y are centred (on the mean
+  predicted position); the heading is *not* centred (it stays in (-pi, pi], or is rotated by the
+  circular mean when the cloud straddles +-pi), so :math:`|y_\theta| \le \pi/\sigma_\theta` (1200
+  with the default noise) and the heading term dominates: the error is at most about
+  :math:`\epsilon(\pi/\sigma_\theta)^2 \approx 3\times10^{-10}` nats per :math:`\ell_i` (measured:
+  1e-13 near heading 0, 2e-10 near +-3 rad), plus :math:`\epsilon\,(\Delta_{xy}/\sigma)^2` for an
+  x-y spread :math:`\Delta_{xy}`. O(N^2) work but only three passes over memory; the fastest exact
+  method at the paper's N.
 * :func:`log_predictive_truncated` -- sums over a window: the predicted means and the particles
   are sorted along the axis (x, y or heading) on which the cloud is widest in noise-scaled
   units, and each block of consecutive particles is summed (product form) over the contiguous
   range of means within r (``cutoff_sigma``) of the block along that axis. Every omitted term
   has a separation above r on that axis, hence :math:`d_{ij} > r`.
 
-Truncation bound. Let :math:`S_i` be the truncated sum, :math:`W_i` the weight of
-the neighbours found and :math:`W` the total weight. Every omitted term has
-:math:`d_{ij} > r`, so the omitted mass is at most :math:`e^{-r^2/2}(W - W_i)` and
+Truncation bound. Let :math:`S_i` be the truncated sum, :math:`W_i` the weight of the neighbours
+found and :math:`W` the total weight. Every omitted term has :math:`d_{ij} > r`, so the omitted
+mass is at most :math:`e^{-r^2/2}(W - W_i)` and
 
 .. math::
     0 \le \ell_i^{exact} - \ell_i^{trunc} \le \delta_i
