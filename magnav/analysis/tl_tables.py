@@ -14,7 +14,11 @@ Two fits, each returned as a :class:`TLRun` (the signals the figure draws and on
 
 :func:`tl_residual_table` stacks the rows: ``dataset, mode, terms, n_samples, raw_std_nT,
 residual_std_nT, residual_mean_nT, injected_noise_nT, cond, collinear, reference,
-std_vs_magnav_nT`` (NaN where a quantity does not apply to a fit).
+std_vs_magnav_nT`` (NaN where a quantity does not apply to a fit). The ``*_nT`` columns are
+rounded to :data:`NT_DECIMALS` decimals (1e-6 nT): ``residual_mean_nT`` and
+``std_vs_magnav_nT`` are small differences of fields of 1e4-5e4 nT, so their last digits carry
+the least-squares solver's rounding (about 1e-9 nT, which differs from one CPU or BLAS to
+another); a micro-nanotesla is far below any physical meaning and far above that noise.
 """
 
 from __future__ import annotations
@@ -34,10 +38,13 @@ from magnav.lab.emulator import OwnshipModel, emulate_calibration_run
 from magnav.lab.experiment import calibrate_tl, lab_field
 from magnav.params import CALIBRATION_TERMS
 
-__all__ = ["TLRun", "lab_tl_run", "flight_tl_run", "tl_residual_table", "FLIGHT_DATA"]
+__all__ = ["TLRun", "lab_tl_run", "flight_tl_run", "tl_residual_table", "FLIGHT_DATA",
+           "NT_DECIMALS"]
 
 #: MagNav.jl's TL flight segment (a registered data file, :func:`magnav.io.datasets.fetch`).
 FLIGHT_DATA = "magnavjl/test_data_TL.mat"
+#: Decimals of the table's ``*_nT`` columns (an absolute resolution of 1e-6 nT).
+NT_DECIMALS = 6
 
 
 @dataclass
@@ -131,5 +138,9 @@ def flight_tl_run(*, ridge: float = 1e-3, band: tuple[float, float] = (0.1, 0.9)
 
 
 def tl_residual_table(*runs: TLRun) -> pd.DataFrame:
-    """One row per run (:attr:`TLRun.row`), in the order given."""
-    return pd.DataFrame([r.row for r in runs])
+    """One row per run (:attr:`TLRun.row`), in the order given; the ``*_nT`` columns rounded
+    to :data:`NT_DECIMALS` decimals."""
+    table = pd.DataFrame([r.row for r in runs])
+    nt = [c for c in table.columns if c.endswith("_nT")]
+    table[nt] = table[nt].round(NT_DECIMALS)
+    return table

@@ -2,7 +2,7 @@ r"""The Tolles-Lawson design matrix: term sets, direction cosines, derivatives.
 
 The model and its corrections are in :mod:`magnav.calibration.tolles_lawson` and
 ``docs/corrections.md#tolles-lawson`` (paper eqs. 8-9); this module builds the columns
-(checked against MagNav.jl's reference ``A_a`` in ``tests/test_tl_design.py``).
+(checked against MagNav.jl's reference ``A_a`` in ``tests/calibration/test_design.py``).
 """
 
 from __future__ import annotations

@@ -41,7 +41,7 @@ paper values; strip outputs before committing with ``.venv/bin/nbstripout notebo
     tables = ["fig05_summary.csv"]         # -> tables/fig05_summary.csv
     small = { seeds = 1, max_steps = 50 }  # overrides for the tests (fast)
 
-``tests/test_notebooks.py`` runs every registry entry with its small parameters.
+``tests/repro/test_notebooks.py`` runs every registry entry with its small parameters.
 """
 
 from __future__ import annotations

@@ -4,8 +4,9 @@ Every CSV of ``results/tables/`` (what ``make figures`` writes) is compared with
 version (``git show HEAD:<path>``, or the files of ``--reference DIR``): the same columns in the
 same order, the same number of rows, text and integer cells equal, float cells equal within a
 relative tolerance (:data:`DEFAULT_RTOL`, 1e-9, unless :data:`COLUMN_RTOL` states another for a
-column) plus an absolute floor :data:`ATOL` for values that are zero up to rounding; NaN equals
-NaN only. Each difference found is printed, one line per table and column with the worst
+column) plus an absolute floor (:data:`ATOL` for values that are zero up to rounding, or the
+column's resolution in :data:`COLUMN_ATOL` when the table rounds it to fixed decimals); NaN
+equals NaN only. Each difference found is printed, one line per table and column with the worst
 cell; the exit status is 1 when any table differs, 0 otherwise.
 
     python -m magnav.repro.verify [--tables results/tables] [--reference DIR] [--rtol 1e-9]
@@ -23,8 +24,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-__all__ = ["DEFAULT_RTOL", "ATOL", "COLUMN_RTOL", "compare_tables", "committed_table",
-           "verify", "main"]
+__all__ = ["DEFAULT_RTOL", "ATOL", "COLUMN_RTOL", "COLUMN_ATOL", "compare_tables",
+           "committed_table", "verify", "main"]
 
 #: Relative tolerance of a float cell.
 DEFAULT_RTOL = 1e-9
@@ -32,6 +33,13 @@ DEFAULT_RTOL = 1e-9
 ATOL = 1e-12
 #: ``{table file name: {column: relative tolerance}}`` where a column needs another one.
 COLUMN_RTOL: Mapping[str, Mapping[str, float]] = {}
+#: ``{table file name: {column: absolute tolerance}}`` for columns rounded to fixed decimals
+#: (one unit of the last decimal, so that a value on a rounding boundary still agrees).
+COLUMN_ATOL: Mapping[str, Mapping[str, float]] = {
+    "tl_residuals.csv": {c: 1e-6 for c in ("raw_std_nT", "residual_std_nT",
+                                           "residual_mean_nT", "injected_noise_nT",
+                                           "std_vs_magnav_nT")},
+}
 
 
 def _is_numeric(s: pd.Series) -> bool:
@@ -39,10 +47,11 @@ def _is_numeric(s: pd.Series) -> bool:
 
 
 def compare_tables(new: pd.DataFrame, old: pd.DataFrame, *, rtol: float = DEFAULT_RTOL,
-                   atol: float = ATOL, column_rtol: Mapping[str, float] | None = None
-                   ) -> list[str]:
+                   atol: float = ATOL, column_rtol: Mapping[str, float] | None = None,
+                   column_atol: Mapping[str, float] | None = None) -> list[str]:
     """The differences between two tables, one sentence each (empty when they agree)."""
     column_rtol = {} if column_rtol is None else column_rtol
+    column_atol = {} if column_atol is None else column_atol
     if list(new.columns) != list(old.columns):
         return [f"columns differ: {list(new.columns)} vs committed {list(old.columns)}"]
     if len(new) != len(old):
@@ -54,15 +63,17 @@ def compare_tables(new: pd.DataFrame, old: pd.DataFrame, *, rtol: float = DEFAUL
             x, y = a.to_numpy(dtype=float), b.to_numpy(dtype=float)
             both_nan = np.isnan(x) & np.isnan(y)
             tol = column_rtol.get(col, rtol)
+            floor = column_atol.get(col, atol)
             with np.errstate(invalid="ignore"):
                 err = np.abs(x - y)
-                bad = ~both_nan & ~(err <= atol + tol * np.abs(y))
+                bad = ~both_nan & ~(err <= floor + tol * np.abs(y))
             if bad.any():
                 i = int(np.flatnonzero(bad)[np.argmax(np.where(np.isnan(err[bad]), np.inf,
                                                                err[bad]))])
                 rel = err[i] / abs(y[i]) if y[i] else np.inf
-                out.append(f"column {col!r}: {int(bad.sum())} cell(s) beyond rtol {tol:g}; "
-                           f"worst row {i}: {x[i]!r} vs committed {y[i]!r} (relative {rel:.3g})")
+                out.append(f"column {col!r}: {int(bad.sum())} cell(s) beyond rtol {tol:g} "
+                           f"+ atol {floor:g}; worst row {i}: {x[i]!r} vs committed "
+                           f"{y[i]!r} (relative {rel:.3g})")
         else:
             na, nb = a.isna().to_numpy(), b.isna().to_numpy()
             sa = np.where(na, "", a.astype(object).astype(str).to_numpy())
@@ -102,7 +113,8 @@ def verify(tables: Path, *, reference: Path | None = None, rtol: float = DEFAULT
             report[f.name] = ["not committed (a new table?)"]
             continue
         report[f.name] = compare_tables(pd.read_csv(f), old, rtol=rtol,
-                                        column_rtol=COLUMN_RTOL.get(f.name))
+                                        column_rtol=COLUMN_RTOL.get(f.name),
+                                        column_atol=COLUMN_ATOL.get(f.name))
     return report
 
 

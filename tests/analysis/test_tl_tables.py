@@ -65,6 +65,19 @@ def test_table_has_one_row_per_run_in_order(lab, flight):
     assert tt.tl_residual_table(flight).shape == (1, len(COLUMNS))
 
 
+def test_table_rounds_the_nanotesla_columns_to_a_micro_nanotesla(lab, flight):
+    table = tt.tl_residual_table(lab, flight)
+    assert tt.NT_DECIMALS == 6
+    for col in ("raw_std_nT", "residual_std_nT", "residual_mean_nT", "std_vs_magnav_nT"):
+        for value, run in zip(table[col], (lab, flight), strict=True):
+            exact = run.row[col]
+            if np.isnan(exact):
+                assert np.isnan(value)
+                continue
+            assert value == round(exact, 6) and abs(value - exact) <= 5e-7
+    assert table["cond"].tolist() == [lab.row["cond"], flight.row["cond"]]  # not rounded
+
+
 def test_terms_without_velocity_need_no_speed():
     run = tt.lab_tl_run(seed=1, laps=1, terms=["permanent", "induced5", "bias"])
     assert run.row["terms"] == "permanent+induced5+bias" and np.isfinite(run.row["cond"])

@@ -8,7 +8,15 @@ import pandas as pd
 import pytest
 
 from magnav.io.tables import write_table
-from magnav.repro.verify import ATOL, DEFAULT_RTOL, committed_table, compare_tables, main, verify
+from magnav.repro.verify import (
+    ATOL,
+    COLUMN_ATOL,
+    DEFAULT_RTOL,
+    committed_table,
+    compare_tables,
+    main,
+    verify,
+)
 
 
 def _table(**cols):
@@ -31,8 +39,22 @@ def test_each_difference_is_one_sentence_naming_the_worst_cell():
     diffs = compare_tables(new, old)
     assert len(diffs) == 2
     assert diffs[0].startswith("column 'name': 1 cell(s) differ; first row 1: 'B'")
-    assert diffs[1].startswith("column 'x': 2 cell(s) beyond rtol 1e-09; worst row 1")
+    assert diffs[1].startswith("column 'x': 2 cell(s) beyond rtol 1e-09 + atol 1e-12; worst "
+                               "row 1")
     assert compare_tables(new, old, column_rtol={"x": 1e-2})[1:] == []
+
+
+def test_a_column_rounded_to_fixed_decimals_agrees_within_one_unit_of_the_last():
+    old = _table(x=[0.043191, -0.000213, 305.595605])
+    # another CPU's solver rounding moves a value across a rounding boundary: one unit of 1e-6
+    new = old.assign(x=[0.043192, -0.000213, 305.595605])
+    assert compare_tables(new, old) != []
+    assert compare_tables(new, old, column_atol={"x": 1e-6}) == []
+    assert compare_tables(old.assign(x=[0.043194, -0.000213, 305.595605]), old,
+                          column_atol={"x": 1e-6})[0].startswith("column 'x'")
+    assert set(COLUMN_ATOL["tl_residuals.csv"]) == {
+        "raw_std_nT", "residual_std_nT", "residual_mean_nT", "injected_noise_nT",
+        "std_vs_magnav_nT"}
 
 
 def test_nan_equals_nan_only_and_the_shape_must_match():
