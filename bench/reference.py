@@ -3,8 +3,9 @@ r"""Naive reference implementation of one closed-loop cycle (benchmark and test 
 A direct transcription of the corrected equations (``docs/corrections.md``) with Python loops over
 particles, actions and hypotheses and scalar :mod:`math`: no numpy vectorisation except for
 drawing the random numbers, which are drawn with the same calls, in the same order and the
-same shapes as the fast code (:class:`magnav.estimation.particle_filter.ParticleFilter`,
-:meth:`magnav.planning.eer.EERPlanner.plan` with its fast path), so both see the same random numbers.
+same shapes as the vectorised code (:class:`magnav.estimation.particle_filter.ParticleFilter`,
+:meth:`magnav.planning.eer.EERPlanner.plan`, on either backend of
+:mod:`magnav.estimation.backend`), so both see the same random numbers.
 
 Only the default options are transcribed: horizon-end EER update, corrected 1/M weighting,
 "predicted" reference entropy, noise-free hypotheses, "reject" off-map likelihood, systematic
@@ -257,7 +258,7 @@ def make_state(field, *, naive: bool, n_particles: int = 250, n_hypotheses: int 
                seed: int = 0, w_h: float = 1.0, start=(0.5, 2.25, 0.0), goal=(5.5, 2.25),
                init_std=(0.1, 0.1, 0.08726646259971647), entropy_method: str = "auto",
                sigma: float = 150.0) -> CycleState:
-    """The same initial state for the fast (``naive=False``) and the naive cycle."""
+    """The same initial state for the vectorised (``naive=False``) and the naive cycle."""
     motion, sensor = MotionModel(), MeasurementModel(sigma=sigma)
     ss = np.random.SeedSequence(seed)
     rng_truth, rng_sensor, rng_filter, rng_plan = (np.random.default_rng(s) for s in ss.spawn(4))
@@ -272,7 +273,8 @@ def make_state(field, *, naive: bool, n_particles: int = 250, n_hypotheses: int 
 
 
 def fast_cycle(st: CycleState, lap=None) -> dict:
-    """One cycle with the fast paths (ParticleFilter(entropy_method=...), EERPlanner.plan).
+    """One cycle with the vectorised code (ParticleFilter(entropy_method=...),
+    EERPlanner.plan, on the backend the state was built with).
 
     ``lap(name)``, if given, is called after each part of the cycle (see
     :data:`CYCLE_PARTS`), e.g. to time them one by one."""
