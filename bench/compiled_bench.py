@@ -2,15 +2,20 @@
 
 Standalone: ``python -m bench.compiled_bench OUT.json``.
 
+Everything goes through the backend seam (:func:`magnav.estimation.backend.get_backend`,
+``"numba"``; the filter and the planner with ``backend="numba"``) except the cell list's
+counters (pairs visited, rows summed in full, per-row bound), which the seam does not return
+and :func:`cell_list_counters` reads from the kernel itself.
+
 Single-threaded (thread variables set before numpy is imported); every figure is a median
 after a warm-up, wall time (``*_cpu`` entries: the process CPU time of the same calls, less
 sensitive to other load on a shared machine). Reports ``cycle_ms`` (N = 250, M = 30, 6
 actions, H = 10), ``cycle_ms_n10000`` (N = 10,000, M = 1,000), ``entropy_ms`` at N = 250 ..
-100,000 (cell list, with the pairs visited), ``plan_ms`` at M = 30 .. 3000, ``pf_step_us``
-(predict + update + resample check, no entropy, as ``scripts/bench.py``) and
-``jit_compile_s`` (every kernel compiled into a fresh cache, in a subprocess) and
-``episodes_per_s`` (paper-size episodes at w_h = 5 through :func:`magnav.sim.episode.run_sweep`
-on every core).
+100,000 (cell list, the seam's ``method="truncated"``, with the pairs visited), ``plan_ms`` at
+M = 30 .. 3000, ``pf_step_us`` (predict + update + resample check, no entropy, as
+:func:`bench.bench.bench_pf_step`), ``jit_compile_s`` (every kernel compiled into a fresh
+cache by :func:`magnav.estimation.backend.warmup`, in a subprocess) and ``episodes_per_s``
+(paper-size episodes at w_h = 5 through :func:`magnav.sim.sweep.run_sweep` on every core).
 """
 
 from __future__ import annotations
@@ -28,11 +33,12 @@ import sys  # noqa: E402
 import tempfile  # noqa: E402
 import time  # noqa: E402
 
+import numba  # noqa: E402
 import numpy as np  # noqa: E402
 
 from bench.reference import CYCLE_PARTS, fast_cycle, make_state  # noqa: E402
-from magnav._numba import jit
-from magnav._numba import predictive as compiled  # noqa: E402
+from magnav.estimation.angles import wrap_angle  # noqa: E402
+from magnav.estimation.backend import get_backend, warmup  # noqa: E402
 from magnav.estimation.models import MeasurementModel, MotionModel  # noqa: E402
 from magnav.estimation.particle_filter import ParticleFilter  # noqa: E402
 from magnav.maps.synthetic import gaussian_peak_map  # noqa: E402
@@ -60,7 +66,7 @@ def timeit(fn, reps: int, warmup: int = 2, setup=None) -> tuple[float, float]:
 
 
 def numba_state(field, n: int, m: int, seed: int):
-    """:func:`magnav._reference.make_state` with the filter and the planner on numba."""
+    """:func:`bench.reference.make_state` with the filter and the planner on numba."""
     st = make_state(field, naive=False, n_particles=n, n_hypotheses=m, seed=seed)
     old = st.pf
     pf = ParticleFilter(field, n_particles=n, motion=old.motion, measurement=old.measurement,
@@ -104,7 +110,8 @@ def bench_cycle_parts(field, n: int, m: int, states: int, per_state: int) -> dic
 
 
 def entropy_inputs(n: int, seed: int = 0):
-    """The filter's first cycle from the paper's initial belief (as scripts/bench.py)."""
+    """The filter's first cycle from the paper's initial belief (as
+    :func:`bench.bench.entropy_inputs`)."""
     motion = MotionModel()
     rng = np.random.default_rng(seed)
     x_old = np.array([0.5, 2.25, 0.0]) + rng.standard_normal((n, 3)) * (0.1, 0.1,
@@ -119,27 +126,39 @@ def pairs_within(x_new, x_old, motion, v, omega, r: float = 7.0) -> int:
     the fewest terms any exact-to-the-bound truncated sum must evaluate."""
     from scipy.spatial import cKDTree
 
-    mu = compiled._means_scaled(x_old, v, omega, motion.dt, motion.std)
-    y = x_new / motion.std
+    mean = motion.mean(x_old, v, omega)
+    mean[:, 2] = wrap_angle(mean[:, 2])
+    mu, y = mean / motion.std, x_new / motion.std
     return int(cKDTree(mu).count_neighbors(cKDTree(y), r))  # the seam is far from this cloud
+
+
+def cell_list_counters(x_new, x_old, lw, *, motion, v, omega) -> tuple[np.ndarray, dict]:
+    """``(delta, info)`` of the cell list behind the seam's ``method="truncated"``: the
+    per-row bound [nats] and ``pairs`` visited, ``exact_rows`` summed in full. The seam returns
+    only the sums, so the benchmark reads the kernel's counters from the kernel."""
+    from magnav._numba.predictive import log_predictive_cells
+
+    _, delta, info = log_predictive_cells(x_new, x_old, lw, motion=motion, v=v, omega=omega)
+    return delta, info
 
 
 def bench_entropy(sizes=((250, 200), (1000, 100), (3000, 30), (10000, 15), (30000, 5),
                          (100000, 3))) -> dict:
+    be = get_backend("numba")
     out = {}
     for n, reps in sizes:
         x_new, x_old, lw, kw = entropy_inputs(n)
-        wall, cpu = timeit(lambda a=(x_new, x_old, lw), k=kw: compiled.log_predictive_cells(
-            *a, **k), reps, warmup=1)
-        _, delta, info = compiled.log_predictive_cells(x_new, x_old, lw, **kw)
+        wall, cpu = timeit(lambda a=(x_new, x_old, lw), k=kw: be.log_predictive(
+            *a, method="truncated", **k), reps, warmup=1)
+        delta, info = cell_list_counters(x_new, x_old, lw, **kw)
         row = {"ms": wall * 1e3, "ms_cpu": cpu * 1e3, "pairs": info["pairs"],
                "pairs_fraction": info["pairs"] / n**2, "exact_rows": info["exact_rows"],
                "bound_nats": float(np.exp(lw) @ delta),
                "pairs_within_r": pairs_within(x_new, x_old, **kw)}
         row["ns_per_pair_cpu"] = cpu * 1e9 / info["pairs"]
         if n <= 1000:
-            wall_all, _ = timeit(lambda a=(x_new, x_old, lw), k=kw: compiled.log_predictive_all(
-                *a, **k), reps, warmup=1)
+            wall_all, _ = timeit(lambda a=(x_new, x_old, lw), k=kw: be.log_predictive(
+                *a, method="exact", **k), reps, warmup=1)
             row["all_pairs_ms"] = wall_all * 1e3
         out[str(n)] = row
     return out
@@ -216,7 +235,7 @@ def episodes_per_s(field, n_episodes: int = 16, n_jobs: int | None = None) -> di
 
 def jit_compile_seconds() -> dict:
     """Compile every kernel into a fresh cache in a subprocess, then load it in another."""
-    code = "from magnav._numba import jit; print(jit.warmup())"
+    code = "from magnav.estimation.backend import warmup; print(warmup())"
     with tempfile.TemporaryDirectory() as tmp:
         env = {**os.environ, "NUMBA_CACHE_DIR": tmp}
         fresh = float(subprocess.run([sys.executable, "-c", code], env=env, check=True,
@@ -232,8 +251,9 @@ def main() -> int:
     ap.add_argument("--skip-jit", action="store_true", help="skip the fresh-cache compile")
     args = ap.parse_args()
     field = gaussian_peak_map()
-    s: dict = {"numba": compiled.NUMBA_VERSION, "cache_dir": compiled.cache_dir(),
-               "warmup_s_this_process": jit.warmup(), "loadavg": os.getloadavg()}
+    warm = warmup()  # the kernels' import sets NUMBA_CACHE_DIR
+    s: dict = {"numba": numba.__version__, "cache_dir": os.environ.get("NUMBA_CACHE_DIR"),
+               "warmup_s_this_process": warm, "loadavg": os.getloadavg()}
     print("cycle ...", flush=True)
     s["cycle_ms"], s["cycle_ms_cpu"] = (t * 1e3 for t in bench_cycle(field, 250, 30, 400, 40))
     s["cycle_ms_n10000"], s["cycle_ms_n10000_cpu"] = (
