@@ -6,11 +6,16 @@ each figure is the median of many repetitions after a warm-up, and every compari
 this one process (the peers in a subprocess of the benchmark venv, on the same inputs).
 Writes ``results/bench/summary.json`` and ``results/figures/bench_scaling.png``; prints a table.
 
-Keys: the closed loop's kernels run on the compiled backend (``backend="numba"``,
-:mod:`bench.compiled_bench`): ``cycle_ms`` (N = 250, M = 30), ``cycle_ms_n10000`` (N = 10,000,
-M = 1,000), ``pf_step_us``, ``entropy_ms`` (N = 250 .. 100,000), ``plan_ms`` (M = 30 .. 3,000),
-``episodes_per_s`` (run_sweep on every core), ``jit_compile_s``; the numpy reference of the same
-quantity is ``<key>_numpy`` (``entropy_detail`` has every numpy entropy method).
+Keys: the closed loop's kernels run on the compiled backend (``backend="numba"`` of
+:mod:`magnav.estimation.backend`, :mod:`bench.compiled_bench`): ``cycle_ms`` (N = 250, M = 30),
+``cycle_ms_n10000`` (N = 10,000, M = 1,000), ``pf_step_us``, ``entropy_ms`` (N = 250 ..
+100,000), ``plan_ms`` (M = 30 .. 3,000), ``episodes_per_s`` (run_sweep on every core),
+``jit_compile_s``; the numpy reference of the same quantity (``backend="numpy"``) is
+``<key>_numpy`` (``entropy_detail`` has every numpy entropy route and the kd-tree of
+:mod:`bench.kdtree`). ``plan_ms_reference_plan`` is the reference EER through
+``EERPlanner.plan``: since the numpy backend is that reference (one numpy EER, one compiled
+twin), it is the same measurement as ``plan_ms_numpy``. ``docs/performance.md`` is written from
+the summary by :mod:`bench.perf_table`.
 
 Options: ``--quick`` (fewer repetitions), ``--no-peers`` (skip the peer venv),
 ``--bench-venv PATH`` (default ``.venv-bench``; created with ``bench/requirements-peers.txt``
@@ -34,6 +39,7 @@ import tempfile  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
+import numba  # noqa: E402
 import numpy as np  # noqa: E402
 import scipy  # noqa: E402
 import threadpoolctl  # noqa: E402
@@ -41,14 +47,20 @@ import threadpoolctl  # noqa: E402
 from bench import compiled_bench as cb  # noqa: E402
 from bench.perf_table import PREVIOUS_FIGURES_S  # noqa: E402
 from bench.reference import fast_cycle, make_state, naive_cycle  # noqa: E402
-from magnav._numba import jit
-from magnav._numba import predictive as compiled  # noqa: E402
 from magnav.cli import time_sweep  # noqa: E402
-from magnav.estimation import predictive as kernels
+from magnav.estimation import predictive as kernels  # noqa: E402
+from magnav.estimation.backend import warmup  # noqa: E402
+from magnav.estimation.entropy import boers_from_log_predictive  # noqa: E402
 from magnav.estimation.models import MeasurementModel, MotionModel  # noqa: E402
 from magnav.estimation.particle_filter import ParticleFilter  # noqa: E402
 from magnav.maps.synthetic import gaussian_peak_map  # noqa: E402
+from magnav.params import DENSE_MAX_N  # noqa: E402
 from magnav.planning.eer import EERPlanner  # noqa: E402
+
+try:  # the kd-tree over the same pairs: a benchmark alternative, not part of magnav
+    from bench.kdtree import log_predictive_kdtree  # noqa: E402
+except ImportError:  # pragma: no cover - reported in entropy_detail
+    log_predictive_kdtree = None
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -82,6 +94,32 @@ def entropy_inputs(n: int, seed: int = 0):
     return x_new, x_old, lw, ll, {"motion": motion, "v": 0.2, "omega": math.radians(5.0)}
 
 
+#: the numpy entropy routes of ``entropy_detail`` (the names of the earlier
+#: ``entropy_method`` values, kept as summary keys): "exact" the log-transition matrix
+#: (``method="exact"``), "dense" the exact product form (``"auto"`` up to DENSE_MAX_N), "sweep"
+#: the sorted window (``"truncated"``), "kdtree" the kd-tree of :mod:`bench.kdtree`
+ENTROPY_ROUTES = ("exact", "dense", "sweep", "kdtree")
+
+
+def entropy_route(meth: str):
+    """``f(x_new, x_old, lw, ll, motion=, v=, omega=) -> H [nats]`` of one numpy route, or None
+    when the kd-tree module is absent."""
+    if meth == "exact":
+        return lambda *a, **k: kernels.boers_entropy_by_method(*a, method="exact", **k)
+    if meth == "dense":
+        return kernels.boers_entropy_dense
+    if meth == "sweep":
+        return kernels.boers_entropy_truncated
+    if log_predictive_kdtree is None:
+        return None
+
+    def kdtree(x_new, x_old, lw, ll, **kw):
+        return boers_from_log_predictive(log_predictive_kdtree(x_new, x_old, lw, **kw)[0], lw,
+                                         ll)
+
+    return kdtree
+
+
 def bench_entropy(quick: bool) -> dict:
     out, detail = {}, {}
     plan = {250: {"exact": 50, "dense": 200, "sweep": 200, "kdtree": 100},
@@ -91,39 +129,45 @@ def bench_entropy(quick: bool) -> dict:
         x_new, x_old, lw, ll, kw = entropy_inputs(n)
         row = {}
         for meth, reps in methods.items():
+            fn = entropy_route(meth)
+            if fn is None:
+                continue
             reps = max(2, reps // 5) if quick else reps
             args = (x_new, x_old, lw, ll)
-            row[meth] = timeit(lambda a=args, m=meth, k=kw: kernels.boers_entropy_fast(
-                *a, method=m, **k), reps, warmup=1) * 1e3
-        h_sweep, bound, info = kernels.boers_entropy_sweep(x_new, x_old, lw, ll, **kw,
-                                                            return_bound=True)
+            row[meth] = timeit(lambda a=args, f=fn, k=kw: f(*a, **k), reps, warmup=1) * 1e3
+        h_sweep, bound, info = kernels.boers_entropy_truncated(x_new, x_old, lw, ll, **kw,
+                                                               return_bound=True)
         h_dense = kernels.boers_entropy_dense(x_new, x_old, lw, ll, **kw)
         row["sweep_minus_dense_nats"] = h_sweep - h_dense
         row["sweep_bound_nats"] = bound
         row["sweep_pairs"] = info["pairs"]
-        auto = "dense" if n <= kernels.DENSE_MAX_N else "sweep"
+        auto = "dense" if n <= DENSE_MAX_N else "sweep"
         out[str(n)] = row[auto]
         detail[str(n)] = {"auto": auto, **row}
-    return {"entropy_ms_numpy": out, "entropy_detail": detail}
+    res = {"entropy_ms_numpy": out, "entropy_detail": detail}
+    if log_predictive_kdtree is None:
+        res["entropy_detail_note"] = "kdtree not timed: bench/kdtree.py is absent"
+    return res
 
 
 def bench_plan(quick: bool) -> dict:
+    """``plan_ms_numpy``: one planning step on the numpy backend, which is the reference EER
+    (:func:`magnav.estimation.eer.expected_entropy_reduction`), so ``plan_ms_reference_plan``
+    (the reference EER through ``EERPlanner.plan``) is the same measurement."""
     field = gaussian_peak_map()
     rng = np.random.default_rng(1)
     p = np.array([2.0, 1.8, 0.2]) + rng.standard_normal((250, 3)) * (0.05, 0.05, 0.03)
     w = rng.random(250)
     w /= w.sum()
     goal = np.array([5.5, 2.25])
-    out, ref = {}, {}
-    for m, reps in ((30, 300), (100, 60), (1000, 5)):
+    out = {}
+    for m, reps in ((30, 100), (100, 20), (1000, 2)):
         reps = max(2, reps // 5) if quick else reps
-        pl = EERPlanner(field, n_hypotheses=m)
+        pl = EERPlanner(field, n_hypotheses=m, backend="numpy")
         r = np.random.default_rng(2)
         out[str(m)] = timeit(lambda pl=pl, r=r: pl.plan(p, w, goal, w_h=1.0, rng=r),
-                             reps, warmup=2) * 1e3
-        ref[str(m)] = timeit(lambda pl=pl, r=r: pl.plan(p, w, goal, w_h=1.0, rng=r, fast=False),
-                             max(2, reps // 3), warmup=1) * 1e3
-    return {"plan_ms_numpy": out, "plan_ms_reference_plan": ref}
+                             reps, warmup=1) * 1e3
+    return {"plan_ms_numpy": out, "plan_ms_reference_plan": dict(out)}
 
 
 def bench_cycle(quick: bool) -> dict:
@@ -255,11 +299,14 @@ def plot(summary: dict, path: Path) -> None:
     fig, axes = plt.subplots(1, 2, figsize=(9, 3.6))
     det = summary["entropy_detail"]
     ns = [int(k) for k in det]
-    for meth, mk in (("dense", "o-"), ("sweep", "s-"), ("kdtree", "^-"), ("exact", "x--")):
+    for meth, mk, name in (("dense", "o-", "numpy auto (product form)"),
+                           ("sweep", "s-", "numpy truncated (window)"),
+                           ("kdtree", "^-", "kd-tree (bench)"),
+                           ("exact", "x--", "numpy exact")):
         pts = [(n, det[str(n)][meth]) for n in ns if meth in det[str(n)]]
         if len(pts) >= 2:
             xs, ys = zip(*pts, strict=True)
-            axes[0].loglog(xs, ys, mk, label=f"{meth} (slope {fit_exponent(xs, ys):.2f})")
+            axes[0].loglog(xs, ys, mk, label=f"{name} (slope {fit_exponent(xs, ys):.2f})")
     ent = {int(k): v for k, v in summary["entropy_ms"].items()}
     xs = sorted(ent)
     big = [n for n in xs if n >= 1000]
@@ -278,10 +325,8 @@ def plot(summary: dict, path: Path) -> None:
                    label=f"plan, numba (slope {fit_exponent(ms, ys):.2f})")
     ms = [int(k) for k in summary["plan_ms_numpy"]]
     ys = [summary["plan_ms_numpy"][str(m)] for m in ms]
-    axes[1].loglog(ms, ys, "o-", label=f"plan, numpy fast path (slope {fit_exponent(ms, ys):.2f})")
-    yr = [summary["plan_ms_reference_plan"][str(m)] for m in ms]
-    axes[1].loglog(ms, yr, "x--",
-                   label=f"plan, reference EER (slope {fit_exponent(ms, yr):.2f})")
+    axes[1].loglog(ms, ys, "o-",
+                   label=f"plan, numpy reference EER (slope {fit_exponent(ms, ys):.2f})")
     axes[1].axhline(100.0, color="grey", lw=0.8, ls=":", label="target 100 ms at M = 1000")
     axes[1].set(xlabel="hypothesis particles M", ylabel="one planning step [ms]",
                 title="EER planner (6 actions, H = 10)")
@@ -330,10 +375,17 @@ def bench_sweep_backends(quick: bool) -> dict:
     """``sweep_episodes_per_s`` of ``python -m magnav sweep data/sweeps/bench.toml`` with
     ``--n-jobs 2`` and ``--local-cluster 2`` (fresh stores, worker start-up included)."""
     config = ROOT / "data" / "sweeps" / ("tiny.toml" if quick else "bench.toml")
-    runs = {"n_jobs_2": time_sweep(config, backend="joblib", n_jobs=2),
-            "local_cluster_2": time_sweep(config, backend="local-cluster", n_jobs=2)}
+    runs = {"n_jobs_2": time_sweep(config, executor="joblib", n_jobs=2),
+            "local_cluster_2": time_sweep(config, executor="local-cluster", n_jobs=2)}
     return {"sweep_episodes_per_s": {k: v["sweep_episodes_per_s"] for k, v in runs.items()},
             "sweep_detail": {**runs, "config": str(config.relative_to(ROOT))}}
+
+
+def numpy_entropy_exponents(s: dict) -> dict:
+    """Fitted t ~ N^a of each numpy route of ``entropy_detail`` timed at every N."""
+    det = s["entropy_detail"].values()
+    return {m: fit_exponent([int(k) for k in s["entropy_detail"]], [v[m] for v in det])
+            for m in ("dense", "sweep", "kdtree") if all(m in v for v in det)}
 
 
 def scaling_fits(s: dict) -> dict:
@@ -343,11 +395,8 @@ def scaling_fits(s: dict) -> dict:
     ns = sorted(ent)
     nlogn = (ent[ns[-1]] / (ns[-1] * math.log(ns[-1]))) / (ent[ns[0]] / (ns[0] * math.log(ns[0])))
     pairs = [s["entropy_numba"][str(n)]["pairs"] for n in ns]
-    return {"entropy_fit_exponent": {
-                **{m: fit_exponent([int(k) for k in s["entropy_detail"]],
-                                   [v[m] for v in s["entropy_detail"].values()])
-                   for m in ("dense", "sweep", "kdtree")},
-                "numba": fit_exponent(ns, [ent[n] for n in ns])},
+    return {"entropy_fit_exponent": {**numpy_entropy_exponents(s),
+                                     "numba": fit_exponent(ns, [ent[n] for n in ns])},
             "entropy_pairs_fit_exponent": fit_exponent(ns, pairs),
             "entropy_nlogn_ratio": nlogn,
             "plan_fit_exponent": fit_exponent([int(k) for k in s["plan_ms"]],
@@ -394,9 +443,10 @@ def main() -> int:
     if any(p.get("num_threads", 1) != 1 for p in pools):
         print(f"warning: thread pools not single-threaded: {pools}", flush=True)
     t_start = time.perf_counter()
-    s: dict = {"loadavg_start": os.getloadavg(), "numba": compiled.NUMBA_VERSION,
-               "numba_cache_dir": compiled.cache_dir(),
-               "warmup_s_this_process": jit.warmup()}
+    load, warm = os.getloadavg(), warmup()  # the kernels' import sets NUMBA_CACHE_DIR
+    s: dict = {"loadavg_start": load, "numba": numba.__version__,
+               "numba_cache_dir": os.environ.get("NUMBA_CACHE_DIR"),
+               "warmup_s_this_process": warm}
     print("cycle ...", flush=True)
     s.update(bench_cycle(args.quick))
     npz = Path(tempfile.mkdtemp()) / "peer_inputs.npz"
@@ -421,10 +471,7 @@ def main() -> int:
     s["figures_notebooks_s"] = None if figs is None else figs["notebooks_s"]
     if note:
         s["figures_note"] = f"figures_s not reported: {note}"
-    s["entropy_fit_exponent"] = {
-        m: fit_exponent([int(k) for k in s["entropy_detail"]],
-                        [v[m] for v in s["entropy_detail"].values()])
-        for m in ("dense", "sweep", "kdtree")}
+    s["entropy_fit_exponent"] = numpy_entropy_exponents(s)
     s.update(scaling_fits(s))
     s["targets"] = check_targets(s)
     s["machine"] = {"platform": platform.platform(), "processor": platform.processor(),
