@@ -1,9 +1,14 @@
-"""Write README's Performance table from ``results/bench/summary.json`` (no hand-copied numbers).
+"""Write ``docs/performance.md`` from ``results/bench/summary.json`` (no hand-copied numbers).
 
-``python -m bench.perf_table [--summary PATH] [--readme PATH] [--check]`` replaces the lines
-between ``<!-- perf-table:start -->`` and ``<!-- perf-table:end -->`` of the README with a
-Markdown table built from the summary of one ``make bench`` run; ``--check`` only reports
-whether the README is up to date (exit 1 if not).
+``python -m bench.perf_table [--summary PATH] [--out PATH] [--check]`` writes the whole page
+from the summary of one ``make bench`` run: the table of the targets, the machine line and the
+sections that explain the numbers (backend, compiled kernels, JIT cache, what bounds the
+misses, scaling). Every number of a run comes from the summary; the few figures of earlier
+runs and of the kernels' design measurements are marked as such. ``--check`` only reports
+whether the page is up to date (exit 1 if not).
+
+Machine-specific timings live here and not in the docstrings, which keep the algorithmic
+facts (complexity, error bounds).
 """
 
 from __future__ import annotations
@@ -11,10 +16,10 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import textwrap
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-START, END = "<!-- perf-table:start -->", "<!-- perf-table:end -->"
 #: ``figures_s`` of the last round's ``make bench`` (numpy backend), the baseline of issue 12
 PREVIOUS_FIGURES_S = 523.83
 
@@ -23,6 +28,11 @@ def _f(x, nd: int = 2) -> str:
     if x is None:
         return "n/a"
     return f"{x:,.{nd}f}" if abs(x) < 1e4 else f"{x:,.0f}"
+
+
+def _u(x, nd: int, unit: str) -> str:
+    """``x`` with its unit, or "n/a" (not measured in this run)."""
+    return "n/a" if x is None else f"{_f(x, nd)} {unit}"
 
 
 def _parts(parts: dict | None, nd: int, scale: float = 1.0) -> str:
@@ -44,7 +54,7 @@ def table(s: dict) -> str:
     e10 = s["entropy_numba"]["10000"]
     peers = {k: v for k, v in s["peers_pf_step_us"].items() if v is not None}
     peer_txt = ", ".join(f"{k} {_f(v, 0)}" for k, v in peers.items()) or "peers not run"
-    load = s.get("machine", {}).get("loadavg_at_start") or s.get("loadavg_start")
+    plan_np = s.get("plan_ms_numpy", {}).get("1000")
     rows = [
         ("one closed-loop cycle, N = 250, M = 30, 6 actions, H = 10 (`cycle_ms`)",
          f"{_f(s['cycle_ms'], 3)} ms (numpy backend {_f(s['cycle_ms_numpy'], 3)}; "
@@ -68,57 +78,260 @@ def table(s: dict) -> str:
          f"{_f(s.get('parallel_speedup'), 2)}x one)",
          ">= 10 /s", _met(s, "episodes_per_s")),
         ("first-call JIT compile, fresh cache (`jit_compile_s`)",
-         f"{_f(s.get('jit_compile_s'), 1)} s (cache load {_f(s.get('jit_cached_load_s'), 2)} s)",
+         f"{_u(s.get('jit_compile_s'), 1, 's')} (cache load "
+         f"{_u(s.get('jit_cached_load_s'), 2, 's')})",
          "reported", _met(s, "jit_compile_s")),
         ("naive loop transcription of the cycle (`naive_cycle_ms`)",
          f"{_f(s['naive_cycle_ms'], 0)} ms, {_f(s['naive_speedup'], 0)}x the numpy cycle",
          ">= 20x", _met(s, "naive_cycle_ms")),
         ("one planning step M = 30 / 1,000 / 3,000 (`plan_ms`)",
-         " / ".join(f"{_f(plan[k], 2)}" for k in ("30", "1000", "3000") if k in plan) + " ms",
+         " / ".join(f"{_f(plan[k], 2)}" for k in ("30", "1000", "3000") if k in plan) + " ms"
+         + ("" if plan_np is None else f" (numpy reference EER at M = 1,000: {_f(plan_np, 0)}"
+                                       " ms)"),
          "M = 1,000 <= 100 ms", _met(s, "plan_ms.1000")),
         ("Boers entropy N = 250 / 1,000 / 100,000 (`entropy_ms`)",
          " / ".join(f"{_f(ent[k], 2)}" for k in ("250", "1000", "100000") if k in ent)
          + f" ms; fitted exponent {_f(s['entropy_fit_exponent']['numba'], 2)}, "
            f"t / (N log N) at 100,000 vs 1,000: {_f(s['entropy_nlogn_ratio'], 2)}",
          "scaling reported", "n/a"),
-        ("`make figures` (`figures_s`)", f"{_f(s['figures_s'], 0)} s",
+        ("`make figures` (`figures_s`)", _u(s["figures_s"], 0, "s"),
          f"faster than the last round's {_f(PREVIOUS_FIGURES_S, 0)} s",
          "n/a" if s["figures_s"] is None else
          ("yes" if s["figures_s"] < PREVIOUS_FIGURES_S else "no")),
     ]
     out = ["| quantity (`summary.json` key) | measured | target | met |", "|---|---|---|---|"]
     out += [f"| {a} | {b} | {c} | {d} |" for a, b, c, d in rows]
-    out.append("")
-    out.append(f"One `make bench` run, numba {s.get('numba', '?')}, load average at the start "
-               f"{', '.join(f'{x:.2f}' for x in load) if load else 'n/a'} on "
-               f"{s.get('machine', {}).get('cpu_count', '?')} cores.")
     return "\n".join(out)
 
 
-def update(readme: Path, summary: Path, check: bool = False) -> bool:
-    """Rewrite (or, with ``check``, compare) the table; return whether it was up to date."""
-    text = readme.read_text()
-    if START not in text or END not in text:
-        raise ValueError(f"{readme} has no {START!r} ... {END!r} block")
-    head, rest = text.split(START, 1)
-    _, tail = rest.split(END, 1)
-    new = f"{head}{START}\n{table(json.loads(summary.read_text()))}\n{END}{tail}"
-    if new == text:
+def machine_line(s: dict) -> str:
+    """One sentence: the run, numba, the load at the start, the cores and the platform."""
+    m = s.get("machine", {})
+    load = m.get("loadavg_at_start") or s.get("loadavg_start")
+    quick = " (`--quick`: fewer repetitions, not for comparison)" if m.get("quick") else ""
+    return (f"One `make bench` run{quick}, numba {s.get('numba', '?')}, load average at the "
+            f"start {', '.join(f'{x:.2f}' for x in load) if load else 'n/a'} on "
+            f"{m.get('cpu_count', '?')} cores ({m.get('platform', '?')}, Python "
+            f"{m.get('python', '?')}, numpy {m.get('numpy', '?')}, scipy {m.get('scipy', '?')}); "
+            f"the whole benchmark took {_f(s.get('bench_wall_s'), 0)} s.")
+
+
+INTRO = """\
+# Performance
+
+`make bench` (`python -m bench.bench`; single thread unless stated, medians after a warm-up,
+everything in one run) writes `results/bench/summary.json` and
+`results/figures/bench_scaling.png`; this page is written from that summary by
+`python -m bench.perf_table` (not by hand: edit `bench/perf_table.py`, not this file). The
+closed loop's kernels are measured on the compiled backend (`backend="numba"` of
+`magnav.estimation.backend`, the experiments' default through `backend="auto"`); each key's
+numpy reference is `<key>_numpy`. The numbers belong to the machine of the run (the line under
+the table); the docstrings keep only the algorithmic facts (complexity, error bounds).
+"""
+
+
+def backend_section(s: dict) -> str:
+    figs = s.get("figures_s")
+    figs_txt = (f"`make figures` took {_f(figs, 0)} s in this run (`figures_s`; "
+                f"{_f(PREVIOUS_FIGURES_S, 0)} s before the closed loop ran on numba)"
+                if figs is not None else
+                "`make figures` was not timed for this run (`figures_s` is read from "
+                "`results/notebook_timings.json`, which only a complete `make figures` "
+                f"writes; it took {_f(PREVIOUS_FIGURES_S, 0)} s before the closed loop ran on "
+                "numba)")
+    return f"""\
+## Backend
+
+The experiments (`run_episode`, `run_sweep`, the notebooks, the lab loop) default to
+`backend="auto"`: the compiled kernels on a bilinear map, numpy otherwise
+(`magnav.estimation.backend.compute_backend`; `ParticleFilter` and `EERPlanner` themselves keep
+`backend="numpy"`, the readable reference). Both backends sit behind one seam,
+`magnav.estimation.backend.get_backend("numpy" | "numba" | "auto", field)`, whose methods
+(`propagate`, `weigh`, `log_predictive`, `entropies`, `estimate`, `ess`, `eer`,
+`eer_and_distance`, `covariance_steps`) are the computations with a compiled twin. The numpy
+EER is one reference (`magnav.estimation.eer`), with no separate numpy fast path: the numpy
+cycle (`cycle_ms_numpy`) plans with it, and `plan_ms_numpy` and `plan_ms_reference_plan` are
+the same measurement. Switching the default to the compiled kernels changed the committed
+tables in the last digits only: the largest relative difference over every number of
+`results/tables/` was 4.4e-13 (`planner_benchmark.csv`), every step count, termination and
+decision stayed the same, every PNG byte-identical and one PDF (Fig. 11b) different in its
+embedded numbers. {figs_txt}. `make jit` (run first by `make test`, `figures`, `bench`, `lab`)
+compiles every kernel once (`magnav.estimation.backend.warmup`), so that the notebooks'
+kernels and pytest's workers only load them.
+"""
+
+
+COMPILED = """\
+## Compiled kernels
+
+numba (`@njit(cache=True)`, pinned in `environment.txt`) computes, in the private package
+`magnav._numba` that only the seam imports: the filter step (propagate, bilinear map lookup,
+log-likelihood, log-weights: `magnav._numba.step`), the Boers predictive sums
+(`magnav._numba.predictive`: the one-axis slab of `magnav._numba.slab` up to
+`magnav.params.DENSE_MAX_N` = 500 particles, the cell list of `magnav._numba.cells` above),
+the entropy, estimate and ESS (`magnav._numba.summary`), the fused EER (`magnav._numba.eer`, its
+likelihood sums by a clustered Taylor Gauss transform, `magnav._numba.gauss`, from 300
+hypotheses on) and the belief planners' covariance recursion (`magnav._numba.covariance`, the
+same bits as the numpy loop of `magnav.estimation.ekf`). The random numbers are drawn by the
+caller's `numpy.random.Generator` in the same calls as the numpy path, so both backends see the
+same draws; the tests check entropy to 1e-9 nats of the exact N x N sum (the slab to 1e-10 per
+particle), EER to 1e-9 bits of numpy's (1e-14 in practice) with the same choices, identical
+actions and resampling over whole episodes, and the truncated sums against their per-call
+bound. The exponential is a degree-10 polynomial (relative error 3e-13, `magnav._numba.base`)
+that vectorises.
+
+Design measurements, taken on this 2-core VM when the kernels were written (not re-measured by
+`make bench`): the degree-10 exponential costs about 1.5 ns per Gaussian-kernel term, against
+2.3 ns at degree 13 (`magnav._numba.base`); the cell list's columns one cutoff wide are faster
+than half a cutoff wide (fewer windows, although each particle visits about 18 r^3 of volume
+against 11 r^3), and summing four heading-sorted particles per window in one pass took the
+entropy at N = 10,000 from 14.7 to 10.2 ms (`magnav._numba.cells`); at the paper's N = 250 the
+slab takes about half the all-pairs time in a closed-loop episode (`magnav._numba.slab`,
+`magnav._numba.predictive`); in numpy, the product form is the fastest exact route at the
+paper's N, and an `exp` that underflows takes numpy's slow path, 10-100x slower, which is why
+the numpy kernels clip the exponent at -700 (`magnav.estimation.predictive`).
+"""
+
+
+def jit_section(s: dict) -> str:
+    jit = s.get("jit_compile_s")
+    run = ("The JIT compile was not measured in this run (`--skip-jit`)." if jit is None else
+           f"In this run the first compile into a fresh cache took {_f(jit, 1)} s "
+           f"(`jit_compile_s`) and a load from it {_u(s.get('jit_cached_load_s'), 2, 's')} "
+           "(`jit_cached_load_s`).")
+    return f"""\
+## JIT cache
+
+The Makefile exports `NUMBA_CACHE_DIR=.venv/numba-cache`: the compiled code lives with the
+virtual environment, in a subfolder named for the sha256 of the kernel modules' sources (numba
+keys a cached kernel on its own file only, so a change to a shared helper such as the
+exponential would otherwise load stale code; a change to a kernel module's docstring rebuilds
+the cache too). Outside `make` the base folder is `NUMBA_CACHE_DIR` if set, else
+`$MAGNAV_CACHE_DIR/numba`, else `~/.cache/magnav/numba` (`magnav._numba.base.cache_dir()`).
+{run}
+"""
+
+
+def misses_section(s: dict) -> str:
+    parts = s.get("cycle_parts_us") or {}
+    big = s.get("cycle_n10000_parts_us") or {}
+    e10 = s["entropy_numba"]["10000"]
+    visited, within = e10["pairs"], e10["pairs_within_r"]
+    ns = e10["ns_per_pair_cpu"]
+    world = (parts.get("truth", 0.0) + parts.get("reading", 0.0)) if parts else None
+    return f"""\
+## What bounds the misses
+
+This 2-core VM's speed drifts by up to 1.5x between runs, so compare the rows of one run.
+
+*Cycle at the paper's sizes* ({_f(s['cycle_ms'], 3)} ms, the median of each part in the
+table): planning ({_f(parts.get('plan'), 0)} us) is one uniform and 900 normal draws in numpy,
+the propagation of 30 hypotheses over 10 steps for 6 actions and 10,800 kernel terms, and
+Python around the calls; the update ({_f(parts.get('update'), 0)} us) is the slab's sort and
+windows plus the map lookups; {_f(world, 0)} us per cycle is the simulated truth and reading,
+which the benchmark counts.
+
+*Entropy at N = 10,000* ({_f(s['entropy_ms']['10000'], 1)} ms): the cell list visits
+{visited / 1e6:.2f} M pairs for {within / 1e6:.2f} M within the 7-sigma cutoff (its windows are
+boxes around a ball: {visited / within:.1f}x), at {_f(ns, 1)} ns CPU per visited pair; an
+exact-to-the-bound sum cannot visit fewer than the {within / 1e6:.2f} M, about
+{_f(within * ns * 1e-6, 1)} ms at that rate.
+
+*Cycle at N = 10,000* ({_f(s['cycle_ms_n10000'], 1)} ms): the update
+({_f(big.get('update', 0.0) * 1e-3 if big else None, 1)} ms) is the entropy above, planning
+({_f(big.get('plan', 0.0) * 1e-3 if big else None, 1)} ms) is the EER at M = 1,000: 6 actions
+x 1 M transition pairs through the cell list, plus the Gauss transform.
+
+*episodes_per_s* ({_f(s['episodes_per_s'], 2)} /s) depends on the machine's parallelism: in
+this run the {s['episodes_n_jobs']} cores delivered {_f(s.get('parallel_speedup'), 2)}x one
+core (`parallel_speedup`, measured in the same run; one core:
+{_f(s.get('episodes_per_s_1job'), 2)} /s, {_f(s.get('episode_ms_per_step_1job'), 3)} ms per
+closed-loop step). Earlier runs on this VM saw 1.2-1.8x, so 6.3-12.2 /s on two cores.
+"""
+
+
+def _span(d: dict) -> str:
+    """'30 .. 3,000' of the sizes (keys) of a timing dict."""
+    ks = sorted(int(k) for k in d)
+    return f"{ks[0]:,} .. {ks[-1]:,}"
+
+
+def scaling_section(s: dict) -> str:
+    fit = s["entropy_fit_exponent"]
+    e10 = s["entropy_numba"]["10000"]
+    numpy_fits = ", ".join(f"{name} {_f(fit[k], 2)}" for k, name in
+                           (("dense", "product form (`auto` up to 500)"),
+                            ("sweep", "sorted window (`truncated`)"),
+                            ("kdtree", "kd-tree (`bench/kdtree.py`)")) if k in fit)
+    return f"""\
+## Scaling
+
+For a fixed cloud (the paper's initial belief, 10 x 10 x 33 noise standard deviations), the
+number of pairs within the cutoff grows as N^2 (the density grows with N; fitted exponent of
+the visited pairs {_f(s['entropy_pairs_fit_exponent'], 2)}), so the truncated entropy is O(N^2)
+with a small constant (at N = 10,000, {100 * e10['pairs_within_r'] / 1e8:.1f} % of the pairs are
+within 7 sigma and {100 * e10['pairs_fraction']:.1f} % are visited), not N log N (time
+exponent {_f(fit['numba'], 2)} for N >= 1,000, t / (N log N) at 100,000 against 1,000:
+{_f(s['entropy_nlogn_ratio'], 2)}); it is near-linear only when the cloud widens with N. The
+numpy routes' exponents over N = {_span(s['entropy_detail'])}:
+{numpy_fits or 'not measured'}. The planner's EER is O(M^2) in its transition sums and O(M P)
+in its likelihood sums (fitted exponent
+{_f(s['plan_fit_exponent'], 2)} compiled over M = {_span(s['plan_ms'])},
+{_f(s['plan_fit_exponent_numpy'], 2)} for the numpy reference over
+M = {_span(s['plan_ms_numpy'])}).
+
+![benchmark scaling](../results/figures/bench_scaling.png)
+"""
+
+
+def reflow(text: str, width: int = 96) -> str:
+    """Each prose paragraph of ``text`` re-wrapped to ``width`` (headings, tables, images and
+    blank lines kept as they are)."""
+    out, para = [], []
+
+    def flush():
+        if para:
+            out.append(textwrap.fill(" ".join(para), width, break_long_words=False,
+                                     break_on_hyphens=False))
+            para.clear()
+
+    for line in text.split("\n"):
+        if not line.strip() or line.startswith(("#", "|", "![")):
+            flush()
+            out.append(line)
+        else:
+            para.append(line.strip())
+    flush()
+    return "\n".join(out)
+
+
+def page(s: dict) -> str:
+    """The whole of ``docs/performance.md`` for summary ``s``."""
+    return reflow("\n".join([INTRO, "## Targets\n", table(s), "", machine_line(s), "",
+                             backend_section(s), COMPILED, jit_section(s), misses_section(s),
+                             scaling_section(s)])).rstrip("\n") + "\n"
+
+
+def update(out: Path, summary: Path, check: bool = False) -> bool:
+    """Write (or, with ``check``, compare) the page; return whether it was up to date."""
+    new = page(json.loads(summary.read_text()))
+    if out.exists() and out.read_text() == new:
         return True
     if not check:
-        readme.write_text(new)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(new)
     return False
 
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--summary", default=str(ROOT / "results" / "bench" / "summary.json"))
-    ap.add_argument("--readme", default=str(ROOT / "README.md"))
+    ap.add_argument("--out", default=str(ROOT / "docs" / "performance.md"))
     ap.add_argument("--check", action="store_true")
     args = ap.parse_args()
-    ok = update(Path(args.readme), Path(args.summary), check=args.check)
+    ok = update(Path(args.out), Path(args.summary), check=args.check)
     if args.check and not ok:
-        print("README's performance table is out of date: python -m bench.perf_table")
+        print(f"{args.out} is out of date: python -m bench.perf_table")
         return 1
     return 0
 
