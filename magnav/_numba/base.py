@@ -15,8 +15,8 @@ inlined Cody-Waite reduction :math:`x = -n\ln2 + r`, :math:`|r| \le \ln2/2`, a d
 polynomial (truncation :math:`(\ln 2/2)^{11}/11! < 3\cdot10^{-13}` relative) and an exact
 :math:`2^{-n}` (built from its bits), valid on [-700, 0] (callers clip there, as the numpy
 kernels do): relative error below 3e-13 (tested against :func:`numpy.exp`), so a log of a sum
-of such terms (an entropy) is off by less than 3e-13 nats; the loops vectorise (4 doubles,
-1.5 ns per Gaussian-kernel term on this machine against 2.3 ns at degree 13).
+of such terms (an entropy) is off by less than 3e-13 nats; the loops vectorise (4 doubles per
+instruction; the per-term cost against a degree-13 polynomial is in ``docs/performance.md``).
 """
 
 from __future__ import annotations
@@ -129,8 +129,9 @@ def fast_exp(x):
 
 @njit(cache=True, inline="always")
 def _wrap(a):
-    """Wrap to (-pi, pi] as :func:`magnav.estimation.angles.wrap_angle`: pi - ((pi - a) mod 2 pi), the
-    same value; the mod (Python's float %, numpy.mod's convention) only when it changes b."""
+    """Wrap to (-pi, pi] as :func:`magnav.estimation.angles.wrap_angle`: pi - ((pi - a) mod
+    2 pi), the same value; the mod (Python's float %, numpy.mod's convention) only when it
+    changes b."""
     b = math.pi - a
     if b >= 0.0 and b < TWO_PI:
         return math.pi - b

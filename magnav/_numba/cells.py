@@ -13,24 +13,25 @@ omitted term has :math:`d_{ij} > r` and :math:`e^{-r^2/2}(W - W_{in,i})` bounds 
 mass (the per-row bound of :mod:`magnav.estimation.predictive`).
 
 Layout. The x-y plane is split into square columns of side :math:`s = r \cdot` ``side`` (a
-fraction; default 1/2); means and particles are bucketed by column (counting sort) and sorted
-by heading within each column. For a pair of columns whose x-y gap is :math:`g` (0 for
-neighbours), only headings within :math:`h = \sqrt{r^2 - g^2}` of a particle's can be within r,
-so each particle of the first column visits one contiguous heading window of the second,
-found with two pointers that only move forward (the particles are heading-sorted too); a
-particle whose own x-y distance to the column exceeds r skips it. Windows that cross the
-heading seam :math:`\pm P/2` are completed by binary search on the other side, shifted by
-:math:`\mp P`. The visited volume per particle is about
+fraction; :data:`DEFAULT_SIDE` = 1); means and particles are bucketed by column (counting
+sort) and sorted by heading within each column. For a pair of columns whose x-y gap is
+:math:`g` (0 for neighbours), only headings within :math:`h = \sqrt{r^2 - g^2}` of a
+particle's can be within r, so each particle of the first column visits one contiguous
+heading window of the second, found with two pointers that only move forward (the particles
+are heading-sorted too); a particle whose own x-y distance to the column exceeds r skips it.
+Windows that cross the heading seam :math:`\pm P/2` are completed by binary search on the other
+side, shifted by :math:`\mp P`. The visited volume per particle is about
 :math:`\sum_{cols} s^2\, 2h`: :math:`18\, r^3` at the default ``side = 1`` (nine columns),
-about :math:`11\, r^3` at ``side = 1/2`` (sphere: :math:`4.19\, r^3`); ``side = 1`` is faster
-on this machine (fewer windows).
+about :math:`11\, r^3` at ``side = 1/2`` (sphere: :math:`4.19\, r^3`); ``side = 1`` visits
+more volume but opens fewer windows (fewer, larger columns), the default for that reason
+(timings: ``docs/performance.md``).
 
 Groups. Within a column the particles are heading-sorted, so four consecutive ones share one
 window, from the first's low end to the last's high end (a few percent more pairs): one pass
 over those means computes the four sums with four independent accumulators, which hides the
-latency of the exponential and spreads the window's set-up over four particles (N = 10,000:
-14.7 -> 10.2 ms). A group is skipped when none of its particles is within r of the column,
-and groups whose window crosses the seam are done particle by particle.
+latency of the exponential and spreads the window's set-up over four particles (its gain at
+N = 10,000: ``docs/performance.md``). A group is skipped when none of its particles is within r
+of the column, and groups whose window crosses the seam are done particle by particle.
 
 Cost: O(N + M + columns) for the sorts plus one vectorised pass per visited pair. The
 column count is capped at ``4 (N + M) + 64`` (the side grows when the cloud is wide), so a

@@ -1,7 +1,9 @@
 r"""Compiled (numba) covariance recursion of the belief planners (:mod:`magnav.planning.gaussian`).
 
-:func:`covariance_steps` runs the loop of :func:`magnav.planning.gaussian.propagate` over a batch
-of nominal trajectories: per step the EKF prediction :math:`P \leftarrow F P F^T + Q` with
+:func:`covariance_steps` is the twin of the numpy loop
+:func:`magnav.estimation.ekf.covariance_steps` (both reached through
+:mod:`magnav.estimation.backend`) over a batch of nominal trajectories: per step the EKF
+prediction :math:`P \leftarrow F P F^T + Q` with
 :math:`F = I + a_{13} e_x e_\theta^T + a_{23} e_y e_\theta^T` and the scalar update
 :math:`P \leftarrow P - P H^T H P / (H P H^T + \sigma^2)`, :math:`H = (m_x, m_y, 0)`, on the six
 entries of the symmetric P. The operations are those of the numpy loop, in the same order and

@@ -209,8 +209,8 @@ def _action_sums(y0, y1, y2, m0, m1, m2, val, inside, lp, period, c, log_norm, s
 
 @njit(cache=True)
 def systematic(w, m, u):
-    """:func:`magnav.estimation.resampling.systematic_indexes` with the uniform ``u`` given (the same
-    operations: the same indexes)."""
+    """:func:`magnav.estimation.resampling.systematic_indexes` with the uniform ``u`` given
+    (the same operations: the same indexes)."""
     cum = np.cumsum(w)
     pos = (u + np.arange(m)) / m * cum[-1]
     return np.minimum(np.searchsorted(cum, pos, side="right"), w.size - 1)

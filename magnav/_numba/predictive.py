@@ -20,9 +20,10 @@ over every mean.
 Slab (:func:`log_predictive_slab`, what ``method="auto"`` uses up to
 :data:`magnav.params.DENSE_MAX_N` particles): the same bound with the means sorted along one
 axis (:mod:`magnav._numba.slab`), a cutoff of 9 sigmas and ``row_tol`` = 1e-10 nats, so every
-:math:`\ell_i` is within 1e-10 nats of the full sum (about half the all-pairs time in a
-closed-loop episode at N = 250, where a fifth to a third of the pairs lie in the slab). The
-all-pairs sum skips the heading wrap when every heading difference is below half a period
+:math:`\ell_i` is within 1e-10 nats of the full sum; in a closed-loop episode at N = 250 a
+fifth to a third of the pairs lie in the slab, so it evaluates that share of the all-pairs
+terms plus one sort (timings: ``docs/performance.md``). The all-pairs sum skips the heading
+wrap when every heading difference is below half a period
 (the wrap is then the identity).
 """
 
@@ -153,7 +154,7 @@ def log_predictive_cells(x_new: NDArray, x_old: NDArray, log_w_prev: NDArray, *,
                          row_tol: float = 1e-3, side: float = DEFAULT_SIDE
                          ) -> tuple[NDArray, NDArray, dict]:
     r"""Truncated :math:`\ell_i` [nats] with the cell list; ``(log_pred, delta, info)`` as
-    :func:`magnav.estimation.predictive.log_predictive_kdtree` (``info``: ``pairs`` visited,
+    :func:`magnav.estimation.predictive.log_predictive_truncated` (``info``: ``pairs`` visited,
     ``exact_rows``, ``cutoff``)."""
     return _truncated(x_new, x_old, log_w_prev, motion, v, omega, cutoff_sigma, row_tol,
                       float(side))

@@ -16,14 +16,14 @@ means' headings, and the heading axis is used only if the turned headings span l
 :math:`P/2 - 2r` (then no pair within r is split by the seam). Every visited term uses the
 wrapped heading difference, as the exact sum.
 
-Why one axis. At the paper's N = 250 a 3-D cell list spends more on its per-cell work (tens
-of ns per particle and cell) than it saves; one sort, two binary searches per particle and
-one contiguous, vectorised run per particle (a fifth to a third of the means in a
-closed-loop episode), with window ends that only move forward (particles in key order);
-four consecutive particles share one window (from the first's low end to the last's high end)
-and are summed in one pass with four independent accumulators, which hides the latency of the
-exponential on these short windows
-cost less than the N x N sum (measured in ``bench/compiled_bench.py``).
+Why one axis. At the paper's N = 250 a 3-D cell list's per-cell work (per particle and cell)
+costs more than it saves. The slab needs one sort, two binary searches per particle and one
+contiguous, vectorised run per particle (a fifth to a third of the means in a closed-loop
+episode), with window ends that only move forward (particles in key order); four consecutive
+particles share one window (from the first's low end to the last's high end) and are summed in
+one pass with four independent accumulators, which hides the latency of the exponential on
+these short windows. Together that is less work than the N x N sum (timings:
+``docs/performance.md``, from ``bench/compiled_bench.py``).
 """
 
 from __future__ import annotations

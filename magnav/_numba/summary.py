@@ -3,13 +3,14 @@ r"""Compiled (numba) tail of the filter cycle: Boers sums, estimate and ESS, ``b
 The same formulas as the numpy reference, each in one call instead of a dozen numpy calls
 (which cost more than the arithmetic at the paper's N = 250):
 
-* :func:`entropies`: the Boers entropy of :func:`magnav.estimation.entropy.boers_from_log_predictive`,
+* :func:`entropies`: the Boers entropy of
+  :func:`magnav.estimation.entropy.boers_from_log_predictive`,
   :math:`H = \log\sum_i e^{a_i} - \sum_i w_k^i(\ell^z_i + \ell_i)` with
   :math:`a_i = \ell^z_i + \log w_{k-1}^i`, :math:`w_k^i = e^{a_i - \log\sum e^a}` (zero-weight
   particles skipped), or :math:`-\sum_i w_{k-1}^i \ell_i` without a reading; and the printed
   form of :func:`magnav.estimation.entropy.printed_entropy_from_log_pred` [nats];
 * :func:`estimate`: weighted mean of x, y, circular mean of theta, weighted covariance with
-  wrapped heading deviations (:func:`magnav.estimation.particle_filter.weighted_estimate`);
+  wrapped heading deviations (:func:`magnav.estimation.estimate.weighted_estimate`);
 * :func:`ess`: :math:`1/\sum_i w_i^2` with :math:`w = e^{\log w}`.
 
 Sums run in index order (numpy's are pairwise): the results agree with the reference to

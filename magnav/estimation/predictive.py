@@ -9,8 +9,9 @@ Every Boers estimate (:mod:`magnav.estimation.entropy`) needs, for each propagat
     d_{ij}^2 = \sum_d \Big(\frac{x_{k,d}^i - f_d(x_{k-1}^j, u)}{\sigma_d}\Big)^2
 
 (heading difference wrapped to (-pi, pi], :math:`C = ((2\pi)^3\det Q)^{-1/2}`). The reference
-(:meth:`magnav.estimation.models.MotionModel.log_transition` + :func:`magnav.estimation.entropy.boers_entropy_log`)
-builds the full N x N log-matrix with about fifteen numpy passes. Two faster routes:
+(:meth:`magnav.estimation.models.MotionModel.log_transition` +
+:func:`magnav.estimation.entropy.boers_entropy_log`) builds the full N x N log-matrix with
+about fifteen numpy passes. Two faster routes:
 
 * :func:`log_predictive_dense` -- **exact** (no truncation): :math:`-\tfrac12 d^2` for a block of
   rows comes from one matrix product of augmented, noise-scaled coordinates (x, y centred)
@@ -26,7 +27,8 @@ builds the full N x N log-matrix with about fifteen numpy passes. Two faster rou
   :math:`\epsilon(\pi/\sigma_\theta)^2 \approx 3\times10^{-10}` nats per :math:`\ell_i`
   (measured: 1e-13 near heading 0, 2e-10 near +-3 rad), plus
   :math:`\epsilon\,(\Delta_{xy}/\sigma)^2` for an x-y spread :math:`\Delta_{xy}`.
-  O(N^2) work but only three passes over memory; the fastest exact method at the paper's N.
+  O(N^2) work but only three passes over memory, against about fifteen for the reference
+  (timings at the paper's N: ``docs/performance.md``).
 * :func:`log_predictive_truncated` -- sums over a window: the predicted means and the particles
   are sorted along the axis (x, y or heading) on which the cloud is widest in noise-scaled
   units, and each block of consecutive particles is summed (product form) over the contiguous
@@ -164,8 +166,8 @@ def _dense_sums(y: NDArray, bt: NDArray, wt: NDArray) -> NDArray:
     r""":math:`s_i = \sum_j \tilde w_j e^{-d_{ij}^2/2}` in cache-sized blocks of rows.
 
     The exponent is clipped at -700 before ``exp``: an underflowing ``exp`` takes numpy's
-    slow path (10-100x slower); the clipped terms add at most ``M e^{-700}`` to a sum that is
-    either recomputed (below :data:`_TINY`) or larger than 1e-280 (relative change < 1e-20).
+    slow path (``docs/performance.md``); the clipped terms add at most ``M e^{-700}`` to a sum
+    that is either recomputed (below :data:`_TINY`) or larger than 1e-280 (relative change < 1e-20).
     """
     n, m = y.shape[0], bt.shape[1]
     s = np.empty(n)
@@ -329,7 +331,8 @@ def _omega_weights(log_w_prev: NDArray, log_likelihood: NDArray | None) -> NDArr
 
 def boers_entropy_exact(x_new, x_old, log_w_prev, log_likelihood=None, *, motion: MotionModel,
                         v: float, omega: float) -> float:
-    """Reference: :func:`magnav.estimation.entropy.boers_entropy_log` on the full log-transition matrix."""
+    """Reference: :func:`magnav.estimation.entropy.boers_entropy_log` on the full
+    log-transition matrix."""
     lt = motion.log_transition(np.asarray(x_new, float), np.asarray(x_old, float), v, omega)
     return float(boers_entropy_log(log_w_prev, lt, log_likelihood))
 
