@@ -299,7 +299,7 @@ def plot(summary: dict, path: Path) -> None:
     fig, axes = plt.subplots(1, 2, figsize=(9, 3.6))
     det = summary["entropy_detail"]
     ns = [int(k) for k in det]
-    for meth, mk, name in (("dense", "o-", "numpy auto (product form)"),
+    for meth, mk, name in (("dense", "o-", "numpy product form (exact)"),
                            ("sweep", "s-", "numpy truncated (window)"),
                            ("kdtree", "^-", "kd-tree (bench)"),
                            ("exact", "x--", "numpy exact")):
