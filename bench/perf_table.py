@@ -107,10 +107,13 @@ def table(s: dict) -> str:
 def machine_line(s: dict) -> str:
     """One sentence: the run, numba, the load at the start, the cores and the platform."""
     m = s.get("machine", {})
+    def la(x):
+        return ", ".join(f"{v:.2f}" for v in x) if x else "n/a"
+
     load = m.get("loadavg_at_start") or s.get("loadavg_start")
     quick = " (`--quick`: fewer repetitions, not for comparison)" if m.get("quick") else ""
-    return (f"One `make bench` run{quick}, numba {s.get('numba', '?')}, load average at the "
-            f"start {', '.join(f'{x:.2f}' for x in load) if load else 'n/a'} on "
+    return (f"One `make bench` run{quick}, numba {s.get('numba', '?')}, load average (1, 5, 15 "
+            f"min) {la(load)} at the start and {la(m.get('loadavg_at_end'))} at the end, on "
             f"{m.get('cpu_count', '?')} cores ({m.get('platform', '?')}, Python "
             f"{m.get('python', '?')}, numpy {m.get('numpy', '?')}, scipy {m.get('scipy', '?')}); "
             f"the whole benchmark took {_f(s.get('bench_wall_s'), 0)} s.")
