@@ -27,8 +27,7 @@ about fifteen numpy passes. Two faster routes:
   :math:`\epsilon(\pi/\sigma_\theta)^2 \approx 3\times10^{-10}` nats per :math:`\ell_i`
   (measured: 1e-13 near heading 0, 2e-10 near +-3 rad), plus
   :math:`\epsilon\,(\Delta_{xy}/\sigma)^2` for an x-y spread :math:`\Delta_{xy}`.
-  O(N^2) work but only three passes over memory, against about fifteen for the reference
-  (timings at the paper's N: ``docs/performance.md``).
+  O(N^2) work but only three passes over memory (timings: ``docs/performance.md``).
 * :func:`log_predictive_truncated` -- sums over a window: the predicted means and the particles
   are sorted along the axis (x, y or heading) on which the cloud is widest in noise-scaled
   units, and each block of consecutive particles is summed (product form) over the contiguous
@@ -43,24 +42,22 @@ the neighbours found and :math:`W` the total weight. Every omitted term has
     0 \le \ell_i^{exact} - \ell_i^{trunc} \le \delta_i
       = \log\!\Big(1 + \frac{e^{-r^2/2}\,(W - W_i)}{S_i}\Big).
 
-The entropy therefore satisfies
-:math:`0 \le H^{trunc} - H^{exact} \le \sum_i \omega_i \delta_i` with :math:`\omega = w_{k-1}`
-(no measurement) or :math:`\omega = w_k` (posterior weights, with a measurement). This
-bound is computed on every call (``return_bound=True`` returns it); it is rigorous and
-pessimistic (it puts all the omitted weight at distance exactly r): with the own predecessor
-at :math:`d_{ii}^2 \sim \chi^2_3` and uniform weights it is about
-:math:`N e^{-(r^2 - 3)/2}`, e.g. 7e-5 nats at N = 1000 and r = 6, 1e-7 at r = 7. The
-measured error is far smaller (below 1e-12 nats in the tests). A row with no neighbour, or
-whose bound exceeds ``row_tol``, is recomputed exactly (its bound is then 0), so the result is
-never -inf because of the truncation.
+The entropy therefore satisfies :math:`0 \le H^{trunc} - H^{exact} \le \sum_i \omega_i \delta_i`
+with :math:`\omega = w_{k-1}` (no measurement) or :math:`\omega = w_k` (posterior weights, with
+a measurement). This bound is computed on every call (``return_bound=True`` returns it); it is
+rigorous and pessimistic (it puts all the omitted weight at distance exactly r): with the own
+predecessor at :math:`d_{ii}^2 \sim \chi^2_3` and uniform weights it is about
+:math:`N e^{-(r^2 - 3)/2}`, e.g. 7e-5 nats at N = 1000 and r = 6, 1e-7 at r = 7. The measured
+error is far smaller (below 1e-12 nats in the tests). A row with no neighbour, or whose bound
+exceeds ``row_tol``, is recomputed exactly (its bound is then 0), so the result is never -inf
+because of the truncation.
 
 Cost: O(N log N) plus the pairs in the windows; small when the cloud is wide compared with the
-motion noise (the first steps, a lost filter), but a converged cloud only a few sigma across
-has every pair in the window and gives nothing over the dense kernel. :func:`log_predictive`
-(the numpy backend of :mod:`magnav.estimation.backend`, which documents the methods) uses the
-log-transition matrix for "exact", the dense kernel for "auto" up to ``dense_max_n``
-particles, and the window above and for "truncated". (A kd-tree over the same pairs is a
-benchmark alternative: ``bench/kdtree.py``.)
+motion noise (the first steps, a lost filter), but a converged cloud only a few sigma across has
+every pair in the window and gives nothing over the dense kernel. :func:`log_predictive` (the
+numpy backend of :mod:`magnav.estimation.backend`, which documents the methods) uses the
+log-transition matrix for "exact", the dense kernel for "auto" up to ``dense_max_n`` particles,
+and the window above and for "truncated" (a kd-tree over the same pairs: ``bench/kdtree.py``).
 """
 
 from __future__ import annotations
@@ -166,8 +163,8 @@ def _dense_sums(y: NDArray, bt: NDArray, wt: NDArray) -> NDArray:
     r""":math:`s_i = \sum_j \tilde w_j e^{-d_{ij}^2/2}` in cache-sized blocks of rows.
 
     The exponent is clipped at -700 before ``exp``: an underflowing ``exp`` takes numpy's
-    slow path (``docs/performance.md``); the clipped terms add at most ``M e^{-700}`` to a sum
-    that is either recomputed (below :data:`_TINY`) or larger than 1e-280 (relative change < 1e-20).
+    slow path; the clipped terms add at most ``M e^{-700}`` to a sum that is either recomputed
+    (below :data:`_TINY`) or larger than 1e-280 (relative change < 1e-20).
     """
     n, m = y.shape[0], bt.shape[1]
     s = np.empty(n)
@@ -331,8 +328,7 @@ def _omega_weights(log_w_prev: NDArray, log_likelihood: NDArray | None) -> NDArr
 
 def boers_entropy_exact(x_new, x_old, log_w_prev, log_likelihood=None, *, motion: MotionModel,
                         v: float, omega: float) -> float:
-    """Reference: :func:`magnav.estimation.entropy.boers_entropy_log` on the full
-    log-transition matrix."""
+    """Reference: :func:`magnav.estimation.entropy.boers_entropy_log` of the full matrix."""
     lt = motion.log_transition(np.asarray(x_new, float), np.asarray(x_old, float), v, omega)
     return float(boers_entropy_log(log_w_prev, lt, log_likelihood))
 
