@@ -10,7 +10,7 @@ The same formulas as the numpy reference, each in one call instead of a dozen nu
   particles skipped), or :math:`-\sum_i w_{k-1}^i \ell_i` without a reading; and the printed
   form of :func:`magnav.estimation.entropy.printed_entropy_from_log_pred` [nats];
 * :func:`estimate`: weighted mean of x, y, circular mean of theta, weighted covariance with
-  wrapped heading deviations (:func:`magnav.estimation.particle_filter.weighted_estimate`);
+  wrapped heading deviations (:func:`magnav.estimation.estimate.weighted_estimate`);
 * :func:`ess`: :math:`1/\sum_i w_i^2` with :math:`w = e^{\log w}`.
 
 Sums run in index order (numpy's are pairwise): the results agree with the reference to

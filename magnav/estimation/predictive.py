@@ -1,4 +1,4 @@
-r"""The numpy predictive sums of the filter's Boers entropy: exact, product form, truncated.
+r"""Fast kernels for the filter's Boers entropy (and helpers shared by the fast paths).
 
 Every Boers estimate (:mod:`magnav.estimation.entropy`) needs, for each propagated particle
 :math:`x_k^i`, the predictive log-density
@@ -8,9 +8,10 @@ Every Boers estimate (:mod:`magnav.estimation.entropy`) needs, for each propagat
            = \log C + \log \sum_j w_{k-1}^j \exp\!\big(-\tfrac12 d_{ij}^2\big),\qquad
     d_{ij}^2 = \sum_d \Big(\frac{x_{k,d}^i - f_d(x_{k-1}^j, u)}{\sigma_d}\Big)^2
 
-(heading difference wrapped to (-pi, pi], :math:`C = ((2\pi)^3\det Q)^{-1/2}`). The reference,
-:func:`log_predictive_exact`, builds the full N x N log-matrix
-(:meth:`magnav.estimation.models.MotionModel.log_transition`). Two faster routes:
+(heading difference wrapped to (-pi, pi], :math:`C = ((2\pi)^3\det Q)^{-1/2}`). The reference
+(:meth:`magnav.estimation.models.MotionModel.log_transition` +
+:func:`magnav.estimation.entropy.boers_entropy_log`) builds the full N x N log-matrix with
+about fifteen numpy passes. Two faster routes:
 
 * :func:`log_predictive_dense` -- **exact** (no truncation): :math:`-\tfrac12 d^2` for a block of
   rows comes from one matrix product of augmented, noise-scaled coordinates (x, y centred)
@@ -19,13 +20,14 @@ Every Boers estimate (:mod:`magnav.estimation.entropy`) needs, for each propagat
   underflows (a particle far from every predecessor, or tiny weights) are recomputed with
   log-sum-exp. Rounding: the product form loses about :math:`\epsilon\max(|y|^2, |\mu|^2)`
   (:math:`\epsilon \approx 2.2\times10^{-16}`) to cancellation in :math:`d^2/2`. Only x and
-  y are centred (on the mean predicted position); the heading is *not* centred (it stays in
-  (-pi, pi], or is rotated by the circular mean when the cloud straddles +-pi), so :math:`|y_\theta| \le \pi/\sigma_\theta`
+  y are centred (on the mean predicted position), so their share stays small for clouds within a
+  few hundred sigma; the heading is *not* centred (it stays in (-pi, pi], or is rotated by the
+  circular mean when the cloud straddles +-pi), so :math:`|y_\theta| \le \pi/\sigma_\theta`
   (1200 with the default noise) and the heading term dominates: the error is at most about
   :math:`\epsilon(\pi/\sigma_\theta)^2 \approx 3\times10^{-10}` nats per :math:`\ell_i`
   (measured: 1e-13 near heading 0, 2e-10 near +-3 rad), plus
   :math:`\epsilon\,(\Delta_{xy}/\sigma)^2` for an x-y spread :math:`\Delta_{xy}`.
-  O(N^2) work but only three passes over memory; the fastest exact method at the paper's N.
+  O(N^2) work but only three passes over memory (timings: ``docs/performance.md``).
 * :func:`log_predictive_truncated` -- sums over a window: the predicted means and the particles
   are sorted along the axis (x, y or heading) on which the cloud is widest in noise-scaled
   units, and each block of consecutive particles is summed (product form) over the contiguous
@@ -40,23 +42,22 @@ the neighbours found and :math:`W` the total weight. Every omitted term has
     0 \le \ell_i^{exact} - \ell_i^{trunc} \le \delta_i
       = \log\!\Big(1 + \frac{e^{-r^2/2}\,(W - W_i)}{S_i}\Big).
 
-The entropy therefore satisfies
-:math:`0 \le H^{trunc} - H^{exact} \le \sum_i \omega_i \delta_i` with :math:`\omega = w_{k-1}`
-(no measurement) or :math:`\omega = w_k` (posterior weights, with a measurement). This
-bound is computed on every call (``return_bound=True`` returns it); it is rigorous and
-pessimistic (it puts all the omitted weight at distance exactly r): with the own predecessor
-at :math:`d_{ii}^2 \sim \chi^2_3` and uniform weights it is about
-:math:`N e^{-(r^2 - 3)/2}`, e.g. 7e-5 nats at N = 1000 and r = 6, 1e-7 at r = 7. The
-measured error is far smaller (below 1e-12 nats in the tests). A row with no neighbour, or
-whose bound exceeds ``row_tol``, is recomputed exactly (its bound is then 0), so the result is
-never -inf because of the truncation.
+The entropy therefore satisfies :math:`0 \le H^{trunc} - H^{exact} \le \sum_i \omega_i \delta_i`
+with :math:`\omega = w_{k-1}` (no measurement) or :math:`\omega = w_k` (posterior weights, with
+a measurement). This bound is computed on every call (``return_bound=True`` returns it); it is
+rigorous and pessimistic (it puts all the omitted weight at distance exactly r): with the own
+predecessor at :math:`d_{ii}^2 \sim \chi^2_3` and uniform weights it is about
+:math:`N e^{-(r^2 - 3)/2}`, e.g. 7e-5 nats at N = 1000 and r = 6, 1e-7 at r = 7. The measured
+error is far smaller (below 1e-12 nats in the tests). A row with no neighbour, or whose bound
+exceeds ``row_tol``, is recomputed exactly (its bound is then 0), so the result is never -inf
+because of the truncation.
 
-Cost: O(N log N) plus the pairs in the windows (a converged cloud a few sigma across has every
-pair in the window). :func:`log_predictive` (the numpy backend of
-:mod:`magnav.estimation.backend`, which documents the methods) uses the log-transition matrix
-for "exact", the dense kernel for "auto" up to ``dense_max_n`` particles, and the window above
-and for "truncated" (a kd-tree over the same pairs is a benchmark alternative:
-``bench/kdtree.py``).
+Cost: O(N log N) plus the pairs in the windows; small when the cloud is wide compared with the
+motion noise (the first steps, a lost filter), but a converged cloud only a few sigma across has
+every pair in the window and gives nothing over the dense kernel. :func:`log_predictive` (the
+numpy backend of :mod:`magnav.estimation.backend`, which documents the methods) uses the
+log-transition matrix for "exact", the dense kernel for "auto" up to ``dense_max_n`` particles,
+and the window above and for "truncated" (a kd-tree over the same pairs: ``bench/kdtree.py``).
 """
 
 from __future__ import annotations
@@ -162,8 +163,8 @@ def _dense_sums(y: NDArray, bt: NDArray, wt: NDArray) -> NDArray:
     r""":math:`s_i = \sum_j \tilde w_j e^{-d_{ij}^2/2}` in cache-sized blocks of rows.
 
     The exponent is clipped at -700 before ``exp``: an underflowing ``exp`` takes numpy's
-    slow path (10-100x slower); the clipped terms add at most ``M e^{-700}`` to a sum that is
-    either recomputed (below :data:`_TINY`) or larger than 1e-280 (relative change < 1e-20).
+    slow path; the clipped terms add at most ``M e^{-700}`` to a sum that is either recomputed
+    (below :data:`_TINY`) or larger than 1e-280 (relative change < 1e-20).
     """
     n, m = y.shape[0], bt.shape[1]
     s = np.empty(n)
@@ -327,8 +328,7 @@ def _omega_weights(log_w_prev: NDArray, log_likelihood: NDArray | None) -> NDArr
 
 def boers_entropy_exact(x_new, x_old, log_w_prev, log_likelihood=None, *, motion: MotionModel,
                         v: float, omega: float) -> float:
-    """Reference: :func:`magnav.estimation.entropy.boers_entropy_log` on the full
-    log-transition matrix."""
+    """Reference: :func:`magnav.estimation.entropy.boers_entropy_log` of the full matrix."""
     lt = motion.log_transition(np.asarray(x_new, float), np.asarray(x_old, float), v, omega)
     return float(boers_entropy_log(log_w_prev, lt, log_likelihood))
 
