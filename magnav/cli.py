@@ -33,10 +33,9 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
-
 from magnav.params import PAPER_DEFAULTS
-from magnav.sim.loop import build_filter_and_planner, prepare_episode
+from magnav.sim.episode import RunParameterError, check_run_parameters
+from magnav.sim.loop import prepare_episode
 from magnav.sim.sweep import run_sweep
 
 __all__ = ["SweepConfig", "ConfigError", "load_config", "check_config", "sweep", "main",
@@ -45,6 +44,10 @@ __all__ = ["SweepConfig", "ConfigError", "load_config", "check_config", "sweep",
 #: Keywords of :func:`magnav.sim.episode.run_episode` allowed in [grid] and [params].
 EPISODE_KEYS = ("w_h", "max_steps", "init_mean", *PAPER_DEFAULTS)
 _SWEEP_KEYS = ("map", "start", "goal", "seeds")
+#: The type of a value whose default is None (an optional number unless listed here).
+_OPTIONAL_TYPES = {"recovery_alphas": (0.0, 0.0)}
+#: Lists of any non-empty length (the others have their default's length).
+_ANY_LENGTH = ("omegas_deg", "terminal_speeds")
 
 
 class ConfigError(ValueError):
@@ -94,6 +97,8 @@ def _check_value(table: str, key: str, v) -> None:
         want = "a list of 3 numbers [m, m, rad]"
     else:
         d = PAPER_DEFAULTS[key]
+        if d is None:  # optional numbers (terminal_radius, planner_weight, gate_sigma, ...)
+            d = _OPTIONAL_TYPES.get(key, 0.0)
         if isinstance(d, bool):
             ok, want = isinstance(v, bool), "true or false"
         elif isinstance(d, int):
@@ -105,7 +110,7 @@ def _check_value(table: str, key: str, v) -> None:
         else:
             ok = isinstance(v, list) and v != [] and all(_is_num(x) for x in v)
             want = "a list of numbers"
-            if ok and key != "omegas_deg":
+            if ok and key not in _ANY_LENGTH:
                 ok, want = len(v) == len(d), f"a list of {len(d)} numbers"
     if not ok:
         raise ConfigError(f"{where}: must be {want}; got {v!r}")
@@ -186,9 +191,10 @@ def load_config(path: str | Path) -> SweepConfig:
 
 
 def check_config(cfg: SweepConfig, field) -> None:
-    """Check the values against the model: start and goal on ``field``, and every [grid] and
-    [params] value accepted by the filter's and planner's constructors (each value alone,
-    then every grid point), before any run starts.
+    """Check the values against the model: start and goal on ``field``, and every [params]
+    and [grid] value accepted by the filter's and planner's constructors
+    (:func:`magnav.sim.episode.check_run_parameters`: the [params] values one at a time, then
+    each grid value on top of them), before any run starts.
 
     Raises
     ------
@@ -200,20 +206,16 @@ def check_config(cfg: SweepConfig, field) -> None:
         prepare_episode(field, cfg.start, cfg.goal, {})
     except ValueError as exc:
         raise ConfigError(f"[sweep] start/goal: {exc}") from exc
-    rng = np.random.default_rng(0)
-    checks = [("params", k, {k: v}) for k, v in fixed.items()]
-    checks += [("grid", k, {k: x}) for k, vals in cfg.grid.items() if k in PAPER_DEFAULTS
-               for x in vals]
-    for table, key, one in checks:
-        try:
-            prepare_episode(field, cfg.start, cfg.goal, one)
-            build_filter_and_planner(field, {**PAPER_DEFAULTS, **fixed, **one}, rng)
-        except (ValueError, TypeError) as exc:
-            raise ConfigError(f"[{table}] {key} = {one[key]!r}: {exc}") from exc
     try:
-        prepare_episode(field, cfg.start, cfg.goal, fixed)
-    except (ValueError, TypeError) as exc:
-        raise ConfigError(f"[sweep] start/goal: {exc}") from exc
+        check_run_parameters(field, cfg.start, cfg.goal, fixed)
+    except RunParameterError as exc:
+        raise ConfigError(f"[params] {exc}") from exc
+    for key, values in cfg.grid.items():
+        for x in values:
+            try:
+                check_run_parameters(field, cfg.start, cfg.goal, {key: x}, base=fixed)
+            except RunParameterError as exc:
+                raise ConfigError(f"[grid] {exc}") from exc
 
 
 def _parser() -> argparse.ArgumentParser:

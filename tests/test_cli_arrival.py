@@ -1,6 +1,6 @@
 """``python -m magnav sweep`` with the confident stop's parameters in a [sweep] file: they run,
-a bad one is refused with one line before anything runs; the terminal approach's radius and a
-shorter list of speeds (xfail: magnav/cli.py refuses them)."""
+a bad one is refused with one line naming it before anything runs; the terminal approach's
+radius and a shorter list of speeds are accepted."""
 
 import pandas as pd
 import pytest
@@ -49,17 +49,9 @@ def test_a_confident_sweep_runs(tmp_path, capsys):
 @pytest.mark.parametrize(("old", "new", "message"), [
     ("arrival_confidence = 0.9", "arrival_confidence = 1.5", "[params] arrival_confidence"),
     ('stop_on = "confident"', 'stop_on = "sure"', "[params] stop_on"),
-    pytest.param("roughening = 0.1", "roughening = -0.1", "[params] roughening",
-                 marks=pytest.mark.xfail(strict=True, reason=(
-                     "magnav/cli.py:208-212 (check_config) builds the filter with every "
-                     "[params] value while checking the first key alone: a bad roughening is "
-                     "reported as '[params] n_particles = 30: roughening must be >= 0'"))),
-    pytest.param("terminal_speeds = [1.0, 0.5, 0.25]", "terminal_speeds = [1.0, 0.5, 0.0]",
-                 "[params] terminal_speeds", marks=pytest.mark.xfail(strict=True, reason=(
-                     "magnav/cli.py:207-216 (check_config): each value is checked alone with "
-                     "the default stop_on='estimate', which builds no terminal approach; the "
-                     "bad speeds surface only in the final check of all the values together, "
-                     "reported as '[sweep] start/goal: terminal_speeds must be ...'"))),
+    ("roughening = 0.1", "roughening = -0.1", "[params] roughening"),
+    ("terminal_speeds = [1.0, 0.5, 0.25]", "terminal_speeds = [1.0, 0.5, 0.0]",
+     "[params] terminal_speeds"),
 ])
 def test_a_bad_confident_parameter_is_refused_with_one_line(tmp_path, capsys, old, new,
                                                             message):
@@ -70,17 +62,10 @@ def test_a_bad_confident_parameter_is_refused_with_one_line(tmp_path, capsys, ol
     assert not (tmp_path / "s").exists()  # nothing ran
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "magnav/cli.py:96-109 (_check_value) types a [params] value by its PAPER_DEFAULTS "
-    "default; terminal_radius defaults to None, so it falls to the list branch and 0.5 is "
-    "refused as 'must be a list of numbers': a [sweep] file cannot set the radius"))
 def test_a_sweep_may_set_the_terminal_radius(tmp_path):
     assert _run(tmp_path, CONFIG + "terminal_radius = 0.5\n") == 0
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "magnav/cli.py:108 requires as many terminal_speeds as the default has (3), while "
-    "TerminalApproach and run_episode take any non-empty list of fractions in (0, 1]"))
 def test_a_sweep_may_give_two_terminal_speeds(tmp_path):
     assert _run(tmp_path, CONFIG.replace("terminal_speeds = [1.0, 0.5, 0.25]",
                                          "terminal_speeds = [1.0, 0.5]")) == 0

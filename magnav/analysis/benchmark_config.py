@@ -31,6 +31,7 @@ from magnav.analysis.benchmark import aggregate, run_benchmark, scenario
 from magnav.io.tables import write_table
 from magnav.params import PAPER_DEFAULTS
 from magnav.planning.base import PLANNERS
+from magnav.sim.episode import RunParameterError, check_run_parameters
 from magnav.sim.stopping import STOP_RULES
 
 __all__ = ["BenchmarkConfig", "parse_benchmark_config", "run_benchmark_config"]
@@ -62,13 +63,36 @@ def _names(key: str, v, known=None) -> list:
     return list(v)
 
 
+def _check_values(map_name: str, tables: Mapping[str, dict]) -> None:
+    """Every [params] value, then every [confident] value on top of them, checked against the
+    model on the first map before anything runs (:func:`magnav.sim.episode.
+    check_run_parameters`); ``max_steps`` an int >= 1."""
+    sc = scenario(map_name)
+    base = dict(sc["params"])
+    for t in ("params", "confident"):
+        body = tables[t]
+        if "max_steps" in body:
+            m = body["max_steps"]
+            if isinstance(m, bool) or not isinstance(m, int) or m < 1:
+                raise ValueError(f"[{t}] max_steps: must be an int >= 1; got {m!r}")
+        extra = {"stop_on": "confident"} if t == "confident" else {}
+        try:
+            check_run_parameters(sc["field"], sc["start"], sc["goal"], {**extra, **body},
+                                 base=base)
+        except RunParameterError as exc:
+            raise ValueError(f"[{t}] {exc}") from exc
+        base.update({k: v for k, v in body.items() if k in PAPER_DEFAULTS})
+
+
 def parse_benchmark_config(raw: Mapping) -> BenchmarkConfig:
     """Check the tables of a benchmark TOML (module docstring); ValueError names the key."""
     for table in raw:
         if table not in ("benchmark", "params", "confident"):
             raise ValueError(f"[{table}]: unknown table; known: [benchmark], [params], "
                              "[confident]")
-    b = raw["benchmark"]
+    b = raw.get("benchmark")
+    if not isinstance(b, Mapping):
+        raise ValueError("[benchmark]: missing (a table with maps, planners, seeds, stop_on)")
     for k in b:
         if k not in _KEYS:
             raise ValueError(f"[benchmark] {k}: unknown key; known: {', '.join(_KEYS)}")
@@ -95,8 +119,10 @@ def parse_benchmark_config(raw: Mapping) -> BenchmarkConfig:
         if bad:
             raise ValueError(f"[{t}] {bad[0]}: not a keyword a benchmark run takes")
         tables[t] = body
-    return BenchmarkConfig(maps=maps, planners=_names("planners", b["planners"], PLANNERS),
-                           seeds=seeds, stop_on=_names("stop_on", b["stop_on"], STOP_RULES),
+    planners = _names("planners", b["planners"], PLANNERS)
+    stop_on = _names("stop_on", b["stop_on"], STOP_RULES)
+    _check_values(maps[0], tables)
+    return BenchmarkConfig(maps=maps, planners=planners, seeds=seeds, stop_on=stop_on,
                            params=tables["params"], confident=tables["confident"])
 
 

@@ -40,12 +40,13 @@ __all__ = ["goal_probability", "credible_level", "disk_probability", "disk_radiu
 
 def goal_probability(particles: ArrayLike, weights: ArrayLike, goal: ArrayLike,
                      radius: float) -> float:
-    """Weight of the particles (N, 3) within ``radius`` [m] of ``goal`` (x, y) [m]."""
+    """Weight of the particles (N, 3) within ``radius`` [m] of ``goal`` (x, y) [m] (at most 1:
+    normalised weights can sum to one ulp above it)."""
     p = np.asarray(particles, dtype=float)
     w = np.asarray(weights, dtype=float)
     g = np.asarray(goal, dtype=float)
     inside = np.hypot(p[:, 0] - g[0], p[:, 1] - g[1]) < radius
-    return float(np.sum(w[inside]))
+    return min(float(np.sum(w[inside])), 1.0)
 
 
 def credible_level(particles: ArrayLike, weights: ArrayLike, centre: ArrayLike,

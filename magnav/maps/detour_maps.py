@@ -21,9 +21,11 @@ radially symmetric (a positive and a negative lobe, oriented by the moment): a r
 it sees the readings change around the circle, so its odometry and the readings together fix
 its position (a radially symmetric bump would leave a ring of equally likely positions).
 
-So on these maps a straight-driving robot dead-reckons the whole way and its final position
-error exceeds the 0.15 m tolerance, while an arrival-aware planner that detours past the
-anomaly beside the goal gets a fix half a metre from it and can arrive confidently (Fig. 13,
+So on these maps a straight-driving robot sees only the anomalies' weak far field (a gradient
+of a few hundred nT/m at most on the line, against 150 nT of reading noise): the bound's
+probability of its arriving within the 0.15 m tolerance is 0.17-0.68 for seeds 0-3, short of
+0.95, while an arrival-aware planner that detours past the anomaly beside the goal gets a fix
+half a metre from it and can arrive confidently (0.98-0.99; Fig. 13,
 :mod:`magnav.analysis.navigability`); ``load_field("detour:<seed>")``.
 """
 

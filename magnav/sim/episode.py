@@ -21,11 +21,13 @@ sweeps over many runs in :mod:`magnav.sim.sweep`, the defaults in :mod:`magnav.p
 from __future__ import annotations
 
 import warnings
+from collections.abc import Mapping
 
+import numpy as np
 import pandas as pd
 
 from magnav.estimation.information import episode_pcrb, position_det
-from magnav.params import PAPER_GOAL, PAPER_START
+from magnav.params import PAPER_DEFAULTS, PAPER_GOAL, PAPER_START
 from magnav.planning.base import planner_name, planner_params
 from magnav.sim.loop import (
     COLUMNS,
@@ -35,13 +37,59 @@ from magnav.sim.loop import (
     episode_rngs,
     prepare_episode,
 )
-from magnav.validate import check_number, check_seed
+from magnav.validate import ParameterError, check_number, check_seed
 
-__all__ = ["run_episode", "StepCapWarning"]
+__all__ = ["run_episode", "StepCapWarning", "RunParameterError", "check_run_parameters"]
 
 
 class StepCapWarning(UserWarning):
     """A run with the default step cap ended there without reaching its goal."""
+
+
+class RunParameterError(ParameterError):
+    """A run parameter that :func:`check_run_parameters` refused; ``key`` names it."""
+
+    def __init__(self, key: str, value, reason: Exception) -> None:
+        self.key, self.value = key, value
+        super().__init__(f"{key} = {value!r}: {reason}")
+
+
+#: Checked first: the keys that decide which other values are checked (the stopping rule).
+_FIRST = ("stop_on", "goal_tolerance", "arrival_confidence")
+#: Used only by the confident stop's terminal approach: checked under ``stop_on="confident"``.
+_CONFIDENT_ONLY = ("terminal_speeds", "terminal_radius")
+
+
+def check_run_parameters(field, start, goal, params: Mapping, *,
+                         base: Mapping | None = None) -> None:
+    """Check the :func:`run_episode` keywords ``params`` one at a time, before any run.
+
+    Each value is checked by :func:`magnav.sim.loop.prepare_episode` and by building the
+    filter and planner of a run (:func:`magnav.sim.loop.build_filter_and_planner`) on top of
+    ``base`` and of the values already accepted (the stopping rule's keys first; the terminal
+    approach's under ``stop_on="confident"``, the only rule that uses them), so that the error
+    names the value at fault, not another one checked with it. Keys that are not
+    :data:`magnav.params.PAPER_DEFAULTS` keys (``w_h``, ``max_steps``, ``init_mean``) are the
+    caller's to check.
+
+    Raises
+    ------
+    RunParameterError
+        The first refused value: ``key``, the value and the reason.
+    """
+    accepted = {k: v for k, v in (base or {}).items() if k in PAPER_DEFAULTS}
+    rng = np.random.default_rng(0)
+    keys = [k for k in params if k in PAPER_DEFAULTS]
+    for key in sorted(keys, key=lambda k: k not in _FIRST):
+        one = {**accepted, key: params[key]}
+        if key in _CONFIDENT_ONLY:
+            one["stop_on"] = "confident"
+        try:
+            cfg, _, _, _ = prepare_episode(field, start, goal, one)
+            build_filter_and_planner(field, cfg, rng)
+        except (ValueError, TypeError) as exc:
+            raise RunParameterError(key, params[key], exc) from exc
+        accepted[key] = params[key]
 
 
 def run_episode(field, *, start=(*PAPER_START, 0.0), goal=PAPER_GOAL, w_h: float, seed: int,

@@ -88,19 +88,11 @@ def test_parsing_errors_name_the_key(changes, message):
         parse_benchmark_config(_raw(**changes))
 
 
-@pytest.mark.xfail(strict=True, raises=KeyError, reason=(
-    "magnav/analysis/benchmark_config.py:71 reads raw['benchmark'] before checking that the "
-    "table exists: a KeyError, not a ValueError that names [benchmark]"))
 def test_a_missing_benchmark_table_is_named():
     with pytest.raises(ValueError, match=r"\[benchmark\]"):
         parse_benchmark_config(_raw(benchmark=None))
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "magnav/analysis/benchmark_config.py:92-96 checks only the names of the [params] and "
-    "[confident] keys, not their values (the [sweep] route checks every value before "
-    "anything runs, magnav/cli.py check_config): n_particles = 'many' parses, every run is "
-    "dispatched and fails"))
 def test_a_bad_parameter_value_is_refused_when_parsed():
     with pytest.raises(ValueError, match=r"\[params\] n_particles"):
         parse_benchmark_config(_raw(params__n_particles="many"))

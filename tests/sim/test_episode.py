@@ -148,3 +148,30 @@ def test_map_in_millimetres():
     with pytest.raises(ValueError, match="millimetres"):  # both mm: a huge default cap
         run_episode(_scaled(1000.0), start=(500.0, 2250.0, 0.0), goal=(5500.0, 2250.0),
                     w_h=0.0, seed=0, n_particles=30)
+
+
+def test_check_run_parameters_names_the_value_at_fault():
+    from magnav.io.datasets import load_field
+    from magnav.sim.episode import RunParameterError, check_run_parameters
+    from magnav.validate import ParameterError
+
+    field = load_field("synthetic")
+    start, goal = (0.5, 2.25, 0.0), (5.5, 2.25)
+    check_run_parameters(field, start, goal, {"n_particles": 30, "roughening": 0.1,
+                                              "w_h": 5.0, "max_steps": 3})  # w_h: the caller's
+    # a bad value checked with good ones is the one named (whatever the order of the keys)
+    for params, key in (({"n_particles": 30, "roughening": -0.1}, "roughening"),
+                        ({"roughening": 0.1, "n_particles": 0}, "n_particles"),
+                        ({"n_particles": 30, "terminal_speeds": [1.0, 0.0]}, "terminal_speeds"),
+                        ({"stop_on": "sure", "n_particles": 30}, "stop_on")):
+        with pytest.raises(RunParameterError) as info:
+            check_run_parameters(field, start, goal, params)
+        assert info.value.key == key and str(info.value).startswith(f"{key} = ")
+        assert isinstance(info.value, ParameterError) and isinstance(info.value, ValueError)
+    # the terminal approach's values are checked under the confident stop even without it
+    with pytest.raises(RunParameterError, match="terminal_radius"):
+        check_run_parameters(field, start, goal, {"terminal_radius": -1.0})
+    # a base (taken as accepted, not checked again) underlies every check
+    check_run_parameters(field, start, goal, {"roughening": 0.1}, base={"stop_on": "confident"})
+    with pytest.raises(RunParameterError, match="^roughening"):
+        check_run_parameters(field, start, goal, {"roughening": 0.1}, base={"n_particles": 0})
