@@ -16,7 +16,7 @@ export PYDEVD_DISABLE_FILE_VALIDATION := 1
 export NUMBA_CACHE_DIR ?= $(CURDIR)/$(VENV)/numba-cache
 
 .DEFAULT_GOAL := help
-.PHONY: help test test-browser lint check-notebooks figures verify lab lab-settings bench clean venv jit wheel-check
+.PHONY: help test test-browser lint check-notebooks figures verify verify-quick lab lab-settings bench clean venv jit wheel-check
 
 help: ## list the targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | sed 's/:.*## /\t/' | expand -t 18
@@ -69,6 +69,14 @@ figures: jit ## run every notebook with the paper's parameters into results/
 # every committed table against the last make figures output (run make figures first), within a
 # relative 1e-9; prints each difference and fails when there is one
 verify: $(STAMP) ## compare results/tables with the committed tables (after make figures)
+	$(PY) -m magnav.repro.verify
+
+# CI's reproduction check (.ci/run): the fast notebooks again with the paper's parameters, then
+# make verify (every table, regenerated or not, against the committed one)
+QUICK_NOTEBOOKS ?= fig01_scenario fig03_tolles_lawson fig04b_lab_heading_compensation \
+	fig05_07_weight_sweep fig08_09_lab_runs fig10_information_map
+verify-quick: jit ## the fast notebooks again, then make verify (about 1.5 min)
+	$(PY) -m magnav.repro.notebooks --only $(QUICK_NOTEBOOKS)
 	$(PY) -m magnav.repro.verify
 
 bench: jit ## benchmarks into results/bench/ (see docs/performance.md)
