@@ -99,6 +99,12 @@ PAPER_DEFAULTS: dict[str, Any] = {
     "recovery_alphas": None,
     "recovery_min": 0.5,
     "recovery_std": (0.5, 0.5, math.radians(10.0)),
+    "bias_model": None,
+    "fogm_sigma": 300.0,
+    "fogm_tau": 600.0,
+    "kld_epsilon": 0.05,
+    "kld_z": 2.326,
+    "kld_bin": (0.25, 0.25, math.radians(20.0)),
 }
 
 #: The robust filter preset: ``run_episode(..., **ROBUST_DEFAULTS)`` (and the lab pipeline for
@@ -137,7 +143,7 @@ EPISODE_PROVENANCE: MappingProxyType = MappingProxyType({
     "roughening": "implementation choice: 0, the paper's filter; K > 0 jitters the particles "
                   "after each resampling (Gordon et al. 1993), which the confident-arrival "
                   "benchmark uses (K = 0.1) so that a sharp reading does not leave an "
-                  "overconfident set of copies (magnav.estimation.particle_filter.roughen)",
+                  "overconfident set of copies (magnav.estimation.resampling.roughen)",
     "goal_tolerance": "inferred: the paper gives no stopping rule; 0.15 m",
     "eer_update": "inferred: one hypothetical measurement at the horizon end "
                   f"({_CORR}#future-entropy-indices)",
@@ -180,6 +186,27 @@ EPISODE_PROVENANCE: MappingProxyType = MappingProxyType({
     "recovery_min": "implementation choice: inject only when 1 - w_fast/w_slow > 0.5",
     "recovery_std": "implementation choice: injected particles within 0.5 m, 0.5 m, 10 deg "
                     "of the estimate",
+    "bias_model": "implementation choice: None, the paper's filter (no bias state); 'fogm' "
+                  "marginalises a first-order Gauss-Markov reading bias in each particle "
+                  "(magnav.estimation.bias, as MagNav.jl's mpf.jl)",
+    "fogm_sigma": "inferred: 300 nT, the bias's stationary and prior standard deviation at the "
+                  "lab and paper scale: a user switches the bias state on because the offset "
+                  "is unknown, and map or sensor offsets, a survey levelled to another datum "
+                  "and a day's diurnal variation are tens to a few hundred nT; 2 sigma = 600 nT "
+                  "makes those plausible without giving up the map's 1,000 nT bump",
+    "fogm_tau": "inferred: 600 s (MagNav.jl's value): a run of a minute sees the bias as a "
+                "random walk of sqrt(2 sigma^2 / tau) = 17 nT per sqrt(s), enough to follow a "
+                "few nT/s of drift; 3600 s (the diurnal hour-scale) followed a 100 nT lab "
+                "offset too slowly (1 of 6 runs left the map; math.inf, a constant offset, "
+                "is accepted)",
+    "kld_epsilon": "inferred: 0.05, Fox 2003's epsilon of the KL bound (AMCL: 0.01 with 0.5 m "
+                   "bins)",
+    "kld_z": "inferred: Fox 2003's delta = 0.01: the standard-normal quantile z_(1-delta) = "
+             "2.326 (Nav2's pf_z = 0.99 is the probability where the quantile belongs, "
+             "issue 4190)",
+    "kld_bin": "inferred: 0.25 m, 0.25 m, 20 deg bins (AMCL's are 0.5 m, 10 deg): on the "
+               "synthetic map the mean count of (50, 500) is 245 with the RMSE of a fixed 500 "
+               "(0.125 against 0.129 m, 6 seeds); 0.1 m bins kept 500 throughout",
 })
 
 #: Where every value of :data:`ROBUST_DEFAULTS` comes from.
@@ -293,6 +320,8 @@ SURVEY_PRESET: dict[str, Any] = {
     "goal_tolerance": 500.0,
     "w_d": 1.0 / 500.0,
     "distance_unit": "m",
+    "fogm_sigma": 3.0,
+    "fogm_tau": 600.0,
 }
 #: Start (x, y, theta) and goal (x, y) [m] of the survey scenario, in the map's local frame
 #: (x east from the map's west edge, y north from its south edge).
@@ -313,6 +342,10 @@ SURVEY_PROVENANCE: MappingProxyType = MappingProxyType({
     "w_d": "paper's 1/500, but per metre (distance_unit 'm'): at survey scale millimetres would "
            "make the distance term dominate",
     "distance_unit": "inferred: see w_d",
+    "fogm_sigma": "MagNav.jl's marginalised particle filter (mpf.jl, run_filt defaults): "
+                  "fogm_sigma = 3 nT, the catch-all bias of a compensated airborne "
+                  "magnetometer on a levelled survey map (used with bias_model='fogm')",
+    "fogm_tau": "MagNav.jl (mpf.jl, run_filt defaults): fogm_tau = 600 s",
 })
 
 #: Provenance of every constant of this module (``name -> "paper, ..."`` or

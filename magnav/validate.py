@@ -195,7 +195,8 @@ SCHEMA: dict[str, Callable[[str, Any], Any]] = {
     "maps": text_list(), "planners": text_list(), "pareto_maps": text_list(),
     "baseline_maps": text_list(), "nav_maps": text_list(), "nav_grid": numbers_list(2, low=2),
     "n_seeds": integer(1), "pareto_seeds": integer(1), "trace_seed": integer(0),
-    "pareto_weights": weights_by_planner(), "roughening": real(0.0),
+    "pareto_weights": weights_by_planner(), "roughening": real(0.0), "bias_seeds": integer(1),
+    "kld_n_min": integer(2), "kld_n_max": integer(2),
 }
 
 
@@ -348,8 +349,9 @@ def check_episode(cfg: Mapping, start: np.ndarray, goal: np.ndarray) -> None:
     """Check an episode's parameters (``cfg``: every key of PAPER_DEFAULTS): refuses numbers
     given as strings, ``v <= 0``, ``goal_tolerance <= 0``, a negative ``w_d``, a start heading
     outside [-2 pi, 2 pi] (degrees?), and a goal within ``goal_tolerance`` of the start."""
-    for k, lo in _INTS.items():
-        check_int(k, cfg[k], minimum=lo)
+    for k, lo in _INTS.items():  # n_particles = (n_min, n_max): magnav.estimation.kld
+        if not (k == "n_particles" and isinstance(cfg[k], (tuple, list))):
+            check_int(k, cfg[k], minimum=lo)
     for k, kw in _NUMBERS.items():
         check_number(k, cfg[k], **kw)
     if cfg["alpha"] == 1.0:

@@ -17,7 +17,7 @@ from numpy.typing import NDArray
 
 from magnav._numba.base import TWO_PI, _wrap
 
-__all__ = ["propagate", "update_terms", "bilinear"]
+__all__ = ["propagate", "update_terms", "update_terms_offset", "bilinear"]
 
 
 @njit(cache=True)
@@ -91,3 +91,42 @@ def update_terms(particles: NDArray, log_weights: NDArray, z: float, map_args: t
     total = _update_terms(particles, log_weights, float(z), *map_args, float(sigma),
                           bool(reject), ll, a)
     return ll, a, float(total)
+
+
+@njit(cache=True)
+def _update_terms_offset(p, lw, z, x0, x1, y0, y1, dx, dy, nx, ny, vflat, offset, s, reject,
+                         ll, a, innov):
+    """As :func:`_update_terms` with the predicted reading m(x_i) + offset_i and standard
+    deviation ``s``; also the innovations z - m(x_i) - offset_i."""
+    amax = -np.inf
+    for i in range(p.shape[0]):
+        val, inside = bilinear(p[i, 0], p[i, 1], x0, x1, y0, y1, dx, dy, nx, ny, vflat)
+        innov[i] = z - val - offset[i]
+        r = innov[i] / s
+        li = -0.5 * r * r - math.log(s) - 0.5 * math.log(TWO_PI)
+        if reject and not inside:
+            li = -np.inf
+        ll[i] = li
+        a[i] = lw[i] + li
+        amax = max(amax, a[i])
+    if not math.isfinite(amax):
+        return amax if amax == np.inf else -np.inf
+    t = 0.0
+    for i in range(p.shape[0]):
+        t += math.exp(a[i] - amax)
+    return math.log(t) + amax
+
+
+def update_terms_offset(particles: NDArray, log_weights: NDArray, z: float, map_args: tuple,
+                        offset: NDArray, sigma: float, reject: bool
+                        ) -> tuple[NDArray, NDArray, float, NDArray]:
+    r"""``(ll, a, total, innov)``: :math:`\ell_i = \log\mathcal N(z; m(x_i) + o_i, s^2)`
+    (``-inf`` off the map when ``reject``), :math:`a = \log w + \ell`, its log-sum-exp and
+    the innovations :math:`z - m(x_i) - o_i` [nT] (the bias-aware filter,
+    :mod:`magnav.estimation.bias`)."""
+    n = particles.shape[0]
+    ll, a, innov = np.empty(n), np.empty(n), np.empty(n)
+    total = _update_terms_offset(particles, log_weights, float(z), *map_args,
+                                 np.ascontiguousarray(offset, dtype=float), float(sigma),
+                                 bool(reject), ll, a, innov)
+    return ll, a, float(total), innov

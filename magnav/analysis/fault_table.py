@@ -1,8 +1,9 @@
 r"""The fault table: the paper's filter against the robust preset under injected faults.
 
 Every case of :data:`FAULT_CASES` runs a straight (``w_h = 0``) episode with one fault at step
-:data:`FAULT_STEP`, for each seed and for both filters (``"paper"``: the defaults;
-``"robust"``: :data:`magnav.params.ROBUST_DEFAULTS`), next to the fault-free run of the same
+:data:`FAULT_STEP`, for each seed and for each filter (``"paper"``: the defaults;
+``"robust"``: :data:`magnav.params.ROBUST_DEFAULTS`; ``"fogm"``: the bias-aware filter,
+``bias_model="fogm"``), next to the fault-free run of the same
 seed and filter. Per run (:func:`fault_metrics`), with :math:`k_f` the fault step and
 :math:`k_e` its last step:
 
@@ -54,7 +55,8 @@ FAULT_CASES: dict[str, tuple[str, list]] = {
     "kidnap +1 m (lab)": ("lab", [Kidnap(FAULT_STEP, 0.0, 1.0)]),
 }
 #: Filter name -> run_episode keywords.
-FILTERS: dict[str, dict] = {"paper": {}, "robust": dict(ROBUST_DEFAULTS)}
+FILTERS: dict[str, dict] = {"paper": {}, "robust": dict(ROBUST_DEFAULTS),
+                            "fogm": {"bias_model": "fogm"}}
 #: Start, goal and planner keywords of each map key.
 SCENES = {"paper": ((*PAPER_START, 0.0), PAPER_GOAL, {}),
           "lab": (LAB_START, LAB_GOAL, dict(LAB_PLANNER_DEFAULTS))}
@@ -149,9 +151,11 @@ def fault_runs(fields: Mapping, *, seeds: int = 50, cases: Mapping = FAULT_CASES
                                   for sc, f, s in tasks)
     rows = [r for part in out for r in part]
     order = {name: i for i, name in enumerate(cases)}
+    filters = {name: i for i, name in enumerate(FILTERS)}
+    keys = {"fault": order, "filter": filters}
     df = pd.DataFrame(rows)
-    return df.sort_values(["fault", "filter", "seed"], key=lambda c: c.map(order)
-                          if c.name == "fault" else c, kind="stable").reset_index(drop=True)
+    return df.sort_values(["fault", "filter", "seed"], key=lambda c: c.map(keys[c.name])
+                          if c.name in keys else c, kind="stable").reset_index(drop=True)
 
 
 def _frac(mask: pd.Series) -> float:

@@ -57,6 +57,7 @@ from magnav.estimation.entropy import (
     printed_entropy_from_log_pred,
 )
 from magnav.estimation.estimate import weighted_estimate
+from magnav.estimation.models import LOG_2PI, evaluate_clamped
 from magnav.estimation.predictive import check_entropy_method
 from magnav.estimation.resampling import effective_sample_size
 from magnav.params import DENSE_MAX_N
@@ -101,6 +102,26 @@ class Backend:
         ll = measurement.log_likelihood(z, field, particles[:, 0], particles[:, 1])
         a = log_weights + ll
         return ll, a, float(logsumexp(a))
+
+    def weigh_offset(self, particles: NDArray, log_weights: NDArray, z: float, field,
+                     measurement, offset: NDArray, sigma: float
+                     ) -> tuple[NDArray, NDArray, float, NDArray]:
+        r"""``(ll, a, total, innov)`` with the bias: :math:`\ell_i = \log\mathcal N(z;
+        m(x_i, y_i) + o_i, s^2)` (``offset`` :math:`o_i` [nT] per particle, ``sigma`` = s
+        [nT]; -inf off the map with ``off_map="reject"``), :math:`a = \log w + \ell`, its
+        log-sum-exp and the innovations :math:`z - m(x_i, y_i) - o_i` [nT]
+        (:mod:`magnav.estimation.bias`)."""
+        z = float(z)
+        if not math.isfinite(z):
+            raise ValueError(f"measurement z must be a finite number of nT; got {z}")
+        values, inside = evaluate_clamped(field, particles[:, 0], particles[:, 1])
+        innov = z - values - offset
+        r = innov / sigma
+        ll = -0.5 * r * r - math.log(sigma) - 0.5 * LOG_2PI
+        if measurement.off_map == "reject" and not inside.all():
+            ll[~inside] = -np.inf
+        a = log_weights + ll
+        return ll, a, float(logsumexp(a)), innov
 
     def log_predictive(self, x_new: NDArray, x_old: NDArray, log_w_prev: NDArray, *, motion,
                        v: float, omega: float, method: str = "auto",
@@ -184,6 +205,14 @@ class NumbaBackend(Backend):
             raise ValueError(f"measurement z must be a finite number of nT; got {z}")
         return self._k["step"].update_terms(particles, log_weights, z, map_args(field),
                                             measurement.sigma, measurement.off_map == "reject")
+
+    def weigh_offset(self, particles, log_weights, z, field, measurement, offset, sigma):
+        z = float(z)
+        if not math.isfinite(z):
+            raise ValueError(f"measurement z must be a finite number of nT; got {z}")
+        return self._k["step"].update_terms_offset(particles, log_weights, z, map_args(field),
+                                                   offset, sigma,
+                                                   measurement.off_map == "reject")
 
     def log_predictive(self, x_new, x_old, log_w_prev, *, motion, v, omega, method="auto",
                        cutoff_sigma=7.0):

@@ -15,6 +15,10 @@ One cycle of :class:`ParticleFilter`:
 
 Estimates (:meth:`~ParticleFilter.estimate`): :mod:`magnav.estimation.estimate`.
 
+Off by default (the paper's filter): a reading bias marginalised in each particle (``bias``,
+:mod:`magnav.estimation.bias`; belief and entropy are the pose's, the bias integrated out) and
+KLD-sampling (``kld``, :mod:`magnav.estimation.kld`; the count :attr:`n` varies).
+
 Every computation of the cycle (propagation, likelihood, predictive sums, entropies, estimate,
 ESS) goes through the backend chosen once (:func:`magnav.estimation.backend.get_backend`):
 the filter itself has no numpy/numba branch.
@@ -27,37 +31,29 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from magnav.estimation.angles import circular_mean, wrap_angle
+from magnav.estimation.angles import wrap_angle
 from magnav.estimation.backend import check_entropy_method, get_backend
+from magnav.estimation.bias import FOGMBias, bias_moments
 from magnav.estimation.entropy import logsumexp
 from magnav.estimation.estimate import Estimate
+from magnav.estimation.kld import KLDOptions, kld_count, kld_resample
 from magnav.estimation.models import MeasurementModel, MotionModel
-from magnav.estimation.resampling import METHODS, resample
+from magnav.estimation.resampling import METHODS, resample, roughen
 from magnav.estimation.robust import (
     EvidenceTracker,
     RobustOptions,
     gate_threshold,
+    inlier_probability,
     mixture_log_likelihood,
+    recovery_draws,
 )
 from magnav.validate import check_int, check_number
 
-__all__ = ["ParticleFilter", "FilterDegeneracyError", "roughen"]
+__all__ = ["ParticleFilter", "FilterDegeneracyError"]
 
 
 class FilterDegeneracyError(RuntimeError):
     """Every particle has zero likelihood for a measurement (the filter has lost the robot)."""
-
-
-def roughen(particles: NDArray, k: float, rng: np.random.Generator) -> NDArray:
-    r"""Gordon et al.'s roughening: each particle plus :math:`\mathcal N(0, (k E_d N^{-1/3})^2)`
-    per dimension d (x, y, heading), :math:`E_d` the range of the (equally weighted) particles
-    along it, the heading's around its circular mean; heading wrapped."""
-    n = particles.shape[0]
-    th = wrap_angle(particles[:, 2] - circular_mean(particles[:, 2], np.full(n, 1.0 / n)))
-    spread = np.array([np.ptp(particles[:, 0]), np.ptp(particles[:, 1]), np.ptp(th)])
-    out = particles + rng.standard_normal(particles.shape) * (k * spread * n ** (-1.0 / 3.0))
-    out[:, 2] = wrap_angle(out[:, 2])
-    return out
 
 
 class ParticleFilter:
@@ -82,11 +78,9 @@ class ParticleFilter:
     compute_entropy : bool
         Compute the Boers entropy at every update (O(N^2)).
     entropy_method : {"exact", "truncated", "auto"}
-        How the Boers entropy's predictive sums are computed, the same computation on every
-        backend (:mod:`magnav.estimation.backend`): "exact" (default) sums every pair,
-        "truncated" the pairs within ``entropy_cutoff`` noise standard deviations with a
-        rigorous per-row bound, "auto" is within 1e-10 nats of exact up to
-        :data:`magnav.params.DENSE_MAX_N` particles and truncated above.
+        How the Boers entropy's predictive sums are computed, the same on every backend
+        (:mod:`magnav.estimation.backend`): every pair, those within ``entropy_cutoff``, or
+        exact up to :data:`magnav.params.DENSE_MAX_N` particles and truncated above.
     entropy_cutoff : float
         Truncation radius [noise standard deviations] of "truncated" (and "auto" above
         :data:`magnav.params.DENSE_MAX_N` particles).
@@ -95,15 +89,17 @@ class ParticleFilter:
         :class:`FilterDegeneracyError`, or skip the measurement (the weights stay as they were,
         ``last_update_skipped`` is set and the entropy takes the no-measurement form).
     backend : {"numpy", "numba", "auto"}
-        "numpy" (the readable reference) or the compiled kernels of :mod:`magnav._numba.predictive`
-        (same random draws, same numbers to rounding; bilinear maps only); "auto" is "numba"
-        on a bilinear map, else "numpy" (:func:`magnav._numba.predictive.compute_backend`).
+        The readable reference or the compiled kernels (same draws, same numbers to rounding;
+        bilinear maps only); "auto": :func:`magnav.estimation.backend.compute_backend`.
     roughening : float
-        K of Gordon et al.'s (1993) roughening, 0 (the paper's filter) to switch it off: after
-        each resampling every particle is jittered by :math:`\mathcal N(0, \operatorname{diag}
-        (K E_d N^{-1/3})^2)`, :math:`E_d` the particles' range along x, y and (wrapped around
-        the circular mean) heading, so that a very informative reading does not leave copies of
-        a few particles that under-state the spread (sample impoverishment).
+        K of Gordon et al.'s (1993) roughening after each resampling
+        (:func:`magnav.estimation.resampling.roughen`); 0, the paper's filter, switches it off.
+    bias : FOGMBias, optional
+        The reading bias marginalised in each particle (:mod:`magnav.estimation.bias`;
+        :attr:`bias_mean` (N,) [nT], :attr:`bias_var` [nT^2]); None: the paper's filter.
+    kld : KLDOptions, optional
+        KLD-sampling (:mod:`magnav.estimation.kld`): ``kld.n_max`` particles at the start
+        (``n_particles`` ignored), as many as the bound asks at each resampling (:attr:`n`).
     robust : RobustOptions, optional
         Outlier mixture, evidence gate, missing readings and Augmented-MCL recovery
         (:mod:`magnav.estimation.robust`); off by default. :attr:`last_status` is one of
@@ -116,7 +112,8 @@ class ParticleFilter:
                  compute_entropy: bool = True, on_degenerate: str = "raise",
                  entropy_method: str = "exact", entropy_cutoff: float = 7.0,
                  backend: str = "numpy", robust: RobustOptions | None = None,
-                 roughening: float = 0.0) -> None:
+                 roughening: float = 0.0, bias: FOGMBias | None = None,
+                 kld: KLDOptions | None = None) -> None:
         if not isinstance(rng, np.random.Generator):
             raise TypeError("rng must be a numpy.random.Generator (np.random.default_rng(seed))")
         check_int("n_particles", n_particles, minimum=2)
@@ -130,7 +127,15 @@ class ParticleFilter:
         #: The backend in use, "numpy" or "numba" ("auto" resolved).
         self.backend = self._backend.name
         self.field = field
-        self.n = int(n_particles)
+        for name, val, cls in (("bias", bias, FOGMBias), ("kld", kld, KLDOptions)):
+            if val is not None and not isinstance(val, cls):
+                raise TypeError(f"{name} must be a {cls.__name__} or None; got {val!r}")
+        self.bias, self.kld = bias, kld
+        #: The current particle count (changes at each resampling with ``kld``).
+        self.n = int(n_particles) if kld is None else kld.n_max
+        #: Per-particle bias means [nT] and their shared variance [nT^2] (``bias`` only).
+        self.bias_mean: NDArray | None = None
+        self.bias_var: float = 0.0
         self.motion = MotionModel() if motion is None else motion
         self.measurement = MeasurementModel() if measurement is None else measurement
         self.resample_threshold = float(resample_threshold)
@@ -158,10 +163,12 @@ class ParticleFilter:
         #: "ok", "gated", "no_reading", "recovering" or "degenerate" (see magnav.estimation.robust).
         self.last_status = "ok"
 
-    # ------------------------------------------------------------------ set-up
     def initialize(self, particles: ArrayLike, weights: ArrayLike | None = None) -> None:
-        """Set the particle set directly (shape (N, 3)); uniform weights when omitted."""
+        """Set the particle set directly (shape (N, 3); with ``kld`` any N from ``n_min`` to
+        ``n_max``); uniform weights when omitted; the bias (``bias``) at its prior."""
         p = np.array(particles, dtype=float)
+        if self.kld is not None and p.ndim == 2 and self.kld.n_min <= len(p) <= self.kld.n_max:
+            self.n = len(p)
         if p.shape != (self.n, 3):
             raise ValueError(f"particles must have shape ({self.n}, 3); got {p.shape}")
         if not np.all(np.isfinite(p)):
@@ -177,28 +184,29 @@ class ParticleFilter:
             with np.errstate(divide="ignore"):
                 lw = np.log(w / w.sum())
         self.particles, self.log_weights = p, lw
+        if self.bias is not None:
+            self.bias_mean, self.bias_var = self.bias.prior(self.n)
         self._prev = None
         self.entropy = float("nan")
 
     def initialize_gaussian(self, mean: ArrayLike, std: ArrayLike) -> None:
-        """Draw N particles from the Gaussian N(mean, diag(std^2)).
-
-        ``mean`` = (x [m], y [m], theta [rad]), ``std`` in the same units.
-        """
+        """Draw N particles (``kld``: as many as its bound asks) from N(mean, diag(std^2)),
+        ``mean`` = (x [m], y [m], theta [rad]), ``std`` in the same units."""
         mean = np.asarray(mean, dtype=float)
         std = np.asarray(std, dtype=float)
         if mean.shape != (3,) or std.shape != (3,):
             raise ValueError(f"mean and std must have shape (3,); got {mean.shape}, {std.shape}")
         if np.any(std < 0) or not np.all(np.isfinite(np.r_[mean, std])):
             raise ValueError("mean and std must be finite, std non-negative")
-        self.initialize(mean + std * self.rng.standard_normal((self.n, 3)))
+        n = self.n if self.kld is None else self.kld.n_max
+        draws = mean + std * self.rng.standard_normal((n, 3))
+        self.initialize(draws if self.kld is None else draws[:kld_count(draws, self.kld)])
 
     def _require(self) -> None:
         if self.particles is None:
             raise RuntimeError("the filter has no particles: call initialize() or "
                                "initialize_gaussian() first")
 
-    # ------------------------------------------------------------------ properties
     @property
     def weights(self) -> NDArray:
         """Normalised weights (N,)."""
@@ -210,12 +218,13 @@ class ParticleFilter:
         self._require()
         return self._backend.ess(self.log_weights)
 
-    # ------------------------------------------------------------------ the cycle
     def predict(self, v: float, omega: float) -> None:
         """Propagate the particles with control (v [m/s], omega [rad/s]) and motion noise."""
         self._require()
         self._prev = (self.particles, self.log_weights, float(v), float(omega))
         self.particles = self._backend.propagate(self.particles, v, omega, self.motion, self.rng)
+        if self.bias is not None:
+            self.bias_mean, self.bias_var = self.bias.predict(self.bias_mean, self.bias_var)
         self.last_resampled = False
         self.entropy = float("nan")  # set by update(), or by no_measurement_entropy()
 
@@ -240,12 +249,10 @@ class ParticleFilter:
     def update(self, z: float) -> float:
         """Weight the particles by the reading ``z`` [nT]; return the Boers entropy [nats].
 
-        The entropy is that of the posterior before any resampling (NaN before the first
-        :meth:`predict`, or when ``compute_entropy`` is off).
-
-        With ``robust.on_missing="predict"`` a NaN (or None) reading is a prediction-only step;
-        a gated reading or a degenerate update (``on_degenerate="skip"``) too (see
-        :attr:`last_status`).
+        The entropy is the posterior's before any resampling (NaN before the first
+        :meth:`predict` or without ``compute_entropy``). A NaN reading with
+        ``robust.on_missing="predict"``, a gated reading or a degenerate update
+        (``on_degenerate="skip"``) is a prediction-only step (:attr:`last_status`).
 
         Raises
         ------
@@ -260,8 +267,13 @@ class ParticleFilter:
         self._inject_p = 0.0
         if rob.on_missing == "predict" and (z is None or math.isnan(float(z))):
             return self._skip("no_reading")
-        ll, a, total = self._backend.weigh(self.particles, self.log_weights, z, self.field,
-                                           self.measurement)
+        args = (self.particles, self.log_weights, z, self.field, self.measurement)
+        if self.bias is None:
+            (ll, a, total), innov = self._backend.weigh(*args), None
+        else:  # the bias-marginal likelihood, sigma^2 + P^- (magnav.estimation.bias)
+            s = math.sqrt(self.measurement.sigma ** 2 + self.bias_var)
+            ll, a, total, innov = self._backend.weigh_offset(*args, self.bias_mean, s)
+        responsibility = 1.0
         self.last_update_skipped = False
         if rob.active and np.isfinite(total):
             if self._tracker is not None:
@@ -271,7 +283,9 @@ class ParticleFilter:
                                                                      rob.gate_sigma):
                 return self._skip("gated")
             if rob.outlier_prob > 0:
-                ll = mixture_log_likelihood(ll, rob.outlier_prob, rob.outlier_range)
+                good, ll = ll, mixture_log_likelihood(ll, rob.outlier_prob, rob.outlier_range)
+                if innov is not None:  # P(not an outlier | z, x_i) scales the bias update
+                    responsibility = inlier_probability(good, ll, rob.outlier_prob)
                 a = self.log_weights + ll
                 total = logsumexp(a)
         if not np.isfinite(total):
@@ -286,6 +300,9 @@ class ParticleFilter:
                 self._inject_p = 1.0
             return self._skip("degenerate")
         self.log_weights = a - total
+        if innov is not None:
+            self.bias_mean, self.bias_var = self.bias.update(
+                self.bias_mean, self.bias_var, innov, self.measurement.sigma, responsibility)
         if self.compute_entropy:
             self.entropy = self._entropy(ll)
         return self.entropy
@@ -299,11 +316,17 @@ class ParticleFilter:
         return self.entropy
 
     def resample(self) -> None:
-        """Resample now (indexes from :func:`magnav.estimation.resampling.resample`), weights to
-        1/N."""
+        """Resample now (indexes from :func:`magnav.estimation.resampling.resample`, or with
+        ``kld`` from :func:`magnav.estimation.kld.kld_resample`), weights to 1/N."""
         self._require()
-        idx = resample(self.weights, self.rng, self.resampling)
+        if self.kld is None:
+            idx = resample(self.weights, self.rng, self.resampling)
+        else:
+            idx = kld_resample(self.weights, self.particles, self.rng, self.kld)
+            self.n = int(idx.size)
         self.particles = self.particles[idx]
+        if self.bias is not None:
+            self.bias_mean = self.bias_mean[idx]
         self.log_weights = np.full(self.n, -np.log(self.n))
         self.last_resampled = True
         if self.roughening > 0:
@@ -315,17 +338,16 @@ class ParticleFilter:
         ``robust.recovery_std``; the estimate clamped onto the map's extent, so that a filter
         whose particles all left the map recovers); return how many were replaced."""
         self._require()
-        mean = self.estimate().mean
-        x0, x1, y0, y1 = self.field.extent
-        mean[0], mean[1] = min(max(mean[0], x0), x1), min(max(mean[1], y0), y1)
+        mean, b_mean = self.estimate().mean, self.bias_estimate()[0]
         self.resample()
-        mask = self.rng.random(self.n) < p
+        mask, new = recovery_draws(mean, self.field.extent, self.robust.recovery_std, p, self.n,
+                                   self.rng)
         k = int(mask.sum())
-        std = np.asarray(self.robust.recovery_std, dtype=float)
-        new = mean + std * self.rng.standard_normal((k, 3))
-        new[:, 2] = wrap_angle(new[:, 2])
         self.particles = self.particles.copy()
         self.particles[mask] = new
+        if self.bias is not None:  # a drawn particle takes the bias belief's mean
+            self.bias_mean = self.bias_mean.copy()
+            self.bias_mean[mask] = b_mean
         return k
 
     def resample_if_needed(self) -> bool:
@@ -343,23 +365,35 @@ class ParticleFilter:
         self.last_resampled = False
         return False
 
+    def reading_noise(self) -> float:
+        r"""Standard deviation [nT] of the next reading given the pose, for the planners:
+        :math:`\sigma`, with ``bias`` :math:`\sqrt{\sigma^2 + \phi^2 P + q}`."""
+        if self.bias is None:
+            return self.measurement.sigma
+        var = self.bias.predict(np.zeros(0), self.bias_var)[1]
+        return math.sqrt(self.measurement.sigma ** 2 + var)
+
+    def bias_estimate(self) -> tuple[float, float]:
+        """(mean, standard deviation) [nT] of the bias belief (:func:`magnav.estimation.bias.
+        bias_moments`); (0, 0) for the paper's filter, whose reading has no bias."""
+        self._require()
+        if self.bias is None:
+            return 0.0, 0.0
+        return bias_moments(self.bias_mean, self.bias_var, self.weights)
+
     def estimate(self) -> Estimate:
         """Weighted mean (circular for theta) and covariance of the current belief."""
         self._require()
         return Estimate(*self._backend.estimate(self.particles, self.log_weights))
 
     def step(self, v: float, omega: float, z: float | None) -> dict:
-        """predict, update (when ``z`` is not None), estimate, resample if needed.
-
-        Returns a dict with ``estimate`` (before resampling), ``entropy`` [nats], ``ess``
-        (before resampling) and ``resampled``.
-        """
+        """predict, update (when ``z`` is not None), estimate, resample if needed; a dict of
+        ``estimate`` and ``ess`` (before resampling), ``entropy`` [nats] and ``resampled``."""
         self.predict(v, omega)
         if z is not None:
             self.update(z)
         elif self.compute_entropy:
             self.no_measurement_entropy()
-        est = self.estimate()
-        ess = self.ess()
+        est, ess = self.estimate(), self.ess()
         resampled = self.resample_if_needed()
         return {"estimate": est, "entropy": self.entropy, "ess": ess, "resampled": resampled}

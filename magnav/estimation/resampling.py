@@ -30,8 +30,10 @@ import numpy as np
 from filterpy.monte_carlo import resampling as _fp
 from numpy.typing import ArrayLike, NDArray
 
+from magnav.estimation.angles import circular_mean, wrap_angle
+
 __all__ = ["METHODS", "resample", "safe_normalize", "residual_resample",
-           "effective_sample_size", "systematic_indexes"]
+           "effective_sample_size", "systematic_indexes", "roughen"]
 
 _LOCK = threading.Lock()
 
@@ -148,3 +150,15 @@ def resample(weights: ArrayLike, rng: np.random.Generator,
     if method not in METHODS:
         raise ValueError(f"unknown resampling method {method!r}; choose from {sorted(METHODS)}")
     return METHODS[method](safe_normalize(weights), rng)
+
+
+def roughen(particles: NDArray, k: float, rng: np.random.Generator) -> NDArray:
+    r"""Gordon et al.'s roughening: each particle plus :math:`\mathcal N(0, (k E_d N^{-1/3})^2)`
+    per dimension d (x, y, heading), :math:`E_d` the range of the (equally weighted) particles
+    along it, the heading's around its circular mean; heading wrapped."""
+    n = particles.shape[0]
+    th = wrap_angle(particles[:, 2] - circular_mean(particles[:, 2], np.full(n, 1.0 / n)))
+    spread = np.array([np.ptp(particles[:, 0]), np.ptp(particles[:, 1]), np.ptp(th)])
+    out = particles + rng.standard_normal(particles.shape) * (k * spread * n ** (-1.0 / 3.0))
+    out[:, 2] = wrap_angle(out[:, 2])
+    return out

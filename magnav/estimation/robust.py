@@ -39,9 +39,11 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from magnav.estimation.angles import wrap_angle
 from magnav.estimation.models import LOG_2PI
 
 __all__ = ["RobustOptions", "EvidenceTracker", "mixture_log_likelihood", "gate_threshold",
+           "recovery_draws", "inlier_probability",
            "STATUSES", "ROBUST_KEYS", "robust_options"]
 
 #: Values of the per-step ``filter_status`` column.
@@ -168,3 +170,29 @@ class EvidenceTracker:
         if self.w_slow <= 0.0:
             return 0.0
         return max(0.0, 1.0 - self.w_fast / self.w_slow)
+
+
+def recovery_draws(mean: NDArray, extent, std, p: float, n: int, rng: np.random.Generator
+                   ) -> tuple[NDArray, NDArray]:
+    r"""Augmented-MCL's injection: ``(mask, new)``, each of ``n`` particles replaced with
+    probability ``p`` (``rng.random(n)``) by a draw ``new`` from :math:`\mathcal N(\hat x,
+    \mathrm{diag}(s^2))` (``std`` = s; heading wrapped), the estimate ``mean`` clamped onto the
+    map's ``extent`` so that a filter whose particles all left the map recovers."""
+    x0, x1, y0, y1 = extent
+    mean = np.array(mean, dtype=float)
+    mean[0], mean[1] = min(max(mean[0], x0), x1), min(max(mean[1], y0), y1)
+    mask = rng.random(n) < p
+    new = mean + np.asarray(std, dtype=float) * rng.standard_normal((int(mask.sum()), 3))
+    new[:, 2] = wrap_angle(new[:, 2])
+    return mask, new
+
+
+def inlier_probability(log_good: NDArray, log_mixed: NDArray, outlier_prob: float) -> NDArray:
+    r"""Posterior probability that the reading is not an outlier, per particle:
+    :math:`(1 - \epsilon)\,p(z \mid x_i) / p_{mix}(z \mid x_i)` from the Gaussian and the
+    mixture log-likelihoods (0 where the Gaussian one is -inf, off the map)."""
+    good = np.asarray(log_good, dtype=float)
+    out = np.zeros(good.shape)
+    ok = np.isfinite(good)
+    out[ok] = np.exp(math.log1p(-outlier_prob) + good[ok] - np.asarray(log_mixed)[ok])
+    return out

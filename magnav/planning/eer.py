@@ -22,6 +22,7 @@ centre and sets :attr:`~magnav.planning.base.PlanResult.fallback`.
 
 from __future__ import annotations
 
+import dataclasses
 import warnings
 from collections.abc import Mapping
 
@@ -151,6 +152,17 @@ class EERPlanner:
 
     def reset(self) -> None:
         """Nothing to forget between episodes (the planner keeps no state)."""
+
+    def set_reading_noise(self, sigma: float) -> None:
+        r"""Plan with readings of standard deviation ``sigma`` [nT] from now on: the closed loop
+        passes a bias-aware filter's :math:`\sqrt{\sigma^2 + P^-}`
+        (:meth:`magnav.estimation.particle_filter.ParticleFilter.reading_noise`), so that the
+        hypothesised reading's likelihood is the bias-marginal one and the bias's uncertainty
+        is not counted as position information (``docs/bias.md``)."""
+        if sigma == self.measurement.sigma:
+            return
+        self.measurement = dataclasses.replace(self.measurement, sigma=float(sigma))
+        self.spec = dataclasses.replace(self.spec, measurement=self.measurement)
 
     def expected_entropy_reduction(self, particles: ArrayLike, weights: ArrayLike,
                                    rng: np.random.Generator,

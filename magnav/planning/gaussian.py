@@ -46,6 +46,7 @@ from magnav.estimation.estimate import weighted_estimate
 from magnav.estimation.models import expected_positions
 from magnav.params import PAPER_DEFAULTS
 from magnav.planning.base import PlanResult
+from magnav.validate import check_number
 
 __all__ = ["belief_moments", "propagate", "straight_legs", "step_transfer", "chain_transfer",
            "apply_transfer", "heading_errors", "step_information", "pos_logdet", "map_gradient",
@@ -316,6 +317,14 @@ class BeliefPlanner:
 
     def reset(self) -> None:
         """Forget any state of a previous episode (nothing here)."""
+
+    def set_reading_noise(self, sigma: float) -> None:
+        r"""Plan with readings of standard deviation ``sigma`` [nT] from now on (a bias-aware
+        filter's :math:`\sqrt{\sigma^2 + P^-}`, passed by the closed loop; ``docs/bias.md``):
+        the recursion's :math:`\sigma^2` becomes :math:`\sigma^2 + P^-`. The roadmap's
+        lattice keeps the value of its first plan."""
+        check_number("sigma", sigma, minimum=0.0, exclusive=True)
+        self.sigma = float(sigma)
 
     def params(self) -> dict:
         """The planner's own parameters (recorded in ``df.attrs["planner_params"]``)."""

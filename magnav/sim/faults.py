@@ -5,6 +5,8 @@ them (``faults=[...]``) and applies them at the given steps k (the loop's 1-base
 
 - :class:`Outlier` adds ``offset`` [nT] to the reading of step ``step``;
 - :class:`Bias` adds ``offset`` [nT] to the readings of steps ``start .. start + steps - 1``;
+- :class:`Drift` adds ``rate * (k - start) * dt`` [nT] to every reading from step ``start``
+  (a diurnal-like linear drift; ``rate`` [nT/s]);
 - :class:`Dropout` replaces those readings by NaN (no reading);
 - :class:`Kidnap` moves the *true* robot by ``(dx, dy)`` [m] after its motion at step ``step``
   (the filter is not told).
@@ -18,8 +20,8 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-__all__ = ["Outlier", "Bias", "Dropout", "Kidnap", "Fault", "check_faults", "reading_fault",
-           "kidnap_offset"]
+__all__ = ["Outlier", "Bias", "Drift", "Dropout", "Kidnap", "Fault", "check_faults",
+           "reading_fault", "kidnap_offset"]
 
 
 def _step(name: str, value, minimum: int = 1) -> int:
@@ -61,6 +63,23 @@ class Bias:
 
 
 @dataclass(frozen=True)
+class Drift:
+    """A linear drift of ``rate`` [nT/s] added to every reading from step ``start``:
+    ``rate * (k - start) * dt`` at step k >= start (0 at ``start``), ``dt`` the run's step [s]
+    (the paper's 0.1 s unless given)."""
+
+    start: int
+    rate: float
+    dt: float = 0.1
+
+    def __post_init__(self) -> None:
+        _step("Drift.start", self.start)
+        _finite("Drift.rate", self.rate)
+        if _finite("Drift.dt", self.dt) <= 0:
+            raise ValueError(f"Drift.dt must be > 0 [s]; got {self.dt!r}")
+
+
+@dataclass(frozen=True)
 class Dropout:
     """No reading (NaN) for ``steps`` steps from ``start``."""
 
@@ -86,19 +105,20 @@ class Kidnap:
         _finite("Kidnap.dy", self.dy)
 
 
-Fault = Outlier | Bias | Dropout | Kidnap
+Fault = Outlier | Bias | Drift | Dropout | Kidnap
+_FAULTS = (Outlier, Bias, Drift, Dropout, Kidnap)
 
 
 def check_faults(faults) -> tuple:
     """The faults as a tuple; raises TypeError naming an entry that is not a fault."""
     if faults is None:
         return ()
-    if isinstance(faults, (Outlier, Bias, Dropout, Kidnap)):
+    if isinstance(faults, _FAULTS):
         faults = [faults]
     out = tuple(faults)
     for i, f in enumerate(out):
-        if not isinstance(f, (Outlier, Bias, Dropout, Kidnap)):
-            raise TypeError(f"faults[{i}] must be an Outlier, Bias, Dropout or Kidnap; "
+        if not isinstance(f, _FAULTS):
+            raise TypeError(f"faults[{i}] must be an Outlier, Bias, Drift, Dropout or Kidnap; "
                             f"got {f!r}")
     return out
 
@@ -110,6 +130,8 @@ def reading_fault(faults: Sequence, step: int, z: float) -> float:
             z = z + f.offset
         elif isinstance(f, Bias) and f.start <= step < f.start + f.steps:
             z = z + f.offset
+        elif isinstance(f, Drift) and step >= f.start:
+            z = z + f.rate * (step - f.start) * f.dt
         elif isinstance(f, Dropout) and f.start <= step < f.start + f.steps:
             z = float("nan")
     return z

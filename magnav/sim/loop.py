@@ -34,7 +34,9 @@ import pandas as pd
 
 from magnav.estimation.arrival import credible_level, goal_probability
 from magnav.estimation.backend import compute_backend
+from magnav.estimation.bias import fogm_bias
 from magnav.estimation.entropy import LN2, gaussian_entropy
+from magnav.estimation.kld import kld_options
 from magnav.estimation.models import MeasurementModel, MotionModel
 from magnav.estimation.particle_filter import ParticleFilter
 from magnav.estimation.robust import robust_options
@@ -59,7 +61,8 @@ READY_EVERY_S = 1.0
 COLUMNS = ("step", "t", "x", "y", "theta", "x_est", "y_est", "theta_est", "cov_xx", "cov_xy",
            "cov_yy", "cov_tt", "det_cov", "det_cov_full", "entropy", "entropy_printed",
            "entropy_gauss", "omega", "v", "z", "eer", "ess", "resampled", "update_skipped",
-           "err", "filter_status", "plan_fallback", "p_goal", "credible_level", "approach")
+           "err", "filter_status", "plan_fallback", "p_goal", "credible_level", "approach",
+           "bias_est", "bias_std", "n_particles")
 LOOP_KEYS = COLUMNS
 
 
@@ -232,6 +235,8 @@ def closed_loop(field, pf: ParticleFilter, planner: EERPlanner, *, start, goal, 
     rule = stop_rule(cfg)
     terminal = terminal_approach(cfg, field) if rule.confident else None
     ready = getattr(planner, "approach_ready", None)
+    # a bias-aware filter's reading noise, sigma^2 + P^- of the next reading, for the planner
+    set_noise = getattr(planner, "set_reading_noise", None) if pf.bias is not None else None
     dt = cfg["dt"]
     t_start = time.perf_counter()
     # the belief at k = 0 is the Gaussian N(start, diag(init_std^2)): its exact entropy stands in
@@ -255,6 +260,8 @@ def closed_loop(field, pf: ParticleFilter, planner: EERPlanner, *, start, goal, 
         if approach:
             plan = terminal.plan(est.mean, goal)
         else:
+            if set_noise is not None:
+                set_noise(pf.reading_noise())
             plan = planner.plan(pf.particles, pf.weights, goal, w_h=w_h, rng=rng_plan,
                                 filter_entropy=pf.entropy if k > 1 else h_initial)
         truth = motion.sample(truth, plan.v, plan.omega, rng_truth)
@@ -274,10 +281,11 @@ def closed_loop(field, pf: ParticleFilter, planner: EERPlanner, *, start, goal, 
         w = pf.weights
         p_goal = goal_probability(pf.particles, w, goal, rule.goal_tolerance)
         level = credible_level(pf.particles, w, est.mean[:2], truth[:2])
+        belief = (*pf.bias_estimate(), pf.n)  # before resampling, as the estimate
         resampled = pf.resample_if_needed()
         cycle_s.append(time.perf_counter() - t0)
         records.append(_record(k, dt, truth, est, pf, plan, z, ess, resampled, p_goal, level,
-                               approach, extra))
+                               approach, belief, extra))
         if rule.arrived(truth[:2], est.mean[:2], goal, p_goal, ess, p_before):
             termination = "goal"
             break
@@ -290,8 +298,8 @@ def closed_loop(field, pf: ParticleFilter, planner: EERPlanner, *, start, goal, 
                       cycle_s=cycle_s, wall_s=time.perf_counter() - t_start)
 
 
-def _record(k, dt, truth, est, pf, plan, z, ess, resampled, p_goal, level, approach, extra
-            ) -> dict:
+def _record(k, dt, truth, est, pf, plan, z, ess, resampled, p_goal, level, approach, belief,
+            extra) -> dict:
     """The record of step k (keys :data:`COLUMNS` plus the ``measure`` extras)."""
     c = est.cov
     return {
@@ -305,7 +313,8 @@ def _record(k, dt, truth, est, pf, plan, z, ess, resampled, p_goal, level, appro
         "update_skipped": pf.last_update_skipped,
         "err": math.hypot(truth[0] - est.mean[0], truth[1] - est.mean[1]),
         "filter_status": pf.last_status, "plan_fallback": plan.fallback, "p_goal": p_goal,
-        "credible_level": level, "approach": approach, **extra}
+        "credible_level": level, "approach": approach, "bias_est": belief[0],
+        "bias_std": belief[1], "n_particles": belief[2], **extra}
 
 
 def episode_attrs(cfg: Mapping, loop: LoopResult, *, w_h: float, seed: int, start: np.ndarray,
@@ -353,11 +362,15 @@ def build_filter_and_planner(field, cfg: Mapping, rng_filter: np.random.Generato
     """
     motion = MotionModel(dt=cfg["dt"], noise_std=tuple(cfg["motion_std"]))
     sensor = MeasurementModel(sigma=cfg["sigma"])
-    pf = ParticleFilter(field, n_particles=cfg["n_particles"], motion=motion,
+    kld = kld_options(cfg)
+    pf = ParticleFilter(field, n_particles=cfg["n_particles"] if kld is None else kld.n_max,
+                        motion=motion,
                         measurement=sensor, resample_threshold=cfg["resample_threshold"],
                         resampling=cfg["resampling"], rng=rng_filter, on_degenerate="skip",
                         entropy_method=cfg["entropy_method"], backend=cfg["backend"],
-                        robust=robust_options(cfg), roughening=cfg["roughening"])
+                        robust=robust_options(cfg), roughening=cfg["roughening"],
+                        bias=fogm_bias(cfg["bias_model"], cfg["fogm_sigma"], cfg["fogm_tau"],
+                                       cfg["dt"]), kld=kld)
     planner = make_planner(cfg.get("planner", "eer"), field, cfg)
     return pf, planner
 

@@ -175,3 +175,25 @@ def test_check_run_parameters_names_the_value_at_fault():
     check_run_parameters(field, start, goal, {"roughening": 0.1}, base={"stop_on": "confident"})
     with pytest.raises(RunParameterError, match="^roughening"):
         check_run_parameters(field, start, goal, {"roughening": 0.1}, base={"n_particles": 0})
+
+
+def test_a_bias_aware_run_learns_the_offset_and_records_it():
+    from magnav.sim.faults import Bias
+
+    field = gaussian_peak_map()
+    df = run_episode(field, w_h=0.0, seed=0, bias_model="fogm", faults=[Bias(1, 5000, 300.0)])
+    last = df.iloc[-1]
+    assert abs(last.bias_est - 300.0) < 3 * last.bias_std and last.bias_std < 100.0
+    assert df.attrs["bias_model"] == "fogm" and df.attrs["fogm_sigma"] == 300.0
+    paper = run_episode(field, w_h=0.0, seed=0, max_steps=20)
+    assert (paper.bias_est == 0).all() and (paper.bias_std == 0).all()
+    assert (paper.n_particles == 250).all()
+
+
+def test_kld_run_records_a_varying_count():
+    df = run_episode(gaussian_peak_map(), w_h=0.0, seed=1, n_particles=(50, 400))
+    assert df.n_particles.between(50, 400).all() and df.n_particles.nunique() > 1
+    with pytest.raises(ValueError, match="n_min <= n_max"):
+        run_episode(gaussian_peak_map(), w_h=0.0, seed=1, n_particles=(400, 50))
+    with pytest.raises(ValueError, match="bias_model"):
+        run_episode(gaussian_peak_map(), w_h=0.0, seed=1, bias_model="gm")

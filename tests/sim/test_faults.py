@@ -118,3 +118,17 @@ def test_numba_backend_with_the_robust_filter(clean):
 
 def test_measurement_model_default_unchanged():
     assert MeasurementModel().off_map == "reject"
+
+
+def test_drift_adds_a_ramp_from_its_start():
+    from magnav.sim.faults import Drift, check_faults, reading_fault
+
+    d = Drift(start=10, rate=5.0)
+    assert reading_fault([d], 9, 100.0) == 100.0
+    assert reading_fault([d], 10, 100.0) == 100.0
+    assert reading_fault([d], 30, 100.0) == pytest.approx(100.0 + 5.0 * 20 * 0.1)
+    assert check_faults(d) == (d,)
+    with pytest.raises(ValueError, match="Drift.rate"):
+        Drift(start=1, rate=float("inf"))
+    with pytest.raises(ValueError, match="Drift.dt"):
+        Drift(start=1, rate=1.0, dt=0.0)

@@ -31,7 +31,8 @@ START, GOAL = (2.4, 2.25, 0.0), (2.8, 2.25)
 
 
 def test_the_new_columns_come_last():
-    assert COLUMNS[-3:] == ("p_goal", "credible_level", "approach")
+    assert COLUMNS[-6:-3] == ("p_goal", "credible_level", "approach")
+    assert COLUMNS[-3:] == ("bias_est", "bias_std", "n_particles")
 
 
 def _loop(planner=None, seed=3, max_steps=40, **params):
