@@ -60,44 +60,11 @@ def bilinear(px, py, x0, x1, y0, y1, dx, dy, nx, ny, vflat):
 
 
 @njit(cache=True)
-def _update_terms(p, lw, z, x0, x1, y0, y1, dx, dy, nx, ny, vflat, sigma, reject, ll, a):
-    """ll = log N(z; m(x_i), sigma^2) (-inf off the map if ``reject``), a = lw + ll; returns
-    log-sum-exp of a."""
-    amax = -np.inf
-    for i in range(p.shape[0]):
-        val, inside = bilinear(p[i, 0], p[i, 1], x0, x1, y0, y1, dx, dy, nx, ny, vflat)
-        r = (z - val) / sigma
-        li = -0.5 * r * r - math.log(sigma) - 0.5 * math.log(TWO_PI)
-        if reject and not inside:
-            li = -np.inf
-        ll[i] = li
-        a[i] = lw[i] + li
-        amax = max(amax, a[i])
-    if not math.isfinite(amax):
-        return amax if amax == np.inf else -np.inf
-    s = 0.0
-    for i in range(p.shape[0]):
-        s += math.exp(a[i] - amax)
-    return math.log(s) + amax
-
-
-def update_terms(particles: NDArray, log_weights: NDArray, z: float, map_args: tuple,
-                 sigma: float, reject: bool) -> tuple[NDArray, NDArray, float]:
-    r"""``(ll, a, total)``: :math:`\ell_i = \log\mathcal N(z; m(x_i), \sigma^2)` [log 1/nT]
-    (``-inf`` off the map when ``reject``), :math:`a = \log w + \ell` and
-    :math:`\log\sum_i e^{a_i}`; ``z`` finite (checked by the seam)."""
-    n = particles.shape[0]
-    ll, a = np.empty(n), np.empty(n)
-    total = _update_terms(particles, log_weights, float(z), *map_args, float(sigma),
-                          bool(reject), ll, a)
-    return ll, a, float(total)
-
-
-@njit(cache=True)
-def _update_terms_offset(p, lw, z, x0, x1, y0, y1, dx, dy, nx, ny, vflat, offset, s, reject,
-                         ll, a, innov):
-    """As :func:`_update_terms` with the predicted reading m(x_i) + offset_i and standard
-    deviation ``s``; also the innovations z - m(x_i) - offset_i."""
+def _update_terms(p, lw, z, x0, x1, y0, y1, dx, dy, nx, ny, vflat, offset, s, reject, ll, a,
+                  innov):
+    """innov = z - m(x_i) - offset_i, ll = log N(innov; 0, s^2) (-inf off the map if
+    ``reject``), a = lw + ll; returns log-sum-exp of a (an offset of 0 is the paper's
+    likelihood to the last bit: z - m - 0.0 == z - m)."""
     amax = -np.inf
     for i in range(p.shape[0]):
         val, inside = bilinear(p[i, 0], p[i, 1], x0, x1, y0, y1, dx, dy, nx, ny, vflat)
@@ -117,6 +84,16 @@ def _update_terms_offset(p, lw, z, x0, x1, y0, y1, dx, dy, nx, ny, vflat, offset
     return math.log(t) + amax
 
 
+def update_terms(particles: NDArray, log_weights: NDArray, z: float, map_args: tuple,
+                 sigma: float, reject: bool) -> tuple[NDArray, NDArray, float]:
+    r"""``(ll, a, total)``: :math:`\ell_i = \log\mathcal N(z; m(x_i), \sigma^2)` [log 1/nT]
+    (``-inf`` off the map when ``reject``), :math:`a = \log w + \ell` and
+    :math:`\log\sum_i e^{a_i}`; ``z`` finite (checked by the seam)."""
+    ll, a, total, _ = update_terms_offset(particles, log_weights, z, map_args,
+                                          np.zeros(particles.shape[0]), sigma, reject)
+    return ll, a, total
+
+
 def update_terms_offset(particles: NDArray, log_weights: NDArray, z: float, map_args: tuple,
                         offset: NDArray, sigma: float, reject: bool
                         ) -> tuple[NDArray, NDArray, float, NDArray]:
@@ -126,7 +103,7 @@ def update_terms_offset(particles: NDArray, log_weights: NDArray, z: float, map_
     :mod:`magnav.estimation.bias`)."""
     n = particles.shape[0]
     ll, a, innov = np.empty(n), np.empty(n), np.empty(n)
-    total = _update_terms_offset(particles, log_weights, float(z), *map_args,
-                                 np.ascontiguousarray(offset, dtype=float), float(sigma),
-                                 bool(reject), ll, a, innov)
+    total = _update_terms(particles, log_weights, float(z), *map_args,
+                          np.ascontiguousarray(offset, dtype=float), float(sigma),
+                          bool(reject), ll, a, innov)
     return ll, a, float(total), innov

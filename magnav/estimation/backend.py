@@ -57,7 +57,6 @@ from magnav.estimation.entropy import (
     printed_entropy_from_log_pred,
 )
 from magnav.estimation.estimate import weighted_estimate
-from magnav.estimation.models import LOG_2PI, evaluate_clamped
 from magnav.estimation.predictive import check_entropy_method
 from magnav.estimation.resampling import effective_sample_size
 from magnav.params import DENSE_MAX_N
@@ -111,15 +110,9 @@ class Backend:
         [nT]; -inf off the map with ``off_map="reject"``), :math:`a = \log w + \ell`, its
         log-sum-exp and the innovations :math:`z - m(x_i, y_i) - o_i` [nT]
         (:mod:`magnav.estimation.bias`)."""
-        z = float(z)
-        if not math.isfinite(z):
-            raise ValueError(f"measurement z must be a finite number of nT; got {z}")
-        values, inside = evaluate_clamped(field, particles[:, 0], particles[:, 1])
-        innov = z - values - offset
-        r = innov / sigma
-        ll = -0.5 * r * r - math.log(sigma) - 0.5 * LOG_2PI
-        if measurement.off_map == "reject" and not inside.all():
-            ll[~inside] = -np.inf
+        innov, inside = measurement.innovations(z, field, particles[:, 0], particles[:, 1],
+                                                offset)
+        ll = measurement.log_likelihood_of_innovations(innov, inside, sigma)
         a = log_weights + ll
         return ll, a, float(logsumexp(a)), innov
 
@@ -200,18 +193,12 @@ class NumbaBackend(Backend):
         return self._k["step"].propagate(particles, noise, v, omega, motion)
 
     def weigh(self, particles, log_weights, z, field, measurement):
-        z = float(z)
-        if not math.isfinite(z):
-            raise ValueError(f"measurement z must be a finite number of nT; got {z}")
-        return self._k["step"].update_terms(particles, log_weights, z, map_args(field),
+        return self._k["step"].update_terms(particles, log_weights, _finite(z), map_args(field),
                                             measurement.sigma, measurement.off_map == "reject")
 
     def weigh_offset(self, particles, log_weights, z, field, measurement, offset, sigma):
-        z = float(z)
-        if not math.isfinite(z):
-            raise ValueError(f"measurement z must be a finite number of nT; got {z}")
-        return self._k["step"].update_terms_offset(particles, log_weights, z, map_args(field),
-                                                   offset, sigma,
+        return self._k["step"].update_terms_offset(particles, log_weights, _finite(z),
+                                                   map_args(field), offset, sigma,
                                                    measurement.off_map == "reject")
 
     def log_predictive(self, x_new, x_old, log_w_prev, *, motion, v, omega, method="auto",
@@ -272,6 +259,15 @@ class NumbaBackend(Backend):
             spec.measurement.off_map == "reject", 0.0 if h_filter is None else h_filter,
             h_filter is not None, spec.weighting == "paper")
         return nats / LN2, feasible
+
+
+def _finite(z) -> float:
+    """The reading ``z`` [nT] as a float; ValueError when it is NaN or infinite (the numpy
+    reference's check, :meth:`magnav.estimation.models.MeasurementModel.innovations`)."""
+    z = float(z)
+    if not math.isfinite(z):
+        raise ValueError(f"measurement z must be a finite number of nT; got {z}")
+    return z
 
 
 def map_args(field) -> tuple:

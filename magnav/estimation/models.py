@@ -226,8 +226,11 @@ class MeasurementModel:
         r = (np.asarray(z, dtype=float) - np.asarray(predicted, dtype=float)) / self.sigma
         return -0.5 * r * r - np.log(self.sigma) - 0.5 * LOG_2PI
 
-    def log_likelihood(self, z: float, field, px: ArrayLike, py: ArrayLike) -> NDArray:
-        """Log-likelihood [log 1/nT] of one reading ``z`` [nT] for particles at ``(px, py)`` [m].
+    def innovations(self, z: float, field, px: ArrayLike, py: ArrayLike,
+                    offset: ArrayLike = 0.0) -> tuple[NDArray, NDArray]:
+        """``(z - m(x, y) - offset [nT], inside)`` of one reading ``z`` [nT] for particles at
+        ``(px, py)`` [m] (``offset``: a predicted bias per particle, :mod:`magnav.estimation.
+        bias`; 0 leaves z - m exact), the map clamped (:func:`evaluate_clamped`).
 
         Raises
         ------
@@ -238,10 +241,30 @@ class MeasurementModel:
         if not np.isfinite(z):
             raise ValueError(f"measurement z must be a finite number of nT; got {z}")
         values, inside = evaluate_clamped(field, px, py)
-        ll = self.log_likelihood_of_values(z, values)
+        return z - values - offset, inside
+
+    def log_likelihood_of_innovations(self, innov: NDArray, inside: NDArray,
+                                      sigma: float | None = None) -> NDArray:
+        r""":math:`\log\mathcal N(r; 0, s^2)` [log 1/nT] of the innovations ``innov``, ``s`` =
+        ``sigma`` (the model's :math:`\sigma` when None); ``-inf`` where not ``inside`` with
+        ``off_map="reject"``."""
+        s = self.sigma if sigma is None else sigma
+        r = innov / s
+        ll = -0.5 * r * r - np.log(s) - 0.5 * LOG_2PI
         if self.off_map == "reject" and not inside.all():
             ll[~inside] = -np.inf
         return ll
+
+    def log_likelihood(self, z: float, field, px: ArrayLike, py: ArrayLike) -> NDArray:
+        """Log-likelihood [log 1/nT] of one reading ``z`` [nT] for particles at ``(px, py)`` [m]
+        (:meth:`innovations`, :meth:`log_likelihood_of_innovations`).
+
+        Raises
+        ------
+        ValueError
+            ``z`` is NaN or infinite.
+        """
+        return self.log_likelihood_of_innovations(*self.innovations(z, field, px, py))
 
     def sample(self, field, px: ArrayLike, py: ArrayLike, rng: np.random.Generator) -> NDArray:
         """Draw readings :math:`z = m(x, y) + \\sigma \\eta` [nT]; the points must be on the map."""
