@@ -21,16 +21,10 @@ import numpy as np
 import pandas as pd
 from joblib import Parallel, delayed
 
-from magnav.params import (
-    LAB_GOAL,
-    LAB_PLANNER_DEFAULTS,
-    LAB_START,
-    PAPER_GOAL,
-    PAPER_START,
-    ROBUST_DEFAULTS,
-)
+from magnav.analysis.fault_table import SCENES
+from magnav.params import ROBUST_DEFAULTS
 from magnav.sim.episode import run_episode
-from magnav.sim.faults import Bias, Drift
+from magnav.sim.faults import Bias, Drift, reading_fault
 
 __all__ = ["BIAS_CASES", "BIAS_FILTERS", "bias_runs", "bias_table", "bias_targets",
            "kld_runs", "kld_table", "true_bias", "kld_kidnap_run"]
@@ -47,19 +41,12 @@ BIAS_CASES: dict[str, tuple[str, list]] = {
 }
 #: Filter name -> run_episode keywords.
 BIAS_FILTERS: dict[str, dict] = {"paper": {}, "fogm": {"bias_model": "fogm"}}
-_SCENES = {"paper": ((*PAPER_START, 0.0), PAPER_GOAL, {}),
-           "lab": (LAB_START, LAB_GOAL, dict(LAB_PLANNER_DEFAULTS))}
 
 
 def true_bias(faults, step: int) -> float:
-    """The bias [nT] the faults add to the reading of ``step``."""
-    out = 0.0
-    for f in faults:
-        if isinstance(f, Bias) and f.start <= step < f.start + f.steps:
-            out += f.offset
-        elif isinstance(f, Drift) and step >= f.start:
-            out += f.rate * (step - f.start) * f.dt
-    return out
+    """The bias [nT] the reading faults add to the reading of ``step``
+    (:func:`magnav.sim.faults.reading_fault` of a zero reading)."""
+    return reading_fault(faults, step, 0.0)
 
 
 def _row(df: pd.DataFrame, faults) -> dict:
@@ -74,7 +61,7 @@ def _row(df: pd.DataFrame, faults) -> dict:
 
 
 def _task(fields, scene, filt, seed, cases, common) -> list[dict]:
-    start, goal, planner_kw = _SCENES[scene]
+    start, goal, planner_kw = SCENES[scene]
     kw = {**planner_kw, **BIAS_FILTERS[filt], **common}
     rows = []
     for name, faults in [("none", [])] + [(n, f) for n, (sc, f) in cases.items() if sc == scene]:
@@ -137,8 +124,7 @@ def bias_targets(table: pd.DataFrame) -> pd.DataFrame:
 
 def _kld_task(field, seed, n_particles, common) -> dict:
     df = run_episode(field, w_h=0.0, seed=seed, n_particles=n_particles, **common)
-    return {"n_particles": str(tuple(n_particles) if not isinstance(n_particles, int)
-                               else n_particles), "seed": seed,
+    return {"n_particles": str(n_particles), "seed": seed,
             "rmse": float(np.sqrt(np.mean(np.square(df.err)))),
             "mean_count": float(df.n_particles.mean()), "completed": df.attrs["reached_goal"]}
 
@@ -171,6 +157,6 @@ def kld_kidnap_run(field, kidnap, *, seed: int, n_particles: tuple[int, int],
                    **common) -> pd.DataFrame:
     """The lab run of the KLD figure: the robust filter (:data:`magnav.params.ROBUST_DEFAULTS`)
     with KLD-sampling ``n_particles = (n_min, n_max)`` and the ``kidnap`` faults."""
-    start, goal, planner_kw = _SCENES["lab"]
+    start, goal, planner_kw = SCENES["lab"]
     return run_episode(field, start=start, goal=goal, w_h=0.0, seed=seed, faults=kidnap,
                        n_particles=n_particles, **planner_kw, **ROBUST_DEFAULTS, **common)

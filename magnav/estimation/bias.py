@@ -90,10 +90,15 @@ class FOGMBias:
         """The prior of ``n`` particles: means 0 [nT] and the variance :math:`\\sigma_b^2`."""
         return np.zeros(n), self.sigma ** 2
 
+    def predict_var(self, var: float) -> float:
+        r""":math:`\phi^2 P + q` [nT^2]: the variance one step on."""
+        phi = self.phi
+        return phi * phi * var + self.q
+
     def predict(self, means: NDArray, var: float) -> tuple[NDArray, float]:
         r"""(:math:`\phi\hat b`, :math:`\phi^2 P + q`): one step of the bias dynamics."""
         phi = self.phi
-        return (means if phi == 1.0 else phi * means), phi * phi * var + self.q
+        return (means if phi == 1.0 else phi * means), self.predict_var(var)
 
     @staticmethod
     def update(means: NDArray, var: float, innovation: NDArray, sigma: float,

@@ -370,16 +370,17 @@ class ParticleFilter:
         :math:`\sigma`, with ``bias`` :math:`\sqrt{\sigma^2 + \phi^2 P + q}`."""
         if self.bias is None:
             return self.measurement.sigma
-        var = self.bias.predict(np.zeros(0), self.bias_var)[1]
-        return math.sqrt(self.measurement.sigma ** 2 + var)
+        return math.sqrt(self.measurement.sigma ** 2 + self.bias.predict_var(self.bias_var))
 
-    def bias_estimate(self) -> tuple[float, float]:
+    def bias_estimate(self, weights: NDArray | None = None) -> tuple[float, float]:
         """(mean, standard deviation) [nT] of the bias belief (:func:`magnav.estimation.bias.
-        bias_moments`); (0, 0) for the paper's filter, whose reading has no bias."""
+        bias_moments`; ``weights``: :attr:`weights` when the caller already has them); (0, 0)
+        for the paper's filter, whose reading has no bias."""
         self._require()
         if self.bias is None:
             return 0.0, 0.0
-        return bias_moments(self.bias_mean, self.bias_var, self.weights)
+        return bias_moments(self.bias_mean, self.bias_var,
+                            self.weights if weights is None else weights)
 
     def estimate(self) -> Estimate:
         """Weighted mean (circular for theta) and covariance of the current belief."""

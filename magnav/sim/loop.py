@@ -281,7 +281,7 @@ def closed_loop(field, pf: ParticleFilter, planner: EERPlanner, *, start, goal, 
         w = pf.weights
         p_goal = goal_probability(pf.particles, w, goal, rule.goal_tolerance)
         level = credible_level(pf.particles, w, est.mean[:2], truth[:2])
-        belief = (*pf.bias_estimate(), pf.n)  # before resampling, as the estimate
+        belief = (*pf.bias_estimate(w), pf.n)  # before resampling, as the estimate
         resampled = pf.resample_if_needed()
         cycle_s.append(time.perf_counter() - t0)
         records.append(_record(k, dt, truth, est, pf, plan, z, ess, resampled, p_goal, level,
