@@ -48,9 +48,9 @@ from magnav.params import PAPER_DEFAULTS
 from magnav.planning.base import PlanResult
 from magnav.validate import check_number
 
-__all__ = ["belief_moments", "propagate", "straight_legs", "step_transfer", "chain_transfer",
-           "apply_transfer", "heading_errors", "step_information", "pos_logdet", "map_gradient",
-           "BeliefPlanner"]
+__all__ = ["arrival_planner_from_config", "belief_moments", "propagate", "straight_legs",
+           "step_transfer", "chain_transfer", "apply_transfer", "heading_errors",
+           "step_information", "pos_logdet", "map_gradient", "BeliefPlanner"]
 
 
 def belief_moments(particles: ArrayLike, weights: ArrayLike) -> tuple[NDArray, NDArray]:
@@ -362,3 +362,17 @@ class BeliefPlanner:
         """Expected positions (n_actions, 2) [m] after one step of each action
         (:func:`magnav.estimation.models.expected_positions`)."""
         return expected_positions(mean, self.v, self.omegas, self.dt)
+
+
+def arrival_planner_from_config(cls, field, cfg, **kw):
+    """The planner of a run configuration (the ``from_config`` of the roadmap and receding
+    planners): ``planner_weight`` (when not None) is ``lam``, ``goal_tolerance`` and
+    ``arrival_confidence`` the run's; with ``stop_on="confident"`` the objective is
+    ``"arrival"``; keywords in ``kw`` win."""
+    if cfg.get("planner_weight") is not None:
+        kw.setdefault("lam", float(cfg["planner_weight"]))
+    kw.setdefault("goal_tolerance", cfg["goal_tolerance"])
+    kw.setdefault("arrival_confidence", cfg["arrival_confidence"])
+    if cfg["stop_on"] == "confident":  # the run claims its goal only when confident
+        kw.setdefault("objective", "arrival")
+    return cls(field, **cls.base_config(cfg), **kw)

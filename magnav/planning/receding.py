@@ -46,7 +46,12 @@ from numpy.typing import NDArray
 from magnav.estimation.arrival import disk_probability
 from magnav.params import PAPER_DEFAULTS, RECEDING_DEFAULTS
 from magnav.planning.base import register
-from magnav.planning.gaussian import BeliefPlanner, map_gradient, straight_legs
+from magnav.planning.gaussian import (
+    BeliefPlanner,
+    arrival_planner_from_config,
+    map_gradient,
+    straight_legs,
+)
 from magnav.planning.safety import edge_margin, turn_slack
 
 __all__ = ["RecedingPlanner", "OFF_MAP_PENALTY", "RECEDING_OBJECTIVES"]
@@ -126,18 +131,7 @@ class RecedingPlanner(BeliefPlanner):
         # per step turn rate of every sequence, (S, K)
         self._omega = np.repeat(self.omegas[seqs], self.segment_steps, axis=1)
 
-    @classmethod
-    def from_config(cls, field, cfg, **kw):
-        """The planner of a run configuration: ``planner_weight`` (when not None) is ``lam``,
-        ``goal_tolerance`` and ``arrival_confidence`` the run's; with ``stop_on="confident"``
-        the objective is ``"arrival"``."""
-        if cfg.get("planner_weight") is not None:
-            kw.setdefault("lam", float(cfg["planner_weight"]))
-        kw.setdefault("goal_tolerance", cfg["goal_tolerance"])
-        kw.setdefault("arrival_confidence", cfg["arrival_confidence"])
-        if cfg["stop_on"] == "confident":  # the run claims its goal only when confident
-            kw.setdefault("objective", "arrival")
-        return cls(field, **cls.base_config(cfg), **kw)
+    from_config = classmethod(arrival_planner_from_config)
 
     def params(self) -> dict:
         out = {"lam": self.lam, "segments": self.segments, "segment_steps": self.segment_steps,

@@ -57,7 +57,13 @@ from numpy.typing import NDArray
 from magnav.estimation.arrival import disk_probability
 from magnav.params import PAPER_DEFAULTS, ROADMAP_DEFAULTS
 from magnav.planning.base import register
-from magnav.planning.gaussian import BeliefPlanner, heading_errors, pos_logdet, straight_legs
+from magnav.planning.gaussian import (
+    BeliefPlanner,
+    arrival_planner_from_config,
+    heading_errors,
+    pos_logdet,
+    straight_legs,
+)
 from magnav.planning.lattice import BeliefLattice
 
 __all__ = ["RoadmapPlanner", "ROADMAP_OBJECTIVES"]
@@ -164,18 +170,7 @@ class RoadmapPlanner(BeliefPlanner):
         self.plan_ms: list[float] = []
         self.reset()
 
-    @classmethod
-    def from_config(cls, field, cfg, **kw):
-        """The planner of a run configuration: ``planner_weight`` (when not None) is ``lam``,
-        ``goal_tolerance`` and ``arrival_confidence`` the run's; with ``stop_on="confident"``
-        the objective is ``"arrival"``."""
-        if cfg.get("planner_weight") is not None:
-            kw.setdefault("lam", float(cfg["planner_weight"]))
-        kw.setdefault("goal_tolerance", cfg["goal_tolerance"])
-        kw.setdefault("arrival_confidence", cfg["arrival_confidence"])
-        if cfg["stop_on"] == "confident":  # the run claims its goal only when confident
-            kw.setdefault("objective", "arrival")
-        return cls(field, **cls.base_config(cfg), **kw)
+    from_config = classmethod(arrival_planner_from_config)
 
     def params(self) -> dict:
         return {"lam": self.lam, "spacing": self.spacing, "margin": self.margin,
