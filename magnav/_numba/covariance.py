@@ -22,6 +22,21 @@ import magnav._numba.base  # noqa: F401  (the JIT cache folder, before the first
 __all__ = ["covariance_steps", "covariance_steps_masked"]
 
 
+@njit(cache=True, inline="always")
+def _step(xx, xy, xt, yy, yt, tt, a, c, hx, hy, qx, qy, qt, s2):
+    """One prediction and scalar update of the six entries (module docstring)."""
+    pxx = xx + 2.0 * a * xt + a * a * tt + qx
+    pxy = xy + a * yt + c * xt + a * c * tt
+    pyy = yy + 2.0 * c * yt + c * c * tt + qy
+    pxt = xt + a * tt
+    pyt = yt + c * tt
+    ptt = tt + qt
+    u, w, z = pxx * hx + pxy * hy, pxy * hx + pyy * hy, pxt * hx + pyt * hy
+    inv_s = 1.0 / (u * hx + w * hy + s2)
+    return (pxx - u * u * inv_s, pxy - u * w * inv_s, pxt - u * z * inv_s,
+            pyy - w * w * inv_s, pyt - w * z * inv_s, ptt - z * z * inv_s)
+
+
 @njit(cache=True)
 def covariance_steps(p6, a13, a23, gx, gy, qx, qy, qt, s2):
     """Position determinants after each step (B, K) and the six final entries (6, B).
@@ -35,18 +50,9 @@ def covariance_steps(p6, a13, a23, gx, gy, qx, qy, qt, s2):
     yy, yt, tt = p6[3].copy(), p6[4].copy(), p6[5].copy()
     for t in range(k):
         for i in range(b):
-            a, c = a13[i, t], a23[i, t]
-            pxx = xx[i] + 2.0 * a * xt[i] + a * a * tt[i] + qx
-            pxy = xy[i] + a * yt[i] + c * xt[i] + a * c * tt[i]
-            pyy = yy[i] + 2.0 * c * yt[i] + c * c * tt[i] + qy
-            pxt = xt[i] + a * tt[i]
-            pyt = yt[i] + c * tt[i]
-            ptt = tt[i] + qt
-            hx, hy = gx[i, t], gy[i, t]
-            u, w, z = pxx * hx + pxy * hy, pxy * hx + pyy * hy, pxt * hx + pyt * hy
-            inv_s = 1.0 / (u * hx + w * hy + s2)
-            xx[i], xy[i], xt[i] = pxx - u * u * inv_s, pxy - u * w * inv_s, pxt - u * z * inv_s
-            yy[i], yt[i], tt[i] = pyy - w * w * inv_s, pyt - w * z * inv_s, ptt - z * z * inv_s
+            xx[i], xy[i], xt[i], yy[i], yt[i], tt[i] = _step(
+                xx[i], xy[i], xt[i], yy[i], yt[i], tt[i], a13[i, t], a23[i, t], gx[i, t],
+                gy[i, t], qx, qy, qt, s2)
             det[i, t] = xx[i] * yy[i] - xy[i] * xy[i]
     out = np.empty((6, b))
     out[0], out[1], out[2], out[3], out[4], out[5] = xx, xy, xt, yy, yt, tt
@@ -64,20 +70,9 @@ def covariance_steps_masked(p6, a13, a23, gx, gy, qx, qy, qt, s2, active):
     for t in range(k):
         for i in range(b):
             if active[i, t]:
-                a, c = a13[i, t], a23[i, t]
-                pxx = xx[i] + 2.0 * a * xt[i] + a * a * tt[i] + qx
-                pxy = xy[i] + a * yt[i] + c * xt[i] + a * c * tt[i]
-                pyy = yy[i] + 2.0 * c * yt[i] + c * c * tt[i] + qy
-                pxt = xt[i] + a * tt[i]
-                pyt = yt[i] + c * tt[i]
-                ptt = tt[i] + qt
-                hx, hy = gx[i, t], gy[i, t]
-                u, w, z = pxx * hx + pxy * hy, pxy * hx + pyy * hy, pxt * hx + pyt * hy
-                inv_s = 1.0 / (u * hx + w * hy + s2)
-                xx[i], xy[i], xt[i] = (pxx - u * u * inv_s, pxy - u * w * inv_s,
-                                       pxt - u * z * inv_s)
-                yy[i], yt[i], tt[i] = (pyy - w * w * inv_s, pyt - w * z * inv_s,
-                                       ptt - z * z * inv_s)
+                xx[i], xy[i], xt[i], yy[i], yt[i], tt[i] = _step(
+                    xx[i], xy[i], xt[i], yy[i], yt[i], tt[i], a13[i, t], a23[i, t],
+                    gx[i, t], gy[i, t], qx, qy, qt, s2)
             det[i, t] = xx[i] * yy[i] - xy[i] * xy[i]
     out = np.empty((6, b))
     out[0], out[1], out[2], out[3], out[4], out[5] = xx, xy, xt, yy, yt, tt
