@@ -25,6 +25,7 @@ import pooch
 import scipy.io
 
 from magnav.calibration.heading import HeadingFit, fit_heading_model
+from magnav.io.survey_files import SURVEY_SUFFIXES, load_survey
 from magnav.maps.detour_maps import detour_anomaly_map
 from magnav.maps.grid import GridMap
 from magnav.maps.random_maps import random_anomaly_map
@@ -211,38 +212,80 @@ def lab_path(name: str) -> np.ndarray:
     return pts
 
 
-#: Names accepted by :func:`load_field` besides a CSV path.
+#: Names accepted by :func:`load_field` besides a survey file's path.
 FIELD_SPECS = ("synthetic", "synthetic_25000", "lab", "lab_heading_compensated", "magnavjl",
                "random:<seed>", "detour:<seed>")
 __all__ += ["FIELD_SPECS", "load_field"]
 
 
-def load_field(spec: str = "synthetic", *, method: str = "linear") -> GridMap:
+def _load_csv(path: Path, method: str) -> GridMap:
+    df = read_csv_table(path)
+    if "b" not in df.columns and "scalar_mag" in df.columns:
+        df = df.rename(columns={"scalar_mag": "b"})
+    missing = [c for c in ("x", "y", "b") if c not in df.columns]
+    if missing:
+        raise ValueError(f"{path}: missing column(s) {missing}; a survey CSV needs x [m], y [m], "
+                         f"b [nT] (found {list(df.columns)})")
+    return GridMap.from_points(df["x"], df["y"], df["b"], method=method)
+
+
+def load_field(spec: str = "synthetic", *, method: str = "linear", nan: str = "raise",
+               **options) -> GridMap:
     """A map from a short name or a user's survey file, for notebooks' ``map_spec`` parameter.
 
     Parameters
     ----------
     spec : str
-        ``"synthetic"`` (the paper's map in the default reading of :mod:`magnav.params`:
-        25,000 nT + a 1000 nT bump),
+        A name: ``"synthetic"`` (the paper's map in the default reading of
+        :mod:`magnav.params`: 25,000 nT + a 1000 nT bump),
         ``"synthetic_25000"`` (the other reading: a 25,000 nT bump), ``"lab"`` (UF lab survey,
         heading 0), ``"lab_heading_compensated"`` (the four heading surveys with the planar
-        heading model removed, :func:`lab_heading_fit`), or the path of a CSV
-        survey with columns ``x`` [m], ``y`` [m] and ``b`` (or ``scalar_mag``) [nT] (any order
-        of rows, a full regular grid; see :meth:`GridMap.from_points`); the header may be a
-        commented first line (``# x,y,theta,scalar_mag``, the UF lab format);
-        ``"magnavjl"`` (:func:`magnavjl_map`, the real aeromagnetic test map of MagNav.jl);
+        heading model removed, :func:`lab_heading_fit`),
+        ``"magnavjl"`` (:func:`magnavjl_map`, the real aeromagnetic test map of MagNav.jl),
         ``"random:<seed>"`` (:func:`magnav.maps.random_maps.random_anomaly_map` with that seed),
         ``"detour:<seed>"`` (:func:`magnav.maps.detour_maps.detour_anomaly_map`: the straight
         line misses the information).
+        Or the path of a survey file, read by its suffix (``docs/surveys.md``):
+
+        * ``.csv``: columns ``x`` [m], ``y`` [m] and ``b`` (or ``scalar_mag``) [nT] (any order
+          of rows, a full regular grid; see :meth:`GridMap.from_points`); the header may be a
+          commented first line (``# x,y,theta,scalar_mag``, the UF lab format);
+        * ``.nc``: netCDF (:func:`magnav.io.survey_files.read_netcdf`, option ``variable``);
+        * ``.tif``/``.tiff``: GeoTIFF (:func:`magnav.io.survey_files.read_geotiff`, ``band``);
+        * ``.h5``/``.hdf5``: MagNav.jl-style HDF5 map with ``map_data``, ``xx``, ``yy``,
+          ``alt`` (:func:`magnav.io.survey_files.read_magnavjl_h5`, ``angle_units``,
+          ``layout``).
+
+        Grids on x/y [m] keep their coordinates; longitude/latitude grids are projected onto
+        a local transverse Mercator and resampled bilinearly onto a uniform metric grid
+        (:mod:`magnav.maps.projection`, options ``projection``, ``spacing``). Units must be
+        nT (option ``units`` declares them for a file that does not say).
     method : {"linear", "cubic"}
         Interpolation.
+    nan : {"raise", "fill", "trim"}
+        NaN holes of a grid file: raise a ValueError naming the file (default), fill from the
+        nearest valid node, or trim to the largest rectangle without NaN (recorded in the
+        map's ``attrs``). Only for .nc, .tif and .h5 files.
+    **options
+        Further options of the file's reader (above).
 
     Raises
     ------
     ValueError
-        An unknown name, or a CSV without the columns x, y, b.
+        An unknown name, a CSV without the columns x, y, b, or a grid file that the reader
+        refuses (missing variable, non-uniform spacing, NaN holes, units other than nT; the
+        message names the file).
+    TypeError
+        ``options`` (or ``nan``) for a named map or a CSV file.
     """
+    path = Path(spec).expanduser()
+    suffix = path.suffix.lower()
+    if suffix in SURVEY_SUFFIXES:
+        return load_survey(path, method=method, nan=nan, **options)
+    if options or nan != "raise":
+        raise TypeError(f"map spec {spec!r}: nan and reader options "
+                        f"{sorted(options) + (['nan'] if nan != 'raise' else [])} apply to "
+                        f"grid files ({sorted(SURVEY_SUFFIXES)}) only")
     if spec == "synthetic":
         return gaussian_peak_map(method=method)
     if spec == "synthetic_25000":
@@ -260,39 +303,47 @@ def load_field(spec: str = "synthetic", *, method: str = "linear") -> GridMap:
                 raise ValueError(f"map spec {spec!r}: the seed after {prefix!r} must be a "
                                  "non-negative integer")
             return family(int(seed), method=method)
-    path = Path(spec).expanduser()
-    if path.suffix.lower() != ".csv" or not path.is_file():
+    if suffix != ".csv" or not path.is_file():
         raise ValueError(f"map spec {spec!r} is neither one of {FIELD_SPECS} nor an existing "
-                         ".csv file with columns x [m], y [m], b [nT]")
-    df = read_csv_table(path)
-    if "b" not in df.columns and "scalar_mag" in df.columns:
-        df = df.rename(columns={"scalar_mag": "b"})
-    missing = [c for c in ("x", "y", "b") if c not in df.columns]
-    if missing:
-        raise ValueError(f"{path}: missing column(s) {missing}; a survey CSV needs x [m], y [m], "
-                         f"b [nT] (found {list(df.columns)})")
-    return GridMap.from_points(df["x"], df["y"], df["b"], method=method)
+                         ".csv file with columns x [m], y [m], b [nT] nor a grid file "
+                         f"({', '.join(sorted(SURVEY_SUFFIXES))})")
+    return _load_csv(path, method)
 
 
 __all__ += ["magnavjl_map"]
 
 
 def magnavjl_map(*, method: str = "linear", outside: str = "raise") -> GridMap:
-    """MagNav.jl's real aeromagnetic test map (``magnavjl/test_data_map.mat``) on a local grid.
+    """MagNav.jl's real aeromagnetic test map (``magnavjl/test_data_map.mat``) on a metric grid.
 
     The file's ``map_data.map`` (100 x 100 [nT], rows along latitude ``yy``, columns along
-    longitude ``xx``, 0.01 deg steps) is placed on x = east, y = north [m] from the map's
-    south-west node, with the file's own node spacings ``dx`` = 865.5 m and ``dy`` = 1114.7 m
-    (an equirectangular approximation: over 1 deg of latitude the east-west spacing changes by
-    about 1.4 %, ignored). Map altitude 305 m (``alt``).
+    longitude ``xx`` [deg], 0.01 deg steps, lon -95.87..-94.88, lat 38.57..39.56, altitude
+    ``alt`` = 305 m) goes through the path of every geographic grid
+    (:meth:`GridMap.from_xarray`, :func:`magnav.maps.projection.project_lonlat_grid`): a
+    WGS84 transverse Mercator centred on the map (lon -95.375, lat 39.065), the inscribed
+    rectangle, bilinear resampling at the source's spacings at the centre: 99 x 99 nodes,
+    dx = 865.47 m, dy = 1110.17 m, x in [0, 84816] m, y in [0, 108796] m, x east and y north
+    from the rectangle's south-west corner; ``crs``, ``altitude`` and ``attrs`` record it.
+
+    Before, the nodes were placed equirectangularly with the file's ``dx`` = 865.47 m and
+    ``dy`` = 1114.68 m (100 x 100 nodes, 85682 m x 110353 m; that ``dy`` is the prime-vertical
+    radius times 0.01 deg, 0.4 % more than the meridian arc, and the east-west convergence
+    of the meridians, 1.4 % over the map, was ignored). The same source node now lies up to
+    749 m (mean 442 m) from its old (x, y) (up to 424 m, rms 169 m, after removing the mean
+    shift); at the same (x, y) the two maps differ by up to 154.6 nT (rms 20.5 nT over the
+    9801 new nodes; the field's std is 235 nT), e.g. -333.96 nT before, -324.19 nT now at
+    the survey scenario's start (20000, 55000); at the same (lon, lat) they agree to 4e-12 nT
+    (both are bilinear in lon/lat).
     """
-    raw = scipy.io.loadmat(fetch("magnavjl/test_data_map.mat"), squeeze_me=True,
-                           struct_as_record=False)["map_data"]
+    import xarray as xr
+
+    name = "magnavjl/test_data_map.mat"
+    raw = scipy.io.loadmat(fetch(name), squeeze_me=True, struct_as_record=False)["map_data"]
     values = np.asarray(raw.map, dtype=float)
     lon, lat = np.asarray(raw.xx, dtype=float), np.asarray(raw.yy, dtype=float)
     if values.shape != (lat.size, lon.size):
-        raise ValueError(f"magnavjl/test_data_map.mat: map has shape {values.shape}, expected "
+        raise ValueError(f"{name}: map has shape {values.shape}, expected "
                          f"(len(yy), len(xx)) = ({lat.size}, {lon.size})")
-    x = np.arange(lon.size) * float(raw.dx)
-    y = np.arange(lat.size) * float(raw.dy)
-    return GridMap(x, y, values, method=method, outside=outside)
+    da = xr.DataArray(values, dims=("lat", "lon"), coords={"lon": lon, "lat": lat},
+                      attrs={"units": "nT", "altitude": float(raw.alt)})
+    return GridMap.from_xarray(da, source=name, method=method, outside=outside)

@@ -21,6 +21,7 @@ from scipy.interpolate import RectBivariateSpline
 
 from magnav.maps.bilinear import SNAP, bilinear_point, bilinear_points
 from magnav.maps.gridding import grid_from_points, grid_from_scattered
+from magnav.maps.metadata import MapMetadata
 
 __all__ = ["GridMap", "INTERPOLATIONS", "OUTSIDE_MODES"]
 
@@ -63,7 +64,7 @@ def _check_axis(name: str, a: ArrayLike, min_n: int, method: str) -> NDArray[np.
     return arr
 
 
-class GridMap:
+class GridMap(MapMetadata):
     r"""Scalar field (nT) on a uniform rectangular grid (m), with interpolation.
 
     Parameters
@@ -91,6 +92,11 @@ class GridMap:
         ``"raise"`` raises :class:`ValueError` naming the first such point, ``"nan"`` returns NaN
         there, ``"nearest"`` clamps the point onto the rectangle (value at the nearest boundary
         point).
+    crs, altitude, units, attrs : keyword-only
+        Metadata (:class:`~magnav.maps.metadata.MapMetadata`): CRS string of the x/y frame
+        (None: a local frame), survey altitude [m] (None: unknown), units of ``values``
+        (``"nT"``), other attributes (str/number values); they change no value of the map.
+        :meth:`to_xarray` and :meth:`from_xarray` convert to and from xarray.
 
     Raises
     ------
@@ -104,11 +110,13 @@ class GridMap:
     """
 
     def __init__(self, x: ArrayLike, y: ArrayLike, values: ArrayLike, method: str = "linear",
-                 outside: str = "raise") -> None:
+                 outside: str = "raise", *, crs: str | None = None, altitude: float | None = None,
+                 units: str = "nT", attrs: dict | None = None) -> None:
         if method not in INTERPOLATIONS:
             raise ValueError(f"method must be one of {INTERPOLATIONS}, got {method!r}")
         if outside not in OUTSIDE_MODES:
             raise ValueError(f"outside must be one of {OUTSIDE_MODES}, got {outside!r}")
+        self._set_metadata(crs, altitude, units, attrs)
         min_n = 4 if method == "cubic" else 2
         xa = _check_axis("x", x, min_n, method)
         ya = _check_axis("y", y, min_n, method)

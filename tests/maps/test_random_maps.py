@@ -50,6 +50,7 @@ def test_bad_input_raises():
 
 def test_magnavjl_map():
     f = load_field("magnavjl")
-    assert f.shape == (100, 100)
-    assert f.dx == pytest.approx(865.47, abs=0.01) and f.dy == pytest.approx(1114.68, abs=0.01)
-    assert -600 < f.values.min() < -580 and 940 < f.values.max() < 950
+    # projected onto a transverse Mercator, trimmed to the inscribed rectangle (magnavjl_map)
+    assert f.shape == (99, 99)
+    assert f.dx == pytest.approx(865.47, abs=0.01) and f.dy == pytest.approx(1110.17, abs=0.01)
+    assert -600 < f.values.min() < -580 and 900 < f.values.max() < 950

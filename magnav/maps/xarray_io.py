@@ -1,0 +1,278 @@
+"""Maps to and from :class:`xarray.DataArray` (what :meth:`GridMap.from_xarray` and
+:meth:`GridMap.to_xarray` call; xarray is imported only here, inside the functions).
+
+A map's DataArray has two dimensions:
+
+* metric: ``("y", "x")`` or ``("northing", "easting")`` [m] (either order; a coordinate's
+  ``units`` attribute, if any, must say metres);
+* geographic: ``("lat", "lon")`` or ``("latitude", "longitude")`` [deg] (``units`` if any must
+  be degrees); such a grid is projected and resampled onto a metric grid by
+  :func:`magnav.maps.projection.project_lonlat_grid`.
+
+Coordinates may decrease (north-up rasters): the grid is flipped to increasing order. They must
+be uniform: to 1e-6 of a step (float32 coordinates), in which case they are replaced by the
+exact ``linspace`` of their first and last values when they are not uniform to float64
+precision. Attributes: ``units`` of the values (only nT is accepted, see :func:`check_units`),
+``crs`` (or a rioxarray/CF grid-mapping coordinate's ``crs_wkt``/``spatial_ref``), ``altitude``
+[m] (or ``alt``); every other attribute goes to the map's ``attrs``.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from magnav.maps.projection import project_lonlat_grid
+
+__all__ = ["NAN_MODES", "NT_UNITS", "check_units", "nan_rectangle", "regular_axis",
+           "dataarray_to_grid", "grid_to_dataarray"]
+
+#: What to do with NaN nodes: raise, fill from the nearest valid node, trim to the largest
+#: rectangle without NaN.
+NAN_MODES = ("raise", "fill", "trim")
+#: Spellings of nT accepted as the values' units ("gamma" is 1 nT).
+NT_UNITS = ("nT", "nt", "nanotesla", "nanoteslas", "nanoTesla", "gamma")
+_FACTORS = {"t": 1e9, "tesla": 1e9, "mt": 1e6, "ut": 1e3, "µt": 1e3, "microtesla": 1e3,
+            "g": 1e5, "gauss": 1e5, "pt": 1e-3}
+_METRIC = {"x": ("x", "easting"), "y": ("y", "northing")}
+_GEO = {"x": ("lon", "longitude"), "y": ("lat", "latitude")}
+_M_UNITS = ("m", "metre", "metres", "meter", "meters")
+_DEG_UNITS = ("degrees_east", "degree_east", "degrees_north", "degree_north", "degrees",
+              "degree", "deg", "degrees_e", "degrees_n")
+
+
+def _pre(source: str | None) -> str:
+    return f"{source}: " if source else ""
+
+
+def check_units(units: Any, source: str | None = None) -> str:
+    """``"nT"`` if ``units`` is a spelling of nT (:data:`NT_UNITS`), else a ValueError that
+    names the conversion factor when the unit is a known one (T, mT, uT, G, pT)."""
+    u = str(units).strip()
+    if u in NT_UNITS or u.lower() in ("nt", "nanotesla", "nanoteslas", "gamma"):
+        return "nT"
+    f = _FACTORS.get(u.lower())
+    hint = (f"multiply the values by {f:g} and set units='nT' (e.g. da * {f:g} with "
+            "da.attrs['units'] = 'nT')" if f else "convert the values to nT")
+    raise ValueError(f"{_pre(source)}values are in {u!r}, not nT; {hint}")
+
+
+def regular_axis(name: str, a: ArrayLike, source: str | None = None
+                 ) -> tuple[NDArray[np.float64], bool]:
+    """A uniform coordinate axis in increasing order and whether it was reversed.
+
+    Raises
+    ------
+    ValueError
+        Not 1-D, fewer than 2 values, non-finite, not strictly monotonic, or non-uniform by
+        more than 1e-6 of the step (the message names ``source``, the axis and the position).
+    """
+    s = _pre(source)
+    arr = np.asarray(a, dtype=float)
+    if arr.ndim != 1 or arr.size < 2:
+        raise ValueError(f"{s}coordinate {name!r} must be 1-D with at least 2 values, got "
+                         f"shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{s}coordinate {name!r} has {int(np.sum(~np.isfinite(arr)))} "
+                         "NaN/inf value(s)")
+    flip = bool(arr[-1] < arr[0])
+    if flip:
+        arr = arr[::-1].copy()
+    d = np.diff(arr)
+    if np.any(d <= 0):
+        k = int(np.argmax(d <= 0))
+        raise ValueError(f"{s}coordinate {name!r} is not strictly monotonic at index {k}")
+    step = (arr[-1] - arr[0]) / (arr.size - 1)
+    dev = np.abs(d - step)
+    if np.max(dev) > 1e-6 * step:
+        k = int(np.argmax(dev))
+        raise ValueError(f"{s}coordinate {name!r} has non-uniform spacing: {name}[{k + 1}] - "
+                         f"{name}[{k}] = {d[k]:.9g} but the mean step is {step:.9g}; a map needs "
+                         "a uniform grid (resample it first, e.g. with verde or xarray.interp)")
+    tol = max(1e-9 * step, 16 * np.finfo(float).eps * float(np.max(np.abs(arr))))
+    if np.max(dev) > tol:  # uniform to float32 precision only: the exact grid
+        arr = np.linspace(arr[0], arr[-1], arr.size)
+    return arr, flip
+
+
+def nan_rectangle(valid: NDArray[np.bool_]) -> tuple[int, int, int, int]:
+    """``(j0, j1, i0, i1)``: the largest-area rectangle ``valid[j0:j1, i0:i1]`` that is all
+    True (the first of equal ones in row-major order), by the histogram method."""
+    ny, nx = valid.shape
+    h = np.zeros(nx, dtype=int)
+    best, arg = 0, (0, 0, 0, 0)
+    for j in range(ny):
+        h = np.where(valid[j], h + 1, 0)
+        stack: list[int] = []
+        for i in range(nx + 1):
+            cur = h[i] if i < nx else 0
+            while stack and h[stack[-1]] >= cur:
+                top = stack.pop()
+                left = stack[-1] + 1 if stack else 0
+                area = int(h[top]) * (i - left)
+                if area > best:
+                    best, arg = area, (j - int(h[top]) + 1, j + 1, left, i)
+            stack.append(i)
+    return arg
+
+
+def _handle_nan(x, y, v, nan, sampling, s, min_nodes):
+    bad = np.isnan(v)
+    if np.any(np.isinf(v)):
+        raise ValueError(f"{s}values contain {int(np.isinf(v).sum())} infinite entr(y/ies)")
+    if not bad.any():
+        return x, y, v, {}
+    n = int(bad.sum())
+    if bad.all():
+        raise ValueError(f"{s}every value is NaN (no data)")
+    if nan == "raise":
+        jj, ii = np.nonzero(bad)
+        raise ValueError(f"{s}{n} NaN value(s) (holes) in the grid, rows {jj.min()}..{jj.max()}, "
+                         f"columns {ii.min()}..{ii.max()} of {v.shape}; pass nan='fill' "
+                         "(nearest valid node) or nan='trim' (largest rectangle without NaN)")
+    if nan == "fill":
+        from scipy.ndimage import distance_transform_edt
+
+        idx = distance_transform_edt(bad, sampling=sampling, return_distances=False,
+                                     return_indices=True)
+        return x, y, v[tuple(idx)], {"nan_filled": n,
+                                     "nan_fill": "value of the nearest valid node"}
+    j0, j1, i0, i1 = nan_rectangle(~bad)
+    if j1 - j0 < min_nodes or i1 - i0 < min_nodes:
+        raise ValueError(f"{s}the largest rectangle without NaN has {j1 - j0} x {i1 - i0} "
+                         f"nodes, fewer than {min_nodes} per axis; use nan='fill'")
+    return x[i0:i1], y[j0:j1], v[j0:j1, i0:i1], {
+        "nan_trimmed": f"kept rows {j0}:{j1}, columns {i0}:{i1} of {v.shape[0]} x {v.shape[1]}"}
+
+
+def _crs_of(da) -> str | None:
+    crs = da.attrs.get("crs")
+    if crs is not None:
+        return str(crs)
+    names = [da.attrs.get("grid_mapping"), da.encoding.get("grid_mapping"), "spatial_ref"]
+    for name in names:
+        if isinstance(name, str) and name in da.coords:
+            a = da.coords[name].attrs
+            for k in ("crs_wkt", "spatial_ref"):
+                if a.get(k):
+                    return str(a[k])
+    return None
+
+
+def dataarray_to_grid(da, *, nan: str = "raise", units: str | None = None,
+                      projection: str = "tmerc",
+                      spacing: float | tuple[float, float] | None = None,
+                      source: str | None = None, min_nodes: int = 2) -> dict[str, Any]:
+    """The arrays and metadata of a map from a 2-D DataArray (see the module's text).
+
+    Parameters
+    ----------
+    da : xarray.DataArray
+        Two dimensions, metric (x/y, easting/northing [m]) or geographic (lon/lat [deg]).
+    nan : {"raise", "fill", "trim"}
+        NaN nodes: raise (default), fill each from its nearest valid node (recorded as
+        ``attrs["nan_filled"]``, the count), or keep the largest rectangle without NaN
+        (``attrs["nan_trimmed"]``). Done on the source grid, before any projection.
+    units : str, optional
+        The values' units when ``da`` has no ``units`` attribute (only nT is accepted); if
+        both are given they must agree.
+    projection, spacing
+        For a geographic grid: :func:`magnav.maps.projection.project_lonlat_grid`.
+    source : str, optional
+        Name (a file) for the error messages, also recorded as ``attrs["source"]``.
+    min_nodes : int
+        Nodes per axis that the map needs (2, or 4 for bicubic), for ``nan="trim"``.
+
+    Returns
+    -------
+    dict
+        ``x``, ``y`` [m], ``values`` (ny, nx), ``crs``, ``altitude``, ``units``, ``attrs``.
+
+    Raises
+    ------
+    ValueError
+        A DataArray that is not 2-D or has unknown dimension names, coordinates in other units
+        than metres/degrees, non-uniform coordinates, units that are not nT (or missing),
+        NaN nodes with ``nan="raise"``, infinite values, an unknown ``nan``.
+    """
+    s = _pre(source)
+    if nan not in NAN_MODES:
+        raise ValueError(f"nan must be one of {NAN_MODES}, got {nan!r}")
+    if getattr(da, "ndim", None) != 2:
+        raise ValueError(f"{s}a map needs a 2-D DataArray, got dims "
+                         f"{getattr(da, 'dims', type(da).__name__)}")
+    kind = names = None
+    for k, table in (("metric", _METRIC), ("geographic", _GEO)):
+        for xn, yn in zip(table["x"], table["y"], strict=True):
+            if set(da.dims) == {xn, yn}:
+                kind, names = k, (xn, yn)
+    if names is None:
+        raise ValueError(f"{s}dims {tuple(da.dims)} are neither (y, x) / (northing, easting) "
+                         "[m] nor (lat, lon) / (latitude, longitude) [deg]")
+    xn, yn = names
+    da = da.transpose(yn, xn)
+    ok = _M_UNITS if kind == "metric" else _DEG_UNITS
+    for n in names:
+        cu = da.coords[n].attrs.get("units") if n in da.coords else None
+        if cu is not None and str(cu).strip().lower() not in ok:
+            raise ValueError(f"{s}coordinate {n!r} is in {cu!r}; a {kind} grid needs "
+                             f"{'metres' if kind == 'metric' else 'degrees'}")
+    if xn not in da.coords or yn not in da.coords:
+        raise ValueError(f"{s}dimension(s) without coordinates: "
+                         f"{[n for n in names if n not in da.coords]}")
+    x, fx = regular_axis(xn, da.coords[xn].values, source)
+    y, fy = regular_axis(yn, da.coords[yn].values, source)
+    v = np.array(da.values, dtype=float)
+    v = v[::-1 if fy else 1, ::-1 if fx else 1]
+    attrs = {k: val for k, val in da.attrs.items()
+             if k not in ("units", "crs", "altitude", "alt", "grid_mapping")}
+    file_units = da.attrs.get("units")
+    if file_units is None and units is None:
+        raise ValueError(f"{s}the values have no 'units' attribute; pass units='nT' if they "
+                         "are nT")
+    if file_units is not None and units is not None and check_units(units, source) != \
+            check_units(file_units, source):
+        raise ValueError(f"{s}units={units!r} but the data say {file_units!r}")
+    if file_units is not None and str(file_units).strip() != "nT":
+        attrs["source_units"] = str(file_units)
+    u = check_units(file_units if file_units is not None else units, source)
+    alt = da.attrs.get("altitude", da.attrs.get("alt"))
+    if alt is not None:
+        alt = np.asarray(alt, dtype=float)
+        if alt.size != 1:
+            raise ValueError(f"{s}altitude must be one number [m], got shape {alt.shape}")
+        alt = float(alt.ravel()[0])
+    crs = _crs_of(da)
+    mid = np.radians(0.5 * (y[0] + y[-1])) if kind == "geographic" else 0.0
+    sampling = (y[1] - y[0], (x[1] - x[0]) * np.cos(mid))
+    x, y, v, nan_attrs = _handle_nan(x, y, v, nan, sampling, s, min_nodes)
+    attrs.update(nan_attrs)
+    if kind == "geographic":
+        x, y, v, crs, proj_attrs = project_lonlat_grid(
+            x, y, v, projection=projection, spacing=spacing, source_crs=crs or "EPSG:4326",
+            source=source)
+        attrs.update(proj_attrs)
+    if source is not None:
+        attrs["source"] = str(source)
+    return {"x": x, "y": y, "values": v, "crs": crs, "altitude": alt, "units": u,
+            "attrs": attrs}
+
+
+def grid_to_dataarray(x: ArrayLike, y: ArrayLike, values: ArrayLike, *, crs: str | None,
+                      altitude: float | None, units: str, attrs: dict[str, Any]):
+    """A 2-D DataArray ``"b"`` with dims ``("y", "x")`` [m] and the metadata as attributes
+    (``units``; ``crs`` and ``altitude`` only when not None; then ``attrs``)."""
+    import xarray as xr
+
+    meta: dict[str, Any] = {"units": units}
+    if crs is not None:
+        meta["crs"] = crs
+    if altitude is not None:
+        meta["altitude"] = float(altitude)
+    meta.update({k: list(v) if isinstance(v, tuple) else v for k, v in attrs.items()})
+    return xr.DataArray(np.array(values, dtype=float), dims=("y", "x"), name="b",
+                        coords={"x": ("x", np.array(x, dtype=float), {"units": "m"}),
+                                "y": ("y", np.array(y, dtype=float), {"units": "m"})},
+                        attrs=meta)
