@@ -50,14 +50,17 @@ def utm_crs(lon: float, lat: float) -> str:
     """``"EPSG:326zz"`` (north) or ``"EPSG:327zz"`` (south): the standard WGS84 UTM zone of a
     point (6-deg zones, without the Norway/Svalbard exceptions)."""
     zone = int(math.floor((lon + 180.0) / 6.0)) % 60 + 1
-    return f"EPSG:{32600 if lat >= 0 else 32700}{zone:02d}"
+    return f"EPSG:{(32600 if lat >= 0 else 32700) + zone}"
 
 
 def _spacing(spacing: Any, default: tuple[float, float], src: str) -> tuple[float, float]:
     if spacing is None:
         return default
-    sp = np.broadcast_to(np.asarray(spacing, dtype=float), (2,)) if np.ndim(spacing) <= 1 \
-        else np.array([np.nan])
+    try:
+        sp = np.asarray(spacing, dtype=float).ravel()
+    except (TypeError, ValueError):
+        sp = np.array([np.nan])
+    sp = np.repeat(sp, 2) if sp.size == 1 else sp
     if sp.shape != (2,) or not np.all(np.isfinite(sp)) or np.any(sp <= 0):
         raise ValueError(f"{src}spacing must be a positive number or (dx, dy) [m], got "
                          f"{spacing!r}")

@@ -47,11 +47,16 @@ def _pre(source: str | None) -> str:
     return f"{source}: " if source else ""
 
 
+def _is_nt(units: Any) -> bool:
+    return str(units).strip().lower() in {u.lower() for u in NT_UNITS}
+
+
 def check_units(units: Any, source: str | None = None) -> str:
-    """``"nT"`` if ``units`` is a spelling of nT (:data:`NT_UNITS`), else a ValueError that
-    names the conversion factor when the unit is a known one (T, mT, uT, G, pT)."""
+    """``"nT"`` if ``units`` is a spelling of nT (:data:`NT_UNITS`, any case), else a
+    ValueError that names the conversion factor when the unit is a known one (T, mT, uT, G,
+    pT)."""
     u = str(units).strip()
-    if u in NT_UNITS or u.lower() in ("nt", "nanotesla", "nanoteslas", "gamma"):
+    if _is_nt(u):
         return "nT"
     f = _FACTORS.get(u.lower())
     hint = (f"multiply the values by {f:g} and set units='nT' (e.g. da * {f:g} with "
@@ -232,8 +237,8 @@ def dataarray_to_grid(da, *, nan: str = "raise", units: str | None = None,
     if file_units is None and units is None:
         raise ValueError(f"{s}the values have no 'units' attribute; pass units='nT' if they "
                          "are nT")
-    if file_units is not None and units is not None and check_units(units, source) != \
-            check_units(file_units, source):
+    if file_units is not None and units is not None and not (_is_nt(units)
+                                                             and _is_nt(file_units)):
         raise ValueError(f"{s}units={units!r} but the data say {file_units!r}")
     if file_units is not None and str(file_units).strip() != "nT":
         attrs["source_units"] = str(file_units)

@@ -1,0 +1,209 @@
+"""Tests for magnav.maps.xarray_io: DataArrays to maps and back (coordinates, units, NaN)."""
+
+import itertools
+import re
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from magnav.maps.grid import GridMap
+from magnav.maps.xarray_io import (
+    check_units,
+    dataarray_to_grid,
+    grid_to_dataarray,
+    nan_rectangle,
+    regular_axis,
+)
+
+X = np.linspace(100.0, 400.0, 7)
+Y = np.linspace(-50.0, 50.0, 5)
+V = np.add.outer(0.5 * Y, 2.0 * X) + 25000.0
+
+
+def _da(v=V, dims=("y", "x"), x=X, y=Y, **attrs):
+    attrs.setdefault("units", "nT")
+    coords = {dims[1]: x, dims[0]: y}
+    return xr.DataArray(v, dims=dims, coords=coords, attrs=attrs)
+
+
+def test_metric_dims_in_either_order_and_names():
+    ref = GridMap.from_xarray(_da())
+    assert np.array_equal(ref.values, V) and np.array_equal(ref.x, X)
+    for da in (_da().transpose("x", "y"), _da(dims=("northing", "easting"))):
+        m = GridMap.from_xarray(da)
+        assert np.array_equal(m.values, V) and np.array_equal(m.y, Y)
+
+
+def test_descending_coordinates_are_flipped():
+    da = _da(v=V[::-1, ::-1], x=X[::-1], y=Y[::-1])
+    m = GridMap.from_xarray(da)
+    assert np.array_equal(m.x, X) and np.array_equal(m.values, V)
+    assert m(X[2], Y[1]) == V[1, 2]
+
+
+def test_float32_coordinates_become_the_exact_grid():
+    x32 = np.linspace(0.1, 0.7, 7).astype(np.float32)
+    assert not np.allclose(np.diff(x32.astype(float)), 0.1, rtol=1e-9, atol=0)
+    axis, flip = regular_axis("x", x32)
+    assert not flip and np.array_equal(axis, np.linspace(float(x32[0]), float(x32[-1]), 7))
+    exact = np.linspace(0.0, 6.0, 7)
+    odd = exact + np.array([0, 1, 0, -1, 0, 1, 0]) * 1e-13  # uniform to float64 precision
+    assert np.array_equal(regular_axis("x", odd)[0], odd)  # keeps its bits
+
+
+@pytest.mark.parametrize("coord, match", [
+    (np.array([0.0, 1.0, 2.0, 3.5]), "non-uniform spacing: x\\[3\\] - x\\[2\\] = 1.5"),
+    (np.array([0.0, 1.0, 1.0, 2.0]), "not strictly monotonic at index 1"),
+    (np.array([0.0, np.nan, 2.0, 3.0]), "NaN/inf"),
+])
+def test_bad_axes_name_the_source(coord, match):
+    da = xr.DataArray(np.zeros((2, 4)), dims=("y", "x"), coords={"x": coord, "y": [0.0, 1.0]},
+                      attrs={"units": "nT"})
+    with pytest.raises(ValueError, match="survey.nc: coordinate 'x'") as e:
+        dataarray_to_grid(da, source="survey.nc")
+    assert e.match(match)
+
+
+@pytest.mark.parametrize("u", ["nT", "nanotesla", "NT", "gamma", " nT "])
+def test_nt_spellings(u):
+    assert check_units(u) == "nT"
+
+
+@pytest.mark.parametrize("u, factor", [("T", "1e+09"), ("gauss", "100000"), ("uT", "1000"),
+                                       ("mT", "1e+06")])
+def test_other_units_refused_with_the_factor(u, factor):
+    with pytest.raises(ValueError, match=re.escape(f"a.nc: values are in '{u}', not nT; "
+                                                   f"multiply the values by {factor}")):
+        GridMap.from_xarray(_da(units=u), source="a.nc")
+    with pytest.raises(ValueError, match="'furlongs', not nT; convert"):
+        check_units("furlongs")
+
+
+def test_missing_units_must_be_declared():
+    da = _da()
+    del da.attrs["units"]
+    with pytest.raises(ValueError, match="a.nc: the values have no 'units' attribute"):
+        GridMap.from_xarray(da, source="a.nc")
+    assert GridMap.from_xarray(da, units="nT").units == "nT"
+    with pytest.raises(ValueError, match="units='nT' but the data say 'T'"):
+        GridMap.from_xarray(_da(units="T"), units="nT")
+
+
+def test_source_units_spelling_is_recorded():
+    m = GridMap.from_xarray(_da(units="nanotesla"))
+    assert m.units == "nT" and m.attrs["source_units"] == "nanotesla"
+
+
+def test_metadata_attributes():
+    da = _da(crs="EPSG:32615", alt=np.array([305.0]), title="t", grid_mapping="spatial_ref")
+    m = GridMap.from_xarray(da, source="s.nc")
+    assert (m.crs, m.altitude) == ("EPSG:32615", 305.0)
+    assert dict(m.attrs) == {"title": "t", "source": "s.nc"}
+    # a rioxarray/CF grid-mapping coordinate's WKT
+    da2 = _da().assign_coords(spatial_ref=((), 0, {"crs_wkt": "WKT-STRING"}))
+    assert GridMap.from_xarray(da2).crs == "WKT-STRING"
+
+
+@pytest.mark.parametrize("da, match", [
+    (xr.DataArray(np.zeros(3), dims=("x",), coords={"x": [0.0, 1.0, 2.0]}), "2-D DataArray"),
+    (xr.DataArray(np.zeros((2, 2)), dims=("a", "b")), "neither"),
+    (xr.DataArray(np.zeros((2, 2)), dims=("y", "x")), "without coordinates"),
+])
+def test_bad_shapes_and_dims(da, match):
+    with pytest.raises(ValueError, match=match):
+        dataarray_to_grid(da)
+
+
+def test_coordinate_units_checked():
+    da = _da()
+    da.coords["x"].attrs["units"] = "km"
+    with pytest.raises(ValueError, match="f.nc: coordinate 'x' is in 'km'; a metric grid needs "
+                                         "metres"):
+        dataarray_to_grid(da, source="f.nc")
+    da.coords["x"].attrs["units"] = "metre"
+    assert dataarray_to_grid(da)["x"][0] == X[0]
+
+
+def test_infinite_values_and_unknown_nan_mode():
+    v = V.copy()
+    v[1, 1] = np.inf
+    with pytest.raises(ValueError, match="infinite"):
+        dataarray_to_grid(_da(v=v))
+    with pytest.raises(ValueError, match="nan must be one of"):
+        dataarray_to_grid(_da(), nan="drop")
+
+
+def _holes():
+    v = V.copy()
+    v[0, 0] = v[3, 5] = v[4, 6] = np.nan
+    return v
+
+
+def test_nan_raise_names_the_file_and_place():
+    with pytest.raises(ValueError, match=r"h.nc: 3 NaN value\(s\) \(holes\) in the grid, rows "
+                                         r"0..4, columns 0..6 of \(5, 7\); pass nan='fill'"):
+        GridMap.from_xarray(_da(v=_holes()), source="h.nc")
+    with pytest.raises(ValueError, match="every value is NaN"):
+        dataarray_to_grid(_da(v=np.full_like(V, np.nan)), nan="fill")
+
+
+def test_nan_fill_is_the_nearest_valid_node():
+    v = _holes()
+    m = GridMap.from_xarray(_da(v=v), nan="fill")
+    assert m.attrs["nan_filled"] == 3
+    jj, ii = np.nonzero(~np.isnan(v))
+    for j, i in zip(*np.nonzero(np.isnan(v)), strict=True):  # brute force over valid nodes
+        d = np.hypot(X[ii] - X[i], Y[jj] - Y[j])
+        k = np.flatnonzero(d == d.min())
+        assert m.values[j, i] in v[jj[k], ii[k]]
+    ok = ~np.isnan(v)
+    assert np.array_equal(m.values[ok], v[ok])
+
+
+def _brute_rectangle(valid):
+    ny, nx = valid.shape
+    best = 0
+    for j0, j1 in itertools.combinations(range(ny + 1), 2):
+        for i0, i1 in itertools.combinations(range(nx + 1), 2):
+            if valid[j0:j1, i0:i1].all():
+                best = max(best, (j1 - j0) * (i1 - i0))
+    return best
+
+
+def test_nan_rectangle_is_the_largest():
+    rng = np.random.default_rng(3)
+    for _ in range(30):
+        valid = rng.random((6, 7)) > 0.2
+        j0, j1, i0, i1 = nan_rectangle(valid)
+        assert valid[j0:j1, i0:i1].all()
+        assert (j1 - j0) * (i1 - i0) == _brute_rectangle(valid)
+
+
+def test_nan_trim_keeps_the_rectangle():
+    m = GridMap.from_xarray(_da(v=_holes()), nan="trim")
+    j0, j1, i0, i1 = nan_rectangle(~np.isnan(_holes()))
+    assert np.array_equal(m.values, V[j0:j1, i0:i1]) and np.array_equal(m.x, X[i0:i1])
+    assert m.attrs["nan_trimmed"] == f"kept rows {j0}:{j1}, columns {i0}:{i1} of 5 x 7"
+    v = V.copy()
+    v[:, 1::2] = np.nan
+    with pytest.raises(ValueError, match="largest rectangle without NaN has 5 x 1 nodes"):
+        GridMap.from_xarray(_da(v=v), nan="trim")
+
+
+def test_grid_to_dataarray_omits_none():
+    da = grid_to_dataarray(X, Y, V, crs=None, altitude=None, units="nT", attrs={"a": (1, 2)})
+    assert da.attrs == {"units": "nT", "a": [1, 2]}
+    assert da.coords["x"].attrs["units"] == "m"
+
+
+def test_netcdf_round_trip(tmp_path):
+    m = GridMap(X, Y, V, crs="EPSG:32615", altitude=80.0,
+                attrs={"source": "x", "lon0": -95.0, "pair": (1.5, 2.5), "n": 3})
+    p = tmp_path / "m.nc"
+    m.to_xarray().to_netcdf(p, engine="h5netcdf")
+    with xr.open_dataarray(p, engine="h5netcdf") as da:
+        back = GridMap.from_xarray(da.load())
+    assert np.array_equal(back.values, m.values) and np.array_equal(back.x, m.x)
+    assert (back.crs, back.altitude, back.units, dict(back.attrs)) == (
+        m.crs, m.altitude, m.units, dict(m.attrs))
