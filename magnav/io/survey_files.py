@@ -10,6 +10,7 @@ are projected to a local metric frame (:mod:`magnav.maps.projection`).
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -103,15 +104,17 @@ def read_geotiff(path: str | Path, *, band: int = 1, nan: str = "raise",
     import rioxarray
 
     p = _file(path)
-    try:
-        da = rioxarray.open_rasterio(p, masked=True)
-    except Exception as exc:  # rasterio's errors (RasterioIOError, ...) are not OSErrors
-        raise ValueError(f"{p}: cannot be read as a GeoTIFF ({exc})") from exc
-    bands = [int(b) for b in da.coords["band"].values] if "band" in da.dims else [1]
-    if band not in bands:
-        raise ValueError(f"{p}: no band {band!r}; bands: {bands}")
-    da = (da.sel(band=band) if "band" in da.dims else da).load()
-    crs = da.rio.crs
+    with warnings.catch_warnings():  # rioxarray 0.19 multiplies affine 3 matrices with '*'
+        warnings.filterwarnings("ignore", "Use `@` matmul", PendingDeprecationWarning)
+        try:
+            da = rioxarray.open_rasterio(p, masked=True)
+        except Exception as exc:  # rasterio's errors (RasterioIOError, ...) are not OSErrors
+            raise ValueError(f"{p}: cannot be read as a GeoTIFF ({exc})") from exc
+        bands = [int(b) for b in da.coords["band"].values] if "band" in da.dims else [1]
+        if band not in bands:
+            raise ValueError(f"{p}: no band {band!r}; bands: {bands}")
+        da = (da.sel(band=band) if "band" in da.dims else da).load()
+        crs = da.rio.crs
     keep: dict[str, Any] = {k: v for k, v in da.attrs.items() if isinstance(v, (str, int, float))
                             and k not in ("AREA_OR_POINT", "scale_factor", "add_offset",
                                           "_FillValue")}

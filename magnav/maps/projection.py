@@ -7,8 +7,8 @@ north-south spacing is :math:`M(\varphi)\,\Delta\varphi` (:math:`M` the meridion
 :func:`project_lonlat_grid` therefore
 
 1. projects the grid's boundary to a conformal metric frame: a transverse Mercator centred on
-   the map (``projection="tmerc"``, scale 1 on its central meridian, the frame's origin on
-   the first node of the output grid) or the map's UTM zone (``projection="utm"``);
+   the map (``projection="tmerc"``, centre rounded to 1e-6 deg, scale 1 on its central
+   meridian, the frame's origin on the first node of the output grid) or the map's UTM zone (``projection="utm"``);
 2. takes the largest axis-aligned rectangle inside the projected boundary (the "inscribed
    rectangle": the innermost x of the west and east edges, the innermost y of the south
    and north edges), so that no output node lies outside the source grid;
@@ -119,7 +119,8 @@ def project_lonlat_grid(lon: ArrayLike, lat: ArrayLike, values: ArrayLike, *,
                          "metric frame needs less than 180 deg")
     dlon = (lon[-1] - lon[0]) / (lon.size - 1)
     dlat = (lat[-1] - lat[0]) / (lat.size - 1)
-    lon_c, lat_c = 0.5 * (lon[0] + lon[-1]), 0.5 * (lat[0] + lat[-1])
+    # the frame's centre, on whole micro-degrees (10 cm) for a readable CRS string
+    lon_c, lat_c = round(0.5 * (lon[0] + lon[-1]), 6), round(0.5 * (lat[0] + lat[-1]), 6)
     base = transverse_mercator_crs(lon_c, lat_c) if projection == "tmerc" else utm_crs(lon_c,
                                                                                           lat_c)
     fwd = Transformer.from_crs(source_crs, base, always_xy=True)

@@ -18,7 +18,9 @@ from magnav.io.datasets import (
     lab_path,
     lab_survey,
     lab_surveys,
+    magnavjl_map,
 )
+from magnav.maps.grid import GridMap
 
 
 def test_fetch_unknown_name():
@@ -174,3 +176,45 @@ def test_lab_heading_fit_is_the_heading_model_of_the_surveys():
     c, d = lab_heading_fit(three, heading="nominal"), fit_heading_model(three, heading="nominal")
     np.testing.assert_array_equal(c.map.values, d.map.values)
     assert c.coef == d.coef and c.coef != a.coef
+
+
+def _old_magnavjl():
+    """The equirectangular placement magnavjl_map used before (file's dx, dy from 0)."""
+    import scipy.io
+
+    raw = scipy.io.loadmat(fetch("magnavjl/test_data_map.mat"), squeeze_me=True,
+                           struct_as_record=False)["map_data"]
+    lon, lat = np.asarray(raw.xx, dtype=float), np.asarray(raw.yy, dtype=float)
+    old = GridMap(np.arange(lon.size) * float(raw.dx), np.arange(lat.size) * float(raw.dy),
+                  np.asarray(raw.map, dtype=float))
+    return old, lon, lat
+
+
+def test_magnavjl_map_is_projected_and_matches_the_old_placement():
+    """The differences stated in magnavjl_map's docstring."""
+    from pyproj import Transformer
+
+    new = magnavjl_map()
+    old, lon, lat = _old_magnavjl()
+    assert new.shape == (99, 99) and new.altitude == 305.0
+    assert "+proj=tmerc +lat_0=39.065 +lon_0=-95.375" in new.crs
+    assert new.attrs["source"] == "magnavjl/test_data_map.mat"
+    fwd = Transformer.from_crs("EPSG:4326", new.crs, always_xy=True)
+    lo, la = np.meshgrid(lon, lat)
+    nx_, ny_ = fwd.transform(lo, la)
+    ox, oy = np.meshgrid(old.x, old.y)
+    d = np.hypot(nx_ - ox, ny_ - oy)
+    assert d.max() == pytest.approx(749, abs=1) and d.mean() == pytest.approx(442, abs=1)
+    xx, yy = np.meshgrid(new.x, new.y)
+    assert old.contains(xx, yy).all()
+    dv = new.values - old(xx, yy)  # the same (x, y)
+    assert np.abs(dv).max() == pytest.approx(154.6, abs=0.1)
+    assert np.sqrt(np.mean(dv**2)) == pytest.approx(20.5, abs=0.1)
+    assert old(20000.0, 55000.0) == pytest.approx(-333.96, abs=0.01)
+    assert new(20000.0, 55000.0) == pytest.approx(-324.19, abs=0.01)
+    # the same (lon, lat): both maps are bilinear in lon/lat
+    qlo, qla = Transformer.from_crs(new.crs, "EPSG:4326", always_xy=True).transform(xx, yy)
+    px = (qlo - lon[0]) / (lon[-1] - lon[0]) * old.x[-1]
+    py = (qla - lat[0]) / (lat[-1] - lat[0]) * old.y[-1]
+    same = old(np.clip(px, 0, old.x[-1]), np.clip(py, 0, old.y[-1]))
+    assert np.abs(new.values - same).max() < 1e-9

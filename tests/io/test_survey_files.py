@@ -1,0 +1,251 @@
+"""Tests for magnav.io.survey_files: netCDF, GeoTIFF and MagNav.jl HDF5 survey grids."""
+
+import subprocess
+import sys
+
+import h5py
+import numpy as np
+import pytest
+import rioxarray  # noqa: F401  (the .rio accessor)
+import xarray as xr
+from pyproj import Geod, Transformer
+
+from magnav.io.datasets import load_field
+from magnav.io.survey_files import (
+    load_survey,
+    read_geotiff,
+    read_magnavjl_h5,
+    read_netcdf,
+)
+from magnav.maps.grid import GridMap
+
+# rioxarray 0.19's writer multiplies affine 3 matrices with '*' (the readers silence it)
+pytestmark = pytest.mark.filterwarnings("ignore:Use `@` matmul:PendingDeprecationWarning")
+
+X = np.arange(6) * 50.0 + 1000.0
+Y = np.arange(4) * 50.0 + 2000.0
+V = 25000.0 + np.add.outer(3.0 * Y, 0.5 * X) / 10.0
+LON = np.linspace(-95.9, -95.5, 9)
+LAT = np.linspace(38.6, 38.9, 7)
+
+
+def _lin(lon, lat):
+    return 20.0 + 400.0 * (lon + 95.7) + 250.0 * (lat - 38.75)
+
+
+VG = _lin(*np.meshgrid(LON, LAT))
+
+
+def _nc(path, v=V, name="b", **attrs):
+    attrs.setdefault("units", "nT")
+    da = xr.DataArray(v, dims=("y", "x"), coords={"x": X, "y": Y}, attrs=attrs, name=name)
+    da.to_netcdf(path, engine="h5netcdf")
+    return path
+
+
+# ------------------------------------------------------------------ netCDF
+def test_netcdf_metric(tmp_path):
+    p = _nc(tmp_path / "s.nc", crs="EPSG:32615", altitude=120.0)
+    m = read_netcdf(p)
+    assert np.array_equal(m.values, V) and np.array_equal(m.x, X)
+    assert (m.crs, m.altitude, m.units, m.attrs["source"]) == ("EPSG:32615", 120.0, "nT",
+                                                               str(p))
+    assert np.array_equal(load_field(str(p)).values, V)
+    assert load_field(str(p), method="cubic").method == "cubic"
+
+
+def test_netcdf_geographic_is_projected(tmp_path):
+    p = tmp_path / "g.nc"
+    xr.Dataset({"tmi": (("lat", "lon"), VG, {"units": "nT"})},
+               coords={"lon": ("lon", LON, {"units": "degrees_east"}),
+                       "lat": ("lat", LAT, {"units": "degrees_north"})}).to_netcdf(p)
+    m = load_field(str(p), spacing=400.0)
+    assert m.dx == pytest.approx(400.0) and "+proj=tmerc" in m.crs
+    inv = Transformer.from_crs(m.crs, "EPSG:4326", always_xy=True)
+    xx, yy = np.meshgrid(m.x, m.y)
+    assert np.allclose(m.values, _lin(*inv.transform(xx, yy)), atol=1e-9)
+    lo, la = inv.transform([m.x[0], m.x[-1]], [m.y[0], m.y[-1]])  # the diagonal, geodesic
+    d = Geod(ellps="WGS84").inv(lo[0], la[0], lo[1], la[1])[2]
+    assert np.hypot(m.x[-1] - m.x[0], m.y[-1] - m.y[0]) == pytest.approx(d, rel=1e-3)
+
+
+def test_netcdf_errors_name_the_file(tmp_path):
+    p = tmp_path / "two.nc"
+    xr.Dataset({"a": (("y", "x"), V, {"units": "nT"}), "b": (("y", "x"), V, {"units": "nT"})},
+               coords={"x": X, "y": Y}).to_netcdf(p)
+    with pytest.raises(ValueError, match=f"{p}: 2 2-D variables \\['a', 'b'\\]; name"):
+        read_netcdf(p)
+    with pytest.raises(ValueError, match=f"{p}: no variable 'c'; variables: \\['a', 'b'\\]"):
+        load_field(str(p), variable="c")
+    assert np.array_equal(read_netcdf(p, variable="b").values, V)
+    t = _nc(tmp_path / "t.nc", units="T")
+    with pytest.raises(ValueError, match=f"{t}: values are in 'T', not nT"):
+        read_netcdf(t)
+    holes = V.copy()
+    holes[1, 2] = np.nan
+    q = _nc(tmp_path / "h.nc", v=holes)
+    with pytest.raises(ValueError, match=f"{q}: 1 NaN value"):
+        load_field(str(q))
+    assert load_field(str(q), nan="fill").attrs["nan_filled"] == 1
+    assert load_field(str(q), nan="trim").shape == (4, 3)  # columns 3..5 of 0..5
+    bad = tmp_path / "bad.nc"
+    bad.write_text("not a netcdf file")
+    with pytest.raises(ValueError, match=f"{bad}: cannot be read as netCDF"):
+        read_netcdf(bad)
+    with pytest.raises(FileNotFoundError, match="nope.nc: no such file"):
+        load_field(str(tmp_path / "nope.nc"))
+
+
+def test_netcdf_non_uniform(tmp_path):
+    p = tmp_path / "nu.nc"
+    xs = X.copy()
+    xs[3] += 7.0
+    xr.DataArray(V, dims=("y", "x"), coords={"x": xs, "y": Y}, attrs={"units": "nT"},
+                 name="b").to_netcdf(p)
+    with pytest.raises(ValueError, match=f"{p}: coordinate 'x' has non-uniform spacing"):
+        load_field(str(p))
+
+
+# ------------------------------------------------------------------ GeoTIFF
+def _tif(path, v, x, y, crs, nodata=None, units="nT"):
+    da = xr.DataArray(v[::-1], dims=("y", "x"), coords={"x": x, "y": y[::-1]})  # north-up
+    if crs is not None:
+        da = da.rio.write_crs(crs)
+    if nodata is not None:
+        da = da.rio.write_nodata(nodata)
+    if units is not None:
+        da.attrs["units"] = units
+    da.rio.to_raster(path)
+    return path
+
+
+def test_geotiff_projected_crs(tmp_path):
+    p = _tif(tmp_path / "m.tif", V, X, Y, "EPSG:32615")
+    m = load_field(str(p))
+    assert np.allclose(m.values, V, rtol=0, atol=0) and np.array_equal(m.x, X)
+    assert np.array_equal(m.y, Y)
+    assert "UTM zone 15N" in m.crs and m.attrs["band"] == 1
+    assert read_geotiff(p).crs == m.crs
+
+
+def test_geotiff_no_crs_and_nodata(tmp_path):
+    v = V.copy()
+    v[0, 0] = -99999.0
+    p = _tif(tmp_path / "n.tif", v, X, Y, None, nodata=-99999.0, units=None)
+    with pytest.raises(ValueError, match=f"{p}: the values have no 'units'"):
+        read_geotiff(p)
+    with pytest.raises(ValueError, match=f"{p}: 1 NaN value"):
+        read_geotiff(p, units="nT")
+    m = read_geotiff(p, units="nT", nan="fill")
+    assert m.crs is None and m.values[0, 0] in (V[0, 1], V[1, 0])
+
+
+def test_geotiff_geographic(tmp_path):
+    p = _tif(tmp_path / "g.tiff", VG, LON, LAT, "EPSG:4326")
+    m = read_geotiff(p)
+    inv = Transformer.from_crs(m.crs, "EPSG:4326", always_xy=True)
+    xx, yy = np.meshgrid(m.x, m.y)
+    assert np.allclose(m.values, _lin(*inv.transform(xx, yy)), atol=1e-9)
+    assert "WGS 84" in m.attrs["source_crs"]
+
+
+def test_geotiff_errors(tmp_path):
+    p = _tif(tmp_path / "m.tif", V, X, Y, "EPSG:32615")
+    with pytest.raises(ValueError, match=f"{p}: no band 2; bands: \\[1\\]"):
+        read_geotiff(p, band=2)
+    ft = _tif(tmp_path / "ft.tif", V, X, Y, "EPSG:2229")  # California zone 5, US feet
+    with pytest.raises(ValueError, match=f"{ft}: the CRS's units are .*not metres"):
+        read_geotiff(ft)
+    bad = tmp_path / "bad.tif"
+    bad.write_bytes(b"nope")
+    with pytest.raises(ValueError, match=f"{bad}: cannot be read as a GeoTIFF"):
+        read_geotiff(bad)
+
+
+# ------------------------------------------------------------------ MagNav.jl HDF5
+def _h5(path, v, xx, yy, alt=305.0, name="map_data", group=False):
+    with h5py.File(path, "w") as f:
+        g = f.create_group("map_data") if group else f
+        for k, a in ((name, v), ("xx", xx), ("yy", yy), ("alt", alt)):
+            g[k] = a
+    return path
+
+
+def test_h5_radians_both_layouts(tmp_path):
+    a = read_magnavjl_h5(_h5(tmp_path / "a.h5", VG, np.radians(LON), np.radians(LAT)))
+    b = load_field(str(_h5(tmp_path / "b.h5", VG.T, np.radians(LON), np.radians(LAT))))
+    c = read_magnavjl_h5(_h5(tmp_path / "c.hdf5", VG.T, np.radians(LON), np.radians(LAT),
+                             name="map", group=True), layout="xy")
+    for m in (b, c):
+        assert np.array_equal(m.values, a.values) and m.crs == a.crs
+    assert a.altitude == 305.0 and a.attrs["source_format"] == "MagNav.jl HDF5"
+    inv = Transformer.from_crs(a.crs, "EPSG:4326", always_xy=True)
+    xx, yy = np.meshgrid(a.x, a.y)
+    assert np.allclose(a.values, _lin(*inv.transform(xx, yy)), atol=1e-9)
+    d = read_magnavjl_h5(_h5(tmp_path / "d.h5", VG, LON, LAT), angle_units="deg")
+    assert np.allclose(d.values, a.values, atol=1e-9)
+
+
+def test_h5_errors_name_the_file(tmp_path):
+    r_lon, r_lat = np.radians(LON), np.radians(LAT)
+    p = _h5(tmp_path / "deg.h5", VG, LON, LAT)
+    with pytest.raises(ValueError, match=f"{p}: xx/yy exceed the range of radians.*"
+                                         "angle_units='deg'"):
+        read_magnavjl_h5(p)
+    q = tmp_path / "missing.h5"
+    with h5py.File(q, "w") as f:
+        f["map_data"], f["xx"], f["alt"] = VG, r_lon, 305.0
+    with pytest.raises(ValueError, match=f"{q}: no dataset 'yy'; found \\['alt', 'map_data', "
+                                         "'xx'\\]"):
+        read_magnavjl_h5(q)
+    sq = _h5(tmp_path / "sq.h5", np.zeros((7, 7)), r_lon[:7], r_lat)
+    with pytest.raises(ValueError, match=f"{sq}: map_data is square"):
+        read_magnavjl_h5(sq)
+    assert read_magnavjl_h5(sq, layout="yx").shape[0] >= 2
+    wrong = _h5(tmp_path / "w.h5", np.zeros((5, 5)), r_lon, r_lat)
+    with pytest.raises(ValueError, match=f"{wrong}: map_data has shape \\(5, 5\\), but len"):
+        read_magnavjl_h5(wrong)
+    with pytest.raises(ValueError, match="map_data has shape \\(7, 9\\), but len.*'xy'"):
+        read_magnavjl_h5(_h5(tmp_path / "l.h5", VG, r_lon, r_lat), layout="xy")
+    drape = _h5(tmp_path / "dr.h5", VG, r_lon, r_lat, alt=np.arange(63.0).reshape(7, 9))
+    with pytest.raises(ValueError, match=f"{drape}: alt is a grid of altitudes"):
+        read_magnavjl_h5(drape)
+    flat = _h5(tmp_path / "fl.h5", VG, r_lon, r_lat, alt=np.full((7, 9), 400.0))
+    assert read_magnavjl_h5(flat).altitude == 400.0
+    holes = VG.copy()
+    holes[3, 4] = np.nan
+    ho = _h5(tmp_path / "ho.h5", holes, r_lon, r_lat)
+    with pytest.raises(ValueError, match=f"{ho}: 1 NaN value"):
+        load_field(str(ho))
+    assert load_field(str(ho), nan="trim").attrs["nan_trimmed"].startswith("kept")
+    txt = tmp_path / "t.h5"
+    txt.write_text("x")
+    with pytest.raises(ValueError, match=f"{txt}: cannot be read as HDF5"):
+        read_magnavjl_h5(txt)
+    for kw, match in (({"angle_units": "grad"}, "angle_units"), ({"layout": "zz"}, "layout")):
+        with pytest.raises(ValueError, match=match):
+            read_magnavjl_h5(p, **kw)
+
+
+# ------------------------------------------------------------------ dispatch
+def test_dispatch_and_options(tmp_path):
+    with pytest.raises(ValueError, match="unknown survey file suffix '.grd'"):
+        load_survey(tmp_path / "a.grd")
+    with pytest.raises(TypeError, match="apply to grid files"):
+        load_field("synthetic", variable="b")
+    with pytest.raises(TypeError, match="apply to grid files"):
+        load_field("synthetic", nan="fill")
+    with pytest.raises(ValueError, match="nor a grid file"):
+        load_field(str(tmp_path / "a.grd"))
+    assert isinstance(load_survey(_nc(tmp_path / "s.nc")), GridMap)
+
+
+def test_import_magnav_and_a_csv_load_no_heavy_library(tmp_path):
+    p = tmp_path / "s.csv"
+    p.write_text("x,y,b\n0,0,1\n1,0,2\n0,1,3\n1,1,4\n")
+    code = ("import sys, magnav; m = magnav.load_field(sys.argv[1]); "
+            "heavy = {'pyproj', 'rioxarray', 'rasterio', 'h5py', 'h5netcdf', 'xarray'}; "
+            "print(sorted(heavy & set(sys.modules)))")
+    out = subprocess.run([sys.executable, "-c", code, str(p)], capture_output=True, text=True,
+                         check=True).stdout.strip()
+    assert out == "[]", f"import magnav + a CSV map imports {out}"
