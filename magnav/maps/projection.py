@@ -8,7 +8,8 @@ north-south spacing is :math:`M(\varphi)\,\Delta\varphi` (:math:`M` the meridion
 
 1. projects the grid's boundary to a conformal metric frame: a transverse Mercator centred on
    the map (``projection="tmerc"``, centre rounded to 1e-6 deg, scale 1 on its central
-   meridian, the frame's origin on the first node of the output grid) or the map's UTM zone (``projection="utm"``);
+   meridian, the frame's origin on the first node of the output grid) or the map's UTM
+   zone (``projection="utm"``);
 2. takes the largest axis-aligned rectangle inside the projected boundary (the "inscribed
    rectangle": the innermost x of the west and east edges, the innermost y of the south
    and north edges), so that no output node lies outside the source grid;

@@ -12,7 +12,7 @@ A map's DataArray has two dimensions:
 Coordinates may decrease (north-up rasters): the grid is flipped to increasing order. They must
 be uniform: to 1e-6 of a step (float32 coordinates), in which case they are replaced by the
 exact ``linspace`` of their first and last values when they are not uniform to float64
-precision. Attributes: ``units`` of the values (only nT is accepted, see :func:`check_units`),
+precision. Attributes: ``units`` of the values (only nT is accepted, see :func:`check_field_units`),
 ``crs`` (or a rioxarray/CF grid-mapping coordinate's ``crs_wkt``/``spatial_ref``), ``altitude``
 [m] (or ``alt``); every other attribute goes to the map's ``attrs``.
 """
@@ -26,7 +26,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from magnav.maps.projection import project_lonlat_grid
 
-__all__ = ["NAN_MODES", "NT_UNITS", "check_units", "nan_rectangle", "regular_axis",
+__all__ = ["NAN_MODES", "NT_UNITS", "check_field_units", "nan_rectangle", "regular_axis",
            "dataarray_to_grid", "grid_to_dataarray"]
 
 #: What to do with NaN nodes: raise, fill from the nearest valid node, trim to the largest
@@ -51,7 +51,7 @@ def _is_nt(units: Any) -> bool:
     return str(units).strip().lower() in {u.lower() for u in NT_UNITS}
 
 
-def check_units(units: Any, source: str | None = None) -> str:
+def check_field_units(units: Any, source: str | None = None) -> str:
     """``"nT"`` if ``units`` is a spelling of nT (:data:`NT_UNITS`, any case), else a
     ValueError that names the conversion factor when the unit is a known one (T, mT, uT, G,
     pT)."""
@@ -242,7 +242,7 @@ def dataarray_to_grid(da, *, nan: str = "raise", units: str | None = None,
         raise ValueError(f"{s}units={units!r} but the data say {file_units!r}")
     if file_units is not None and str(file_units).strip() != "nT":
         attrs["source_units"] = str(file_units)
-    u = check_units(file_units if file_units is not None else units, source)
+    u = check_field_units(file_units if file_units is not None else units, source)
     alt = da.attrs.get("altitude", da.attrs.get("alt"))
     if alt is not None:
         alt = np.asarray(alt, dtype=float)

@@ -9,7 +9,7 @@ import xarray as xr
 
 from magnav.maps.grid import GridMap
 from magnav.maps.xarray_io import (
-    check_units,
+    check_field_units,
     dataarray_to_grid,
     grid_to_dataarray,
     nan_rectangle,
@@ -67,7 +67,7 @@ def test_bad_axes_name_the_source(coord, match):
 
 @pytest.mark.parametrize("u", ["nT", "nanotesla", "NT", "gamma", " nT "])
 def test_nt_spellings(u):
-    assert check_units(u) == "nT"
+    assert check_field_units(u) == "nT"
 
 
 @pytest.mark.parametrize("u, factor", [("T", "1e+09"), ("gauss", "100000"), ("uT", "1000"),
@@ -77,7 +77,7 @@ def test_other_units_refused_with_the_factor(u, factor):
                                                    f"multiply the values by {factor}")):
         GridMap.from_xarray(_da(units=u), source="a.nc")
     with pytest.raises(ValueError, match="'furlongs', not nT; convert"):
-        check_units("furlongs")
+        check_field_units("furlongs")
 
 
 def test_missing_units_must_be_declared():
