@@ -31,6 +31,7 @@ _PUBLIC = {
     "gaussian_peak_map": "magnav.maps.synthetic",
     "random_anomaly_map": "magnav.maps.random_maps",
     "load_field": "magnav.io.datasets",
+    "load_survey": "magnav.io.survey_files",
     "load_log": "magnav.io.logs",
     "write_log": "magnav.io.logs",
     "MotionModel": "magnav.estimation.models",
