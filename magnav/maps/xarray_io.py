@@ -14,7 +14,9 @@ be uniform: to 1e-6 of a step (float32 coordinates), in which case they are repl
 exact ``linspace`` of their first and last values when they are not uniform to float64
 precision. Attributes: ``units`` of the values (only nT is accepted, see :func:`check_field_units`),
 ``crs`` (or a rioxarray/CF grid-mapping coordinate's ``crs_wkt``/``spatial_ref``), ``altitude``
-[m] (or ``alt``); every other attribute goes to the map's ``attrs``.
+[m] (or ``alt``); every other attribute goes to the map's ``attrs``. A CRS on x/y dims is read
+with pyproj: a geographic one makes x/y longitude/latitude (rioxarray's names for a lon/lat
+raster), a projected one must be in metres.
 """
 
 from __future__ import annotations
@@ -166,6 +168,24 @@ def _crs_of(da) -> str | None:
     return None
 
 
+def _frame_kind(crs: str, s: str) -> str:
+    """``"geographic"`` or ``"metric"`` for the CRS of x/y-named dims (rioxarray names a
+    lon/lat raster's dims x/y); a projected CRS must be in metres."""
+    from pyproj import CRS
+    from pyproj.exceptions import CRSError
+
+    try:
+        c = CRS.from_user_input(crs)
+    except CRSError as exc:
+        raise ValueError(f"{s}crs {crs[:80]!r} is not a CRS pyproj knows ({exc})") from exc
+    if c.is_geographic:
+        return "geographic"
+    units = {str(a.unit_name).lower() for a in c.axis_info[:2]}
+    if not units <= {"metre", "meter", "m"}:
+        raise ValueError(f"{s}the CRS's x/y units are {sorted(units)}, not metres")
+    return "metric"
+
+
 def dataarray_to_grid(da, *, nan: str = "raise", units: str | None = None,
                       projection: str = "tmerc",
                       spacing: float | tuple[float, float] | None = None,
@@ -218,12 +238,16 @@ def dataarray_to_grid(da, *, nan: str = "raise", units: str | None = None,
                          "[m] nor (lat, lon) / (latitude, longitude) [deg]")
     xn, yn = names
     da = da.transpose(yn, xn)
+    crs = _crs_of(da)
+    if kind == "metric" and crs is not None:
+        kind = _frame_kind(crs, s)
     ok = _M_UNITS if kind == "metric" else _DEG_UNITS
     for n in names:
         cu = da.coords[n].attrs.get("units") if n in da.coords else None
         if cu is not None and str(cu).strip().lower() not in ok:
-            raise ValueError(f"{s}coordinate {n!r} is in {cu!r}; a {kind} grid needs "
-                             f"{'metres' if kind == 'metric' else 'degrees'}")
+            need = "metres (name the dims lon/lat for degrees)" if kind == "metric" \
+                else "degrees"
+            raise ValueError(f"{s}coordinate {n!r} is in {cu!r}; a {kind} grid needs {need}")
     if xn not in da.coords or yn not in da.coords:
         raise ValueError(f"{s}dimension(s) without coordinates: "
                          f"{[n for n in names if n not in da.coords]}")
@@ -249,7 +273,6 @@ def dataarray_to_grid(da, *, nan: str = "raise", units: str | None = None,
         if alt.size != 1:
             raise ValueError(f"{s}altitude must be one number [m], got shape {alt.shape}")
         alt = float(alt.ravel()[0])
-    crs = _crs_of(da)
     mid = np.radians(0.5 * (y[0] + y[-1])) if kind == "geographic" else 0.0
     sampling = (y[1] - y[0], (x[1] - x[0]) * np.cos(mid))
     x, y, v, nan_attrs = _handle_nan(x, y, v, nan, sampling, s, min_nodes)

@@ -6,6 +6,7 @@ import re
 import numpy as np
 import pytest
 import xarray as xr
+from pyproj import CRS
 
 from magnav.maps.grid import GridMap
 from magnav.maps.xarray_io import (
@@ -101,8 +102,9 @@ def test_metadata_attributes():
     assert (m.crs, m.altitude) == ("EPSG:32615", 305.0)
     assert dict(m.attrs) == {"title": "t", "source": "s.nc"}
     # a rioxarray/CF grid-mapping coordinate's WKT
-    da2 = _da().assign_coords(spatial_ref=((), 0, {"crs_wkt": "WKT-STRING"}))
-    assert GridMap.from_xarray(da2).crs == "WKT-STRING"
+    wkt = CRS.from_epsg(32615).to_wkt()
+    da2 = _da().assign_coords(spatial_ref=((), 0, {"crs_wkt": wkt}))
+    assert GridMap.from_xarray(da2).crs == wkt
 
 
 @pytest.mark.parametrize("da, match", [
@@ -119,10 +121,26 @@ def test_coordinate_units_checked():
     da = _da()
     da.coords["x"].attrs["units"] = "km"
     with pytest.raises(ValueError, match="f.nc: coordinate 'x' is in 'km'; a metric grid needs "
-                                         "metres"):
+                                         "metres \\(name the dims lon/lat"):
         dataarray_to_grid(da, source="f.nc")
     da.coords["x"].attrs["units"] = "metre"
     assert dataarray_to_grid(da)["x"][0] == X[0]
+
+
+def test_crs_on_xy_dims_decides_the_frame():
+    """rioxarray names a lon/lat raster's dims x/y: a geographic CRS makes them lon/lat."""
+    lon, lat = np.linspace(10.0, 10.4, 5), np.linspace(45.0, 45.3, 4)
+    v = np.add.outer(lat, lon)
+    da = xr.DataArray(v, dims=("y", "x"), coords={"x": lon, "y": lat},
+                      attrs={"units": "nT", "crs": "EPSG:4326"})
+    m = GridMap.from_xarray(da)
+    ref = GridMap.from_xarray(da.rename(x="lon", y="lat"))
+    assert "+proj=tmerc" in m.crs and m.dx > 1000.0
+    assert np.array_equal(m.values, ref.values) and m.crs == ref.crs
+    with pytest.raises(ValueError, match="f.nc: the CRS's x/y units are .*foot.*not metres"):
+        GridMap.from_xarray(_da(crs="EPSG:2229"), source="f.nc")
+    with pytest.raises(ValueError, match="f.nc: crs 'EPSG:0' is not a CRS pyproj knows"):
+        GridMap.from_xarray(_da(crs="EPSG:0"), source="f.nc")
 
 
 def test_infinite_values_and_unknown_nan_mode():
