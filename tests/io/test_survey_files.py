@@ -69,6 +69,24 @@ def test_netcdf_geographic_is_projected(tmp_path):
     assert np.hypot(m.x[-1] - m.x[0], m.y[-1] - m.y[0]) == pytest.approx(d, rel=1e-3)
 
 
+def test_netcdf_written_by_rioxarray(tmp_path):
+    """CF grid mapping: the CRS comes from the spatial_ref variable; a geographic one on x/y
+    dims (rioxarray's names) is projected."""
+    p = tmp_path / "r.nc"
+    da = xr.DataArray(V, dims=("y", "x"), coords={"x": X, "y": Y}, attrs={"units": "nT"},
+                      name="b").rio.write_crs("EPSG:32615")
+    da.to_netcdf(p)
+    m = read_netcdf(p)
+    assert "UTM zone 15N" in m.crs and np.array_equal(m.values, V)
+    q = tmp_path / "rg.nc"
+    xr.DataArray(VG, dims=("y", "x"), coords={"x": LON, "y": LAT}, attrs={"units": "nT"},
+                 name="b").rio.write_crs("EPSG:4326").to_netcdf(q)
+    g = read_netcdf(q)
+    inv = Transformer.from_crs(g.crs, "EPSG:4326", always_xy=True)
+    xx, yy = np.meshgrid(g.x, g.y)
+    assert np.allclose(g.values, _lin(*inv.transform(xx, yy)), atol=1e-9)
+
+
 def test_netcdf_errors_name_the_file(tmp_path):
     p = tmp_path / "two.nc"
     xr.Dataset({"a": (("y", "x"), V, {"units": "nT"}), "b": (("y", "x"), V, {"units": "nT"})},
