@@ -365,6 +365,10 @@ def bench_compiled(quick: bool, skip_jit: bool = False) -> dict:
     out["plan_ms"] = {k: v["ms"] for k, v in out["plan_numba"].items()}
     print("compiled: episodes through run_sweep ...", flush=True)
     out.update(cb.episodes_per_s(field, n_episodes=4 if quick else 16))
+    print("compiled: steps through run_episode ...", flush=True)
+    out.update(cb.step_ms_run_episode(field, n_episodes=4 if quick else 12))
+    print("planner benchmark subset (two cores) ...", flush=True)
+    out.update(cb.benchmark_episodes_per_s())
     if not skip_jit:
         print("compiled: JIT compile into a fresh cache ...", flush=True)
         out.update(cb.jit_compile_seconds())
@@ -406,18 +410,24 @@ def scaling_fits(s: dict) -> dict:
 
 
 def check_targets(s: dict) -> dict:
-    """Issue 12's targets (one thread unless stated) and whether this run met them."""
+    """The performance targets (one thread unless stated) and whether this run met them."""
     peers = {k: v for k, v in s["peers_pf_step_us"].items() if v is not None}
     half = 0.5 * min(peers.values()) if peers else None
     rows = {
         "cycle_ms": ("<= 0.25 ms", s["cycle_ms"], s["cycle_ms"] <= 0.25),
-        "cycle_ms_n10000": ("<= 20 ms", s["cycle_ms_n10000"], s["cycle_ms_n10000"] <= 20.0),
+        "cycle_ms_n10000": ("<= 15 ms", s["cycle_ms_n10000"], s["cycle_ms_n10000"] <= 15.0),
         "entropy_ms.10000": ("<= 5 ms", s["entropy_ms"]["10000"],
                              s["entropy_ms"]["10000"] <= 5.0),
+        "entropy_ms.100000": ("<= 200 ms", s["entropy_ms"]["100000"],
+                              s["entropy_ms"]["100000"] <= 200.0),
+        "step_ms_run_episode": ("<= 0.25 ms", s["step_ms_run_episode"],
+                                s["step_ms_run_episode"] <= 0.25),
+        "benchmark_full_s": ("<= 600 s on two cores", s["benchmark_full_s"],
+                             s["benchmark_full_s"] <= 600.0),
         "pf_step_us": ("<= half the fastest peer's" + ("" if half is None else f" ({half:.1f})"),
                        s["pf_step_us"], half is not None and s["pf_step_us"] <= half),
-        "episodes_per_s": (f">= 10 on {s['episodes_n_jobs']} cores", s["episodes_per_s"],
-                           s["episodes_per_s"] >= 10.0),
+        "episodes_per_s": (f">= 40 on {s['episodes_n_jobs']} cores", s["episodes_per_s"],
+                           s["episodes_per_s"] >= 40.0),
         "naive_cycle_ms": ("numpy cycle >= 20x faster", s["naive_speedup"],
                            s["naive_speedup"] >= 20.0),
         "plan_ms.1000": ("<= 100 ms", s["plan_ms"]["1000"], s["plan_ms"]["1000"] <= 100.0),
@@ -502,6 +512,11 @@ def print_table(s: dict) -> None:
     for k, v in s["plan_ms"].items():
         rows.append((f"plan_ms M={k} (numba)", f"{v:.3f}"))
     rows.append(("episodes_per_s", f"{s['episodes_per_s']:.2f}"))
+    rows.append(("step_ms_run_episode", f"{s['step_ms_run_episode']:.3f} (python loop "
+                 f"{s['step_ms_run_episode_python']:.3f})"))
+    for k, v in s["benchmark_episodes_per_s"].items():
+        rows.append((f"benchmark_episodes_per_s ({k})", f"{v:.2f}"))
+    rows.append(("benchmark_full_s (estimated)", f"{s['benchmark_full_s']:.0f}"))
     for k, v in s.get("sweep_episodes_per_s", {}).items():
         rows.append((f"sweep_episodes_per_s ({k})", f"{v:.2f}"))
     rows.append(("jit_compile_s", "n/a" if s.get("jit_compile_s") is None

@@ -32,6 +32,7 @@ import subprocess  # noqa: E402
 import sys  # noqa: E402
 import tempfile  # noqa: E402
 import time  # noqa: E402
+from pathlib import Path  # noqa: E402
 
 import numba  # noqa: E402
 import numpy as np  # noqa: E402
@@ -44,6 +45,7 @@ from magnav.estimation.particle_filter import ParticleFilter  # noqa: E402
 from magnav.maps.synthetic import gaussian_peak_map  # noqa: E402
 from magnav.planning.eer import EERPlanner  # noqa: E402
 
+ROOT = Path(__file__).resolve().parents[1]
 TARGETS = {"cycle_ms": 0.25, "cycle_ms_n10000": 20.0, "entropy_ms.10000": 5.0,
            "pf_step_us": 72.0}
 
@@ -231,6 +233,64 @@ def episodes_per_s(field, n_episodes: int = 16, n_jobs: int | None = None) -> di
             out["episode_steps_mean"] = float(runs[col].mean())
             out["episode_ms_per_step_1job"] = wall_1 * 1e3 / float(runs[col].sum())
     return out
+
+
+def step_ms_run_episode(field, n_episodes: int = 12) -> dict:
+    """``step_ms_run_episode``: the median over paper-size episodes (w_h = 5, seeds 200 ..)
+    of each :func:`magnav.sim.episode.run_episode` call's wall time over its steps [ms], in
+    this process (everything a user's call pays: set-up, the loop, the frame, the PCRB);
+    ``step_ms_run_episode_python`` the same with the Python loop (``loop="python"``),
+    interleaved with the compiled runs so that both see the same load."""
+    from magnav.sim.episode import run_episode
+
+    run_episode(field, w_h=5.0, seed=0)  # load the compiled loop
+    per = {"compiled": [], "python": []}
+    for seed in range(200, 200 + n_episodes):
+        for loop in per:
+            t0 = time.perf_counter()
+            df = run_episode(field, w_h=5.0, seed=seed, loop=loop)
+            per[loop].append((time.perf_counter() - t0) * 1e3 / len(df))
+    return {"step_ms_run_episode": float(np.median(per["compiled"])),
+            "step_ms_run_episode_python": float(np.median(per["python"]))}
+
+
+#: The fixed subset of the planner benchmark that ``benchmark_episodes_per_s`` runs: these
+#: maps, seeds 0 .. BENCH_SEEDS - 1, both stopping rules, the full run's parameters.
+BENCH_MAPS = ("synthetic", "lab", "random:0", "detour:0")
+BENCH_SEEDS = 3
+
+
+def benchmark_episodes_per_s(config: Path = ROOT / "data" / "sweeps" / "planner_benchmark.toml",
+                             n_jobs: int = 2) -> dict:
+    """``benchmark_episodes_per_s`` per planner: episodes per second of the planner benchmark
+    (``config``, :func:`magnav.analysis.benchmark_config.run_benchmark_config`) on the fixed
+    subset :data:`BENCH_MAPS` x :data:`BENCH_SEEDS` seeds, on ``n_jobs`` cores; and
+    ``benchmark_full_s``, the full configuration's wall time estimated from them (its runs per
+    planner over that planner's rate; the subset's maps stand for the full run's)."""
+    import tomllib
+
+    from magnav.analysis.benchmark_config import parse_benchmark_config, run_benchmark_config
+
+    with open(config, "rb") as fh:
+        raw = tomllib.load(fh)
+    full = parse_benchmark_config(raw)
+    rates, runs_full = {}, {}
+    for planner in full.planners:
+        sub = {**raw, "benchmark": {**raw["benchmark"], "maps": list(BENCH_MAPS),
+                                    "planners": [planner], "seeds": BENCH_SEEDS}}
+        with tempfile.TemporaryDirectory() as tmp:
+            t0 = time.perf_counter()
+            runs, _ = run_benchmark_config(parse_benchmark_config(sub), tmp, n_jobs=n_jobs,
+                                           progress=False)
+            wall = time.perf_counter() - t0
+        rates[planner] = len(runs) / wall
+        runs_full[planner] = len(runs) * (len(full.maps) * len(full.seeds)) / (
+            len(BENCH_MAPS) * BENCH_SEEDS)
+    return {"benchmark_episodes_per_s": rates,
+            "benchmark_full_s": float(sum(runs_full[p] / rates[p] for p in rates)),
+            "benchmark_full_runs": int(round(sum(runs_full.values()))),
+            "benchmark_subset": {"maps": list(BENCH_MAPS), "seeds": BENCH_SEEDS,
+                                 "n_jobs": n_jobs}}
 
 
 def jit_compile_seconds() -> dict:

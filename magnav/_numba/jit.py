@@ -15,7 +15,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from magnav._numba import covariance, eer, predictive, step, summary
+from magnav._numba import covariance, eer, loop, predictive, step, summary
 from magnav._numba.base import fast_exp
 
 __all__ = ["warmup", "jit_compile_seconds"]
@@ -58,6 +58,19 @@ def _warm_calls() -> None:
     covariance.covariance_steps(p6, *zeros, 1e-4, 1e-4, 1e-4, 150.0 ** 2)
     covariance.covariance_steps_masked(p6, *zeros, 1e-4, 1e-4, 1e-4, 150.0 ** 2,
                                        np.ones((b, k), dtype=np.bool_))
+    _warm_loop(p, lw, std, motion, field)
+
+
+def _warm_loop(p, lw, std, motion, field) -> None:
+    """The compiled episode (:func:`magnav._numba.loop.episode_loop`) for two steps, with the
+    argument types of :func:`magnav.estimation.backend.compiled_episode`."""
+    rngs = [np.random.default_rng(i) for i in range(4)]
+    out_f = np.zeros((2, len(loop.FLOATS)))
+    out_i = np.zeros((2, len(loop.INTS)), dtype=np.int64)
+    loop.episode_loop(np.array([0.5, 2.25, 0.0]), p.copy(), lw.copy(), 5.0, 2.25, 2, 0.1, std,
+                      motion.log_norm, 0.2, field, 150.0, True, 0.5, (9.0, 1e-10, True, 0.0),
+                      np.array([0.1, -0.1]), 4, 2, 0.9, 0.002, 1000.0, 5.0, False, 0.0, False,
+                      0, 0.15, *rngs, out_f, out_i)
 
 
 def warmup() -> float:

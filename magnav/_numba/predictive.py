@@ -40,12 +40,14 @@ from magnav._numba.cells import DEFAULT_SIDE, column_sums
 from magnav._numba.slab import slab_sums
 
 __all__ = ["log_predictive_cells", "log_predictive_slab", "log_predictive_all", "log_predictive",
-           "SLAB_CUTOFF", "SLAB_ROW_TOL"]
+           "SLAB_CUTOFF", "SLAB_ROW_TOL", "CELLS_ROW_TOL", "kernel_args"]
 
 #: cutoff [noise sigmas] and per-row tolerance [nats] of the slab ("auto" up to DENSE_MAX_N):
 #: rows with a bound above the tolerance are summed over every mean
 SLAB_CUTOFF = 9.0
 SLAB_ROW_TOL = 1e-10
+#: per-row tolerance [nats] of the cell list (:func:`log_predictive_cells`)
+CELLS_ROW_TOL = 1e-3
 
 
 @njit(cache=True)
@@ -151,7 +153,7 @@ def _log_pred(x_new, x_old, lw, v, omega, dt, std, log_norm, cutoff, row_tol, tr
 
 def log_predictive_cells(x_new: NDArray, x_old: NDArray, log_w_prev: NDArray, *, motion,
                          v: float, omega: float, cutoff_sigma: float = 7.0,
-                         row_tol: float = 1e-3, side: float = DEFAULT_SIDE
+                         row_tol: float = CELLS_ROW_TOL, side: float = DEFAULT_SIDE
                          ) -> tuple[NDArray, NDArray, dict]:
     r"""Truncated :math:`\ell_i` [nats] with the cell list; ``(log_pred, delta, info)`` as
     :func:`magnav.estimation.predictive.log_predictive_truncated` (``info``: ``pairs`` visited,
@@ -211,20 +213,30 @@ def _checked(x_new, x_old, log_w_prev, cutoff_sigma):
     return x_new, x_old, lw, r
 
 
+def kernel_args(n: int, motion, method: str = "auto", cutoff_sigma: float = 7.0,
+                dense_max_n: int = 500) -> tuple[float, float, bool, float]:
+    """The ``(cutoff, row_tol, truncate, side)`` of :func:`_log_pred` that ``method`` means for
+    ``n`` particles (:func:`log_predictive`): every pair for "exact" (and for "auto" when the
+    heading noise is too large for the slab), the slab for "auto" up to ``dense_max_n``, the
+    cell list above and for "truncated"."""
+    if method == "auto" and n <= dense_max_n:
+        if not _cutoff_fits(SLAB_CUTOFF, motion):  # heading noise too large for the slab
+            return 1.0, 1.0, False, 1.0
+        return SLAB_CUTOFF, SLAB_ROW_TOL, True, 0.0
+    if method == "exact":
+        return 1.0, 1.0, False, 1.0
+    return float(cutoff_sigma), CELLS_ROW_TOL, True, DEFAULT_SIDE
+
+
 def log_predictive(x_new: NDArray, x_old: NDArray, log_w_prev: NDArray, *, motion, v: float,
                    omega: float, method: str = "auto", cutoff_sigma: float = 7.0,
                    dense_max_n: int = 500) -> NDArray:
     r""":math:`\ell_i` [nats] by ``method`` (already checked by the backend seam): "exact" sums
     every pair, "truncated" uses the cell list, "auto" the slab (:func:`log_predictive_slab`,
     within 1e-10 nats of the exact sum) up to ``dense_max_n`` particles and the cell list
-    above."""
-    if method == "auto" and np.shape(x_new)[0] <= dense_max_n:
-        if not _cutoff_fits(SLAB_CUTOFF, motion):  # heading noise too large for the slab
-            return log_predictive_all(x_new, x_old, log_w_prev, motion=motion, v=v,
-                                      omega=omega)
-        return log_predictive_slab(x_new, x_old, log_w_prev, motion=motion, v=v,
-                                   omega=omega)[0]
-    if method == "exact":
+    above (:func:`kernel_args`)."""
+    cutoff, row_tol, truncate, side = kernel_args(np.shape(x_new)[0], motion, method,
+                                                  cutoff_sigma, dense_max_n)
+    if not truncate:
         return log_predictive_all(x_new, x_old, log_w_prev, motion=motion, v=v, omega=omega)
-    return log_predictive_cells(x_new, x_old, log_w_prev, motion=motion, v=v, omega=omega,
-                                cutoff_sigma=cutoff_sigma)[0]
+    return _truncated(x_new, x_old, log_w_prev, motion, v, omega, cutoff, row_tol, side)[0]

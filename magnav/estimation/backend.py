@@ -62,6 +62,7 @@ from magnav.estimation.resampling import effective_sample_size
 from magnav.params import DENSE_MAX_N
 
 __all__ = ["Backend", "NumpyBackend", "NumbaBackend", "BACKENDS", "get_backend",
+           "compiled_episode", "entropy_kernel_args", "LOOP_FLOATS", "LOOP_INTS",
            "compute_backend", "supports_map", "map_args", "warmup", "jit_compile_seconds"]
 
 #: The compute backends (``"auto"`` resolves to one of them, :func:`compute_backend`).
@@ -295,6 +296,58 @@ def get_backend(backend: str = "numpy", field=None) -> Backend:
     if name not in _INSTANCES:
         _INSTANCES[name] = NumbaBackend() if name == "numba" else NumpyBackend()
     return _INSTANCES[name]
+
+
+#: The per-step float and integer outputs of :func:`compiled_episode`, in column order
+#: (:data:`magnav._numba.loop.FLOATS` and ``INTS``; spelled out here so that reading a result
+#: does not import numba).
+LOOP_FLOATS = ("x", "y", "theta", "x_est", "y_est", "theta_est", "cov_xx", "cov_xy", "cov_xt",
+               "cov_yy", "cov_yt", "cov_tt", "entropy", "entropy_printed", "omega", "v", "z",
+               "eer", "ess", "p_goal", "credible_level", "cycle_s")
+LOOP_INTS = ("resampled", "update_skipped", "plan_fallback", "status")
+
+
+def entropy_kernel_args(n: int, motion, method: str, cutoff_sigma: float
+                        ) -> tuple[float, float, bool, float]:
+    """The Boers kernel's ``(cutoff, row_tol, truncate, side)`` that the numba backend's
+    :meth:`NumbaBackend.log_predictive` uses for ``n`` particles and ``method``."""
+    from magnav._numba.predictive import kernel_args
+
+    return kernel_args(int(n), motion, check_entropy_method(method), float(cutoff_sigma),
+                       DENSE_MAX_N)
+
+
+def compiled_episode(truth0: NDArray, particles: NDArray, log_weights: NDArray, gx: float,
+                     gy: float, max_steps: int, motion, v: float, map_tuple: tuple,
+                     measurement, threshold: float, ent: tuple, omegas: NDArray, m: int,
+                     hzn: int, alpha: float, w_d: float, d_unit: float, w_h: float,
+                     use_ref: bool, h_initial: float, paper: bool, stop_code: int, tol: float,
+                     rng_truth: np.random.Generator, rng_sensor: np.random.Generator,
+                     rng_filter: np.random.Generator, rng_plan: np.random.Generator
+                     ) -> tuple[int, int, NDArray, NDArray]:
+    """One closed-loop episode in one numba call (:func:`magnav._numba.loop.episode_loop`,
+    used by :mod:`magnav.sim.compiled`): ``(steps, termination code, floats (max_steps,
+    len(LOOP_FLOATS)), ints (max_steps, len(LOOP_INTS)))``; the draws from the generators."""
+    from magnav._numba import loop
+
+    std = np.array(motion.std, dtype=float)
+    std.setflags(write=False)  # one signature (the cached one) whatever the caller passes
+    flat = map_tuple[8].view()
+    flat.setflags(write=False)
+    map_tuple = (*map(float, map_tuple[:6]), int(map_tuple[6]), int(map_tuple[7]), flat)
+    out_f = np.zeros((max_steps, len(LOOP_FLOATS)))
+    out_i = np.zeros((max_steps, len(LOOP_INTS)), dtype=np.int64)
+    steps, code = loop.episode_loop(
+        np.array(truth0, dtype=float), np.array(particles, dtype=float),
+        np.array(log_weights, dtype=float), float(gx), float(gy), int(max_steps),
+        float(motion.dt), std, float(motion.log_norm), float(v), map_tuple,
+        float(measurement.sigma), measurement.off_map == "reject", float(threshold),
+        (float(ent[0]), float(ent[1]), bool(ent[2]), float(ent[3])),
+        np.array(omegas, dtype=float), int(m), int(hzn), float(alpha), float(w_d),
+        float(d_unit), float(w_h), bool(use_ref), float(h_initial), bool(paper),
+        int(stop_code), float(tol), rng_truth,
+        rng_sensor, rng_filter, rng_plan, out_f, out_i)
+    return int(steps), int(code), out_f, out_i
 
 
 def warmup() -> float:

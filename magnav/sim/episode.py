@@ -29,6 +29,7 @@ import pandas as pd
 from magnav.estimation.information import episode_pcrb, position_det
 from magnav.params import PAPER_DEFAULTS, PAPER_GOAL, PAPER_START
 from magnav.planning.base import planner_name, planner_params
+from magnav.sim.compiled import LOOPS, compiled_loop, compiled_unsupported
 from magnav.sim.loop import (
     COLUMNS,
     build_filter_and_planner,
@@ -94,7 +95,7 @@ def check_run_parameters(field, start, goal, params: Mapping, *,
 
 def run_episode(field, *, start=(*PAPER_START, 0.0), goal=PAPER_GOAL, w_h: float, seed: int,
                 max_steps: int | None = None, init_mean=None, faults=None,
-                **params) -> pd.DataFrame:
+                loop: str = "auto", **params) -> pd.DataFrame:
     """Run one closed-loop episode and return one row per 10 Hz step.
 
     Parameters
@@ -118,6 +119,12 @@ def run_episode(field, *, start=(*PAPER_START, 0.0), goal=PAPER_GOAL, w_h: float
         :class:`~magnav.sim.faults.Dropout` (readings) and :class:`~magnav.sim.faults.Kidnap`
         (the true
         robot), applied at their steps. The robust filter is ``**ROBUST_DEFAULTS``.
+    loop : {"auto", "python", "compiled"}
+        How the steps run: "compiled" as one numba call per episode
+        (:mod:`magnav.sim.compiled`: the EER planner and the paper's filter on the numba
+        backend; an error naming what it lacks otherwise), "python" in the readable loop
+        :func:`magnav.sim.loop.closed_loop`, "auto" compiled when it can. The same draws and
+        the same run either way; ``df.attrs["loop"]`` says which ran.
     **params
         Any key of :data:`magnav.params.PAPER_DEFAULTS`: ``n_particles`` (N = 250), ``n_hypotheses``
         (M = 30), ``horizon`` (10), ``v`` (0.2 m/s), ``omegas_deg``, ``alpha`` (0.9), ``w_d``
@@ -176,10 +183,18 @@ def run_episode(field, *, start=(*PAPER_START, 0.0), goal=PAPER_GOAL, w_h: float
     def measure(truth, v, omega, rng):
         return float(sensor.sample(field, truth[0], truth[1], rng)), {}
 
-    loop = closed_loop(field, pf, planner, start=start, goal=goal, w_h=w_h,
-                       max_steps=max_steps, cfg=cfg, rng_truth=rng_truth,
-                       rng_sensor=rng_sensor, rng_plan=rng_plan, measure=measure,
-                       faults=() if faults is None else faults)
+    faults = () if faults is None else faults
+    which = _which_loop(loop, field, pf, planner, cfg, faults)
+    if which == "compiled":
+        result = compiled_loop(field, pf, planner, start=start, goal=goal, w_h=w_h,
+                               max_steps=max_steps, cfg=cfg, rng_truth=rng_truth,
+                               rng_sensor=rng_sensor, rng_plan=rng_plan)
+    else:
+        result = closed_loop(field, pf, planner, start=start, goal=goal, w_h=w_h,
+                             max_steps=max_steps, cfg=cfg, rng_truth=rng_truth,
+                             rng_sensor=rng_sensor, rng_plan=rng_plan, measure=measure,
+                             faults=faults)
+    loop = result
     if loop.termination in ("max_steps", "not_confident") and not cap_given:
         why = ("at the goal without the confidence to claim it (p_goal "
                f"{loop.records[-1]['p_goal']:.3f} < {cfg['arrival_confidence']})"
@@ -191,7 +206,22 @@ def run_episode(field, *, start=(*PAPER_START, 0.0), goal=PAPER_GOAL, w_h: float
                                   max_steps=max_steps, init_mean=init_mean))
     df.attrs["planner"] = planner_name(planner)
     df.attrs["planner_params"] = planner_params(planner)
+    df.attrs["loop"] = which
     bound = episode_pcrb(field, df)
     df["pcrb_det"] = position_det(bound)
     df["pcrb_trace"] = bound[:, 0, 0] + bound[:, 1, 1]
     return df
+
+
+def _which_loop(loop: str, field, pf, planner, cfg, faults) -> str:
+    """"compiled" or "python": the loop ``loop`` asks for (:data:`magnav.sim.compiled.LOOPS`)."""
+    if loop not in LOOPS:
+        raise ValueError(f"loop must be one of {LOOPS}; got {loop!r}")
+    if loop == "python":
+        return "python"
+    why = compiled_unsupported(field, pf, planner, cfg, faults)
+    if why is None:
+        return "compiled"
+    if loop == "compiled":
+        raise ValueError(f"loop='compiled' cannot run this episode: {why}")
+    return "python"

@@ -137,8 +137,9 @@ class LoopResult:
 
     Attributes
     ----------
-    records : list of dict
-        One per completed step, keys :data:`COLUMNS` plus the ``measure`` extras.
+    records : sequence of dict
+        One per completed step, keys :data:`COLUMNS` plus the ``measure`` extras (a list; a
+        :class:`magnav.sim.compiled.ColumnRecords` over column arrays for a compiled loop).
     termination : str
         One of :data:`magnav.sim.stopping.TERMINATIONS`: ``"goal"``, ``"not_confident"``,
         ``"max_steps"`` or ``"left_map"``.
@@ -150,7 +151,7 @@ class LoopResult:
         Wall time of the whole loop [s].
     """
 
-    records: list[dict]
+    records: Sequence[dict]
     termination: str
     final_xy: np.ndarray
     cycle_s: list[float] = dc_field(default_factory=list)
@@ -161,6 +162,10 @@ class LoopResult:
         """The records as a frame with ``columns`` (in order); ``aliases`` maps a column name
         to the record key it is taken from (e.g. ``{"v_cmd": "v"}``)."""
         aliases = {} if aliases is None else aliases
+        arrays = getattr(self.records, "columns", None)
+        if arrays is not None:  # a compiled loop's columns
+            return pd.DataFrame({c: arrays[aliases.get(c, c)] for c in columns},
+                                columns=list(columns))
         return pd.DataFrame({c: [r[aliases.get(c, c)] for r in self.records] for c in columns},
                             columns=list(columns))
 

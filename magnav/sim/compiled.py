@@ -1,0 +1,167 @@
+r"""The closed loop as one compiled call per episode, where the configuration allows it.
+
+:func:`magnav.sim.episode.run_episode` runs :func:`compiled_loop` instead of the Python loop
+:func:`magnav.sim.loop.closed_loop` when :func:`compiled_unsupported` finds nothing the kernel
+(:mod:`magnav._numba.loop`, through :func:`magnav.estimation.backend.compiled_episode`) lacks:
+the numba backend on a bilinear map, the EER planner (horizon-end update, noise-free
+hypotheses), the paper's Gaussian filter (no robust options, bias state or KLD; systematic
+resampling, no roughening), the ``"estimate"`` or ``"truth"`` stopping rule and no faults.
+Everything else (the belief planners, the confident stop with its terminal approach, faults,
+the lab's emulated magnetometer) runs in the Python loop, which stays the readable reference.
+
+The compiled loop takes the same draws from the same generators in the same order, so the run
+is the same run: the same actions, resampling steps and numbers to the last bit on this
+machine (tested over whole episodes, :mod:`tests.sim.test_compiled`; on a CPU whose numpy
+uses other vector implementations of exp and log, the two can differ by rounding, as the
+numpy and numba backends do). Per-step values are written into preallocated arrays, not
+dicts (:class:`ColumnRecords` gives them the records' interface). The loop's per-step timing
+(``cycle_s``) is the wall time of each compiled step.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+
+from magnav.estimation.backend import compiled_episode, entropy_kernel_args, map_args
+from magnav.estimation.entropy import LN2
+from magnav.planning.eer import DISTANCE_UNITS, EERPlanner
+
+__all__ = ["compiled_unsupported", "compiled_loop", "ColumnRecords", "LOOPS"]
+
+#: Values of ``run_episode(..., loop=)``: "auto" compiles when it can, "python" never,
+#: "compiled" always (an error naming what the kernel lacks when it cannot).
+LOOPS = ("auto", "python", "compiled")
+
+_STATUS = np.array(["ok", "degenerate"], dtype=object)
+
+
+def compiled_unsupported(field, pf, planner, cfg: Mapping, faults: Sequence) -> str | None:
+    """Why the episode cannot run compiled (a sentence), or None when it can (module
+    docstring)."""
+    rob = pf.robust
+    checks = (
+        (pf.backend == "numba", f"backend={pf.backend!r} (the kernel is numba's)"),
+        (type(planner) is EERPlanner, f"planner {getattr(planner, 'name', planner)!r} "
+                                      "(compiled: 'eer')"),
+        (getattr(planner, "backend", None) == "numba", "the planner's numpy backend"),
+        (getattr(planner, "update", None) == "horizon_end", "eer_update other than "
+                                                            "'horizon_end'"),
+        (not getattr(planner, "hypothesis_noise", True), "hypothesis_noise=True"),
+        (pf.bias is None, "a bias state"),
+        (pf.kld is None, "KLD-adaptive particle counts"),
+        (not rob.active and rob.on_missing != "predict" and pf._tracker is None,
+         "robust filter options"),
+        (pf.resampling == "systematic", f"resampling={pf.resampling!r}"),
+        (pf.roughening == 0, "roughening"),
+        (pf.compute_entropy and pf.on_degenerate == "skip", "the filter's entropy/degeneracy "
+                                                             "options"),
+        (cfg["stop_on"] in ("estimate", "truth"), f"stop_on={cfg['stop_on']!r}"),
+        (not faults, "faults"),
+    )
+    for ok, why in checks:
+        if not ok:
+            return why
+    return None
+
+
+class ColumnRecords(Sequence):
+    """The per-step records of a compiled loop as a read-only sequence of dicts (keys
+    :data:`magnav.sim.loop.COLUMNS`), built from the column arrays on demand."""
+
+    def __init__(self, columns: Mapping[str, np.ndarray]) -> None:
+        self.columns = columns
+        self._n = len(columns["step"])
+
+    def __len__(self) -> int:
+        return self._n
+
+    def __getitem__(self, i):
+        if isinstance(i, slice):
+            return [self[j] for j in range(*i.indices(self._n))]
+        i = range(self._n)[i]
+        return {k: v[i].item() if hasattr(v[i], "item") else v[i]
+                for k, v in self.columns.items()}
+
+
+def compiled_loop(field, pf, planner: EERPlanner, *, start, goal, w_h: float, max_steps: int,
+                  cfg: Mapping, rng_truth: np.random.Generator,
+                  rng_sensor: np.random.Generator, rng_plan: np.random.Generator):
+    """:func:`magnav.sim.loop.closed_loop` with the default sensor, compiled (module
+    docstring); the same :class:`magnav.sim.loop.LoopResult`, its records a
+    :class:`ColumnRecords`. The filter ``pf`` is not advanced (its particles stay those of
+    the start)."""
+    from magnav.sim.loop import LoopResult, stop_rule
+
+    rule = stop_rule(cfg)
+    spec, motion = planner.spec, pf.motion
+    h_initial, use_ref = 0.0, planner.reference == "filter"
+    if use_ref:
+        from magnav.estimation.entropy import gaussian_entropy
+        h_initial = gaussian_entropy(np.diag(np.square(np.asarray(cfg["init_std"],
+                                                                  dtype=float))))
+    g = np.asarray(goal, dtype=float)
+    t_start = time.perf_counter()
+    steps, code, out_f, out_i = compiled_episode(
+        np.asarray(start, dtype=float), np.ascontiguousarray(pf.particles, dtype=float),
+        np.ascontiguousarray(pf.log_weights, dtype=float), float(g[0]), float(g[1]),
+        int(max_steps), motion, float(planner.v), map_args(field),
+        pf.measurement, float(pf.resample_threshold),
+        entropy_kernel_args(pf.n, motion, pf.entropy_method, pf.entropy_cutoff),
+        np.asarray(planner.omegas, dtype=float), int(planner.m), int(planner.horizon),
+        float(planner.alpha), float(planner.w_d), DISTANCE_UNITS[planner.distance_unit],
+        float(w_h), use_ref, float(h_initial), spec.weighting == "paper",
+        0 if rule.stop_on == "estimate" else 1, float(rule.goal_tolerance),
+        rng_truth, rng_sensor, pf.rng, rng_plan)
+    wall = time.perf_counter() - t_start
+    cols = _columns(steps, out_f, out_i, cfg["dt"], pf.n)
+    termination = ("goal", "max_steps", "left_map")[code]
+    final = (np.array([cols["x"][-1], cols["y"][-1]]) if steps
+             else np.array(start, dtype=float)[:2])
+    return LoopResult(records=ColumnRecords(cols), termination=termination, final_xy=final,
+                      cycle_s=out_f[:steps, -1].tolist(), wall_s=wall)
+
+
+def _gauss_bits(cov: np.ndarray) -> np.ndarray:
+    """:func:`magnav.sim.loop._gauss_bits` of a stack of covariances (the same values: the
+    stacked determinants are LAPACK's per matrix; -inf for a collapsed cloud)."""
+    sign, logdet = np.linalg.slogdet(cov)
+    h = 0.5 * (cov.shape[-1] * np.log(2.0 * np.pi * np.e) + logdet)
+    return np.where(sign > 0, h / LN2, -np.inf)
+
+
+def _columns(steps: int, out_f: np.ndarray, out_i: np.ndarray, dt: float, n: int) -> dict:
+    """The frame's columns (:data:`magnav.sim.loop.COLUMNS`) from the kernel's arrays; the
+    derived ones computed as :func:`magnav.sim.loop._record` does, one step at a time."""
+    from magnav.estimation.backend import LOOP_FLOATS, LOOP_INTS
+
+    f = {name: out_f[:steps, i].copy() for i, name in enumerate(LOOP_FLOATS)}
+    i_ = {name: out_i[:steps, i] for i, name in enumerate(LOOP_INTS)}
+    cov = np.empty((steps, 3, 3))
+    for (r, c), key in {(0, 0): "cov_xx", (0, 1): "cov_xy", (0, 2): "cov_xt",
+                        (1, 1): "cov_yy", (1, 2): "cov_yt", (2, 2): "cov_tt"}.items():
+        cov[:, r, c] = cov[:, c, r] = f[key]
+    step = np.arange(1, steps + 1)
+    return {
+        "step": step, "t": np.array([k * dt for k in step.tolist()], dtype=float),
+        "x": f["x"], "y": f["y"], "theta": f["theta"],
+        "x_est": f["x_est"], "y_est": f["y_est"], "theta_est": f["theta_est"],
+        "cov_xx": f["cov_xx"], "cov_xy": f["cov_xy"], "cov_yy": f["cov_yy"],
+        "cov_tt": f["cov_tt"],
+        "det_cov": np.linalg.det(cov[:, :2, :2]), "det_cov_full": np.linalg.det(cov),
+        "entropy": f["entropy"] / LN2, "entropy_printed": f["entropy_printed"] / LN2,
+        "entropy_gauss": _gauss_bits(cov),
+        "omega": f["omega"], "v": f["v"], "z": f["z"], "eer": f["eer"], "ess": f["ess"],
+        "resampled": i_["resampled"].astype(bool),
+        "update_skipped": i_["update_skipped"].astype(bool),
+        "err": np.array([math.hypot(a - b, c - d) for a, b, c, d in
+                         zip(f["x"].tolist(), f["x_est"].tolist(), f["y"].tolist(),
+                             f["y_est"].tolist(), strict=True)], dtype=float),
+        "filter_status": _STATUS[i_["status"]],
+        "plan_fallback": i_["plan_fallback"].astype(bool), "p_goal": f["p_goal"],
+        "credible_level": f["credible_level"], "approach": np.zeros(steps, dtype=bool),
+        "bias_est": np.zeros(steps), "bias_std": np.zeros(steps),
+        "n_particles": np.full(steps, n, dtype=np.int64)}

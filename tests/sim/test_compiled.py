@@ -1,0 +1,112 @@
+"""The compiled closed loop (:mod:`magnav.sim.compiled`) against the Python loop over whole
+episodes: the same actions, resampling steps, statuses and numbers."""
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from magnav.io.datasets import load_field
+from magnav.sim.episode import run_episode
+from magnav.sim.faults import Outlier
+
+SYNTH = load_field("synthetic")
+EXACT = ("step", "omega", "v", "resampled", "update_skipped", "filter_status", "plan_fallback",
+         "approach", "n_particles")
+
+
+def assert_same_run(a: pd.DataFrame, b: pd.DataFrame) -> None:
+    """Same steps and discrete columns exactly, every float column to rounding (the bits on a
+    CPU whose numpy exp/log are libm's, as here)."""
+    assert list(a.columns) == list(b.columns)
+    assert len(a) == len(b)
+    assert a.attrs["termination"] == b.attrs["termination"]
+    for c in a.columns:
+        if c in EXACT or a[c].dtype.kind not in "f":
+            assert a[c].tolist() == b[c].tolist(), c
+            assert a[c].dtype == b[c].dtype, c
+        else:
+            np.testing.assert_allclose(a[c], b[c], rtol=1e-12, atol=1e-300, err_msg=c)
+    for k in ("reached_goal", "stopped_at_goal", "arrival_probability", "max_steps"):
+        assert a.attrs[k] == b.attrs[k] or (np.isnan(a.attrs[k]) and np.isnan(b.attrs[k])), k
+
+
+def both(field, **kw):
+    a = run_episode(field, loop="compiled", **kw)
+    b = run_episode(field, loop="python", **kw)
+    assert a.attrs["loop"] == "compiled" and b.attrs["loop"] == "python"
+    return a, b
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+@pytest.mark.parametrize("kw", [
+    {"w_h": 5.0},
+    {"w_h": 0.0},
+    {"w_h": 20.0, "eer_reference": "filter"},
+    {"w_h": 5.0, "eer_weighting": "paper"},
+    {"w_h": 5.0, "stop_on": "truth"},
+])
+def test_whole_episodes_are_the_python_loops(seed, kw):
+    assert_same_run(*both(SYNTH, seed=seed, **kw))
+
+
+@pytest.mark.parametrize("kw", [
+    {"entropy_method": "exact", "n_particles": 120},
+    {"entropy_method": "truncated", "n_particles": 120},
+    {"n_particles": 600, "n_hypotheses": 40, "horizon": 6},  # "auto" above DENSE_MAX_N: cells
+    {"max_steps": 25},  # the cap
+    {"resample_threshold": 1.0},  # resampling at every step
+    {"start": (5.8, 4.3, 0.7), "goal": (0.5, 0.5), "w_h": 50.0},  # near the edge: left_map
+])
+def test_other_configurations(kw):
+    kw = {"w_h": 5.0, "seed": 4, **kw}
+    assert_same_run(*both(SYNTH, **kw))
+
+
+def test_a_real_map():
+    field = load_field("random:3")
+    x0, x1, y0, y1 = field.extent
+    start = (x0 + 0.2 * (x1 - x0), y0 + 0.5 * (y1 - y0), 0.0)
+    goal = (x0 + 0.8 * (x1 - x0), y0 + 0.5 * (y1 - y0))
+    assert_same_run(*both(field, start=start, goal=goal, w_h=5.0, seed=1))
+
+
+def test_auto_compiles_what_it_can_and_says_so():
+    assert run_episode(SYNTH, w_h=5.0, seed=0, max_steps=5).attrs["loop"] == "compiled"
+    for kw in ({"planner": "straight"}, {"backend": "numpy"}, {"stop_on": "confident"},
+               {"bias_model": "fogm"}, {"outlier_prob": 0.05}, {"roughening": 0.1},
+               {"n_particles": (50, 200)}, {"faults": [Outlier(step=3, offset=500.0)]}):
+        df = run_episode(SYNTH, w_h=5.0, seed=0, max_steps=5, **kw)
+        assert df.attrs["loop"] == "python", kw
+
+
+@pytest.mark.parametrize("kw, why", [({"planner": "straight"}, "planner 'straight'"),
+                                     ({"backend": "numpy"}, "backend='numpy'"),
+                                     ({"stop_on": "confident"}, "stop_on='confident'"),
+                                     ({"bias_model": "fogm"}, "bias state")])
+def test_compiled_refuses_what_it_lacks_by_name(kw, why):
+    with pytest.raises(ValueError, match=f"loop='compiled' cannot run this episode: .*{why}"):
+        run_episode(SYNTH, w_h=5.0, seed=0, max_steps=5, loop="compiled", **kw)
+
+
+def test_unknown_loop_is_refused():
+    with pytest.raises(ValueError, match="loop must be one of"):
+        run_episode(SYNTH, w_h=5.0, seed=0, loop="fast")
+
+
+def test_records_read_like_the_python_loops():
+    from magnav.sim.compiled import compiled_loop
+    from magnav.sim.loop import build_filter_and_planner, episode_rngs, prepare_episode
+
+    cfg, start, goal, cap = prepare_episode(SYNTH, (0.5, 2.25, 0.0), (5.5, 2.25), {})
+    t, s, f, p = episode_rngs(0)
+    pf, planner = build_filter_and_planner(SYNTH, cfg, f)
+    pf.initialize_gaussian(start, cfg["init_std"])
+    res = compiled_loop(SYNTH, pf, planner, start=start, goal=goal, w_h=5.0, max_steps=cap,
+                        cfg=cfg, rng_truth=t, rng_sensor=s, rng_plan=p)
+    df = res.frame(["step", "x", "p_goal", "filter_status"])
+    assert len(res.records) == len(df) == len(res.cycle_s)
+    last = res.records[-1]
+    assert last["step"] == len(df) and last["p_goal"] == df["p_goal"].iloc[-1]
+    assert isinstance(last["filter_status"], str)
+    assert [r["x"] for r in res.records[:3]] == df["x"].iloc[:3].tolist()
+    np.testing.assert_array_equal(res.final_xy, [df["x"].iloc[-1], last["y"]])
