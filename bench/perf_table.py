@@ -62,7 +62,7 @@ def table(s: dict) -> str:
          "<= 0.25 ms", _met(s, "cycle_ms")),
         ("the same cycle, N = 10,000, M = 1,000 (`cycle_ms_n10000`)",
          f"{_f(s['cycle_ms_n10000'], 1)} ms ({_parts(s.get('cycle_n10000_parts_us'), 0, 1e-3)}"
-         " ms)", "<= 20 ms", _met(s, "cycle_ms_n10000")),
+         " ms)", "<= 15 ms", _met(s, "cycle_ms_n10000")),
         ("filter step, N = 250 (`pf_step_us`)",
          f"{_f(s['pf_step_us'], 1)} us (numpy {_f(s['pf_step_us_numpy'], 0)}; {peer_txt})",
          "<= half the fastest peer", _met(s, "pf_step_us")),
@@ -76,7 +76,20 @@ def table(s: dict) -> str:
          f"({_f(s.get('episodes_per_s_1job'), 2)} /s on one, "
          f"{_f(s.get('episode_ms_per_step_1job'), 3)} ms per step: the two cores deliver "
          f"{_f(s.get('parallel_speedup'), 2)}x one)",
-         ">= 10 /s", _met(s, "episodes_per_s")),
+         ">= 40 /s", _met(s, "episodes_per_s")),
+        ("one step through `run_episode`, paper size, one process (`step_ms_run_episode`)",
+         f"{_f(s.get('step_ms_run_episode'), 3)} ms (the Python loop "
+         f"{_f(s.get('step_ms_run_episode_python'), 3)} ms)",
+         "<= 0.25 ms", _met(s, "step_ms_run_episode")),
+        ("planner benchmark subset on two cores (`benchmark_episodes_per_s`)",
+         ", ".join(f"{k} {_f(v, 1)}" for k, v in s.get("benchmark_episodes_per_s", {}).items())
+         + " episodes/s", "reported", "n/a"),
+        ("the full 50-seed planner benchmark on two cores, estimated (`benchmark_full_s`)",
+         f"{_u(s.get('benchmark_full_s'), 0, 's')} ({s.get('benchmark_full_runs', 'n/a')} runs)",
+         "<= 600 s", _met(s, "benchmark_full_s")),
+        ("Boers entropy, N = 100,000 (`entropy_ms['100000']`)",
+         f"{_f(s['entropy_ms'].get('100000'), 0)} ms", "<= 200 ms",
+         _met(s, "entropy_ms.100000")),
         ("first-call JIT compile, fresh cache (`jit_compile_s`)",
          f"{_u(s.get('jit_compile_s'), 1, 's')} (cache load "
          f"{_u(s.get('jit_cached_load_s'), 2, 's')})",
@@ -315,15 +328,61 @@ def page(s: dict) -> str:
                              scaling_section(s)])).rstrip("\n") + "\n"
 
 
-def update(out: Path, summary: Path, check: bool = False) -> bool:
-    """Write (or, with ``check``, compare) the page; return whether it was up to date."""
-    new = page(json.loads(summary.read_text()))
-    if out.exists() and out.read_text() == new:
-        return True
-    if not check:
-        out.parent.mkdir(parents=True, exist_ok=True)
-        out.write_text(new)
-    return False
+#: The README's performance block lies between these lines (written by :func:`update`).
+README_MARKS = ("<!-- performance: written by python -m bench.perf_table from make bench -->",
+                "<!-- /performance -->")
+
+
+def readme_table(s: dict) -> str:
+    """The README's short performance table (what a user's sweep pays) of summary ``s``."""
+    rate = s.get("benchmark_episodes_per_s", {})
+    ent = s["entropy_ms"]
+    rows = [
+        ("one closed-loop step through `run_episode` (`step_ms_run_episode`)",
+         f"{_f(s.get('step_ms_run_episode'), 3)} ms (Python loop "
+         f"{_f(s.get('step_ms_run_episode_python'), 3)} ms)", "<= 0.25 ms"),
+        ("paper-size episodes on two cores (`episodes_per_s`)",
+         f"{_f(s['episodes_per_s'], 1)} /s", ">= 40 /s"),
+        ("planner benchmark episodes per second, two cores (`benchmark_episodes_per_s`)",
+         ", ".join(f"{k} {_f(v, 1)}" for k, v in rate.items()) or "n/a", "reported"),
+        ("the full 50-seed planner benchmark, estimated (`benchmark_full_s`)",
+         _u(s.get("benchmark_full_s"), 0, "s"), "<= 600 s"),
+        ("Boers entropy N = 10,000 / 100,000 (`entropy_ms`)",
+         f"{_f(ent.get('10000'), 1)} / {_f(ent.get('100000'), 0)} ms", "<= 5 / 200 ms"),
+    ]
+    out = [README_MARKS[0], "| quantity (`make bench` key) | this machine | target |",
+           "|---|---|---|"]
+    out += [f"| {a} | {b} | {c} |" for a, b, c in rows]
+    return "\n".join([*out, README_MARKS[1]])
+
+
+def readme(text: str, s: dict) -> str:
+    """``text`` (the README) with its performance block replaced by :func:`readme_table`."""
+    a, b = README_MARKS
+    if a not in text or b not in text:
+        raise ValueError(f"README.md has no performance block ({a} ... {b})")
+    head, rest = text.split(a, 1)
+    return head + readme_table(s) + rest.split(b, 1)[1]
+
+
+def update(out: Path, summary: Path, check: bool = False,
+           readme_path: Path | None = ROOT / "README.md") -> bool:
+    """Write (or, with ``check``, compare) the page and the README's performance block;
+    return whether both were up to date."""
+    s = json.loads(summary.read_text())
+    ok = True
+    for path, new in ((out, page(s)), (readme_path, None)):
+        if path is None:
+            continue
+        if new is None:
+            new = readme(path.read_text(), s)
+        if path.exists() and path.read_text() == new:
+            continue
+        ok = False
+        if not check:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            path.write_text(new)
+    return ok
 
 
 def main() -> int:
