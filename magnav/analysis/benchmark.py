@@ -3,8 +3,8 @@ r"""Planner benchmark: every planner on every map over seeds, on top of :func:`r
 Scenarios (:func:`scenario`): ``"synthetic"`` (the paper's map, start and goal), ``"lab"`` (the
 UF lab map, heading-compensated, the emulated lab runs' start, goal and ``w_d = 0.1``),
 ``"random:<seed>"`` (:func:`magnav.maps.random_maps.random_anomaly_map`, the paper's start and
-goal) and ``"magnavjl"`` (MagNav.jl's aeromagnetic map with
-:data:`magnav.params.SURVEY_PRESET`).
+goal) and ``"magnavjl"`` (MagNav.jl's aeromagnetic map, continued up from its 305 m to
+:data:`magnav.params.SURVEY_FLIGHT_ALTITUDE`, with :data:`magnav.params.SURVEY_PRESET`).
 
 :func:`run_benchmark` gives one tidy row per run and :func:`aggregate` one row per
 (map, planner, weight, stopping rule), each metric's mean over seeds with a 95 %
@@ -43,6 +43,7 @@ from magnav.params import (
     PAPER_DEFAULTS,
     PAPER_GOAL,
     PAPER_START,
+    SURVEY_FLIGHT_ALTITUDE,
     SURVEY_GOAL,
     SURVEY_PRESET,
     SURVEY_START,
@@ -69,6 +70,22 @@ def _field(spec: str):
     return load_field(spec)
 
 
+#: Altitude [m] of MagNav.jl's map (``magnavjl/test_data_map.mat`` ``alt``), for a map that
+#: does not carry its own ``altitude``.
+_MAGNAVJL_ALTITUDE = 305.0
+
+
+@lru_cache(maxsize=1)
+def _survey_field():
+    """MagNav.jl's map continued up to the survey scenario's flight altitude."""
+    from magnav.maps.continuation import upward_continue
+
+    field = _field("magnavjl")
+    altitude = getattr(field, "altitude", None)
+    altitude = _MAGNAVJL_ALTITUDE if altitude is None else float(altitude)
+    return upward_continue(field, SURVEY_FLIGHT_ALTITUDE - altitude)
+
+
 def scenario(name: str) -> dict:
     """``{"field", "start", "goal", "params"}`` of a benchmark map (module docstring); the
     maps are loaded once per process."""
@@ -79,7 +96,7 @@ def scenario(name: str) -> dict:
         return {"field": _field("lab_heading_compensated"), "start": LAB_START,
                 "goal": LAB_GOAL, "params": dict(LAB_PLANNER_DEFAULTS)}
     if name == "magnavjl":
-        return {"field": _field("magnavjl"), "start": SURVEY_START, "goal": SURVEY_GOAL,
+        return {"field": _survey_field(), "start": SURVEY_START, "goal": SURVEY_GOAL,
                 "params": dict(SURVEY_PRESET)}
     raise ValueError(f"unknown benchmark map {name!r}; known: 'synthetic', 'lab', "
                      "'random:<seed>', 'detour:<seed>', 'magnavjl'")

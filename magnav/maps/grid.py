@@ -20,7 +20,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.interpolate import RectBivariateSpline
 
 from magnav.maps.bilinear import SNAP, bilinear_point, bilinear_points
-from magnav.maps.gridding import grid_from_points, grid_from_scattered
+from magnav.maps.gridding import default_max_distance, grid_from_points, grid_scattered
 
 __all__ = ["GridMap", "INTERPOLATIONS", "OUTSIDE_MODES"]
 
@@ -382,10 +382,17 @@ class GridMap:
 
     @classmethod
     def from_scattered(cls, x: ArrayLike, y: ArrayLike, b: ArrayLike, resolution: float, *,
-                       fill: str = "nearest", method: str = "linear",
-                       outside: str = "raise") -> GridMap:
-        """Build a map from a scattered survey (not on a grid) by linear interpolation on its
-        Delaunay triangulation onto a ``resolution`` [m] grid over the bounding box; see
-        :func:`magnav.maps.gridding.grid_from_scattered` (``fill`` of nodes outside the hull)."""
-        xs, ys, grid = grid_from_scattered(x, y, b, resolution, fill=fill)
-        return cls(xs, ys, grid, method=method, outside=outside)
+                       method: str = "linear", interpolation: str = "linear",
+                       max_distance: float | None = None, fill: str = "nearest",
+                       damping: float | None = None, outside: str = "raise") -> GridMap:
+        """A scattered survey (flight lines) gridded at ``resolution`` [m] by ``method``
+        ("linear" | "spline"), nodes farther than ``max_distance`` [m] (default 3 x resolution)
+        from every point masked: a :class:`~magnav.maps.masked.MaskedGridMap` evaluated by
+        ``interpolation``; see :func:`magnav.maps.gridding.grid_scattered`."""
+        from magnav.maps.masked import MaskedGridMap, deprecated_cubic
+        method, interpolation = deprecated_cubic(method, interpolation)
+        xs, ys, grid, mask, dist = grid_scattered(x, y, b, resolution, method=method, fill=fill,
+                                                  max_distance=max_distance, damping=damping)
+        return MaskedGridMap(xs, ys, grid, mask, distance=dist, method=interpolation,
+                             max_distance=default_max_distance(max_distance, resolution),
+                             outside=outside)

@@ -2,6 +2,9 @@
 
 :func:`grid_from_points` is what :meth:`magnav.maps.grid.GridMap.from_points` uses; it matches
 rows to nodes by rounding and refuses duplicates and gaps instead of filling them.
+:func:`grid_scattered` is what :meth:`magnav.maps.grid.GridMap.from_scattered` uses: a scattered
+survey (flight lines) gridded linearly or by a verde spline, with the nodes far from every survey
+point masked (``docs/surveys_processing.md``).
 """
 
 from __future__ import annotations
@@ -10,13 +13,24 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.interpolate import LinearNDInterpolator, NearestNDInterpolator
 
-__all__ = ["grid_from_points", "grid_from_scattered", "SCATTER_FACTOR", "MAX_NODES"]
+__all__ = ["grid_from_points", "grid_from_scattered", "grid_scattered", "GRIDDERS",
+           "default_max_distance",
+           "SCATTER_FACTOR", "MAX_NODES", "MAX_DISTANCE_CELLS", "MAX_SPLINE_POINTS"]
 
 #: Survey points whose distinct x and y values span more than this many times as many nodes as
 #: there are points are scattered, not a (gappy) grid.
 SCATTER_FACTOR = 2
 #: Largest grid :func:`grid_from_scattered` builds (nodes; 8 bytes each).
 MAX_NODES = 25_000_000
+#: Gridders of :func:`grid_scattered` (``GridMap.from_scattered(method=...)``).
+GRIDDERS = ("linear", "spline")
+#: Default ``max_distance`` of :func:`grid_scattered`, in grid cells: 3 x ``resolution``. Survey
+#: grids are usually made at 1/4 to 1/5 of the line spacing, so the middle of the gap between two
+#: adjacent lines (2 to 2.5 cells from each) is kept and a missing line (a gap of about 4 cells
+#: to either neighbour) is masked.
+MAX_DISTANCE_CELLS = 3.0
+#: Largest number of block-reduced points the spline fits (its dense n x n Jacobian).
+MAX_SPLINE_POINTS = 8_000
 
 
 def _fmt(v: float) -> str:
@@ -97,6 +111,22 @@ def grid_from_scattered(x: ArrayLike, y: ArrayLike, b: ArrayLike, resolution: fl
     fill : {"nearest", "raise"}
         What nodes outside the convex hull get.
     """
+    if fill not in ("nearest", "raise"):
+        raise ValueError(f"fill must be 'nearest' or 'raise'; got {fill!r}")
+    xa, ya, ba, xs, ys = _scattered_nodes(x, y, b, resolution)
+    pts = np.column_stack([xa, ya])
+    gx, gy = np.meshgrid(xs, ys)
+    grid = LinearNDInterpolator(pts, ba)(gx, gy)
+    out = np.isnan(grid)
+    if out.any():
+        if fill == "raise":
+            raise ValueError(f"{int(out.sum())} grid nodes lie outside the survey's convex hull")
+        grid[out] = NearestNDInterpolator(pts, ba)(gx[out], gy[out])
+    return xs, ys, grid
+
+
+def _scattered_nodes(x, y, b, resolution):
+    """The checked survey arrays and the nodes ``xs``, ``ys`` [m] over their bounding box."""
     xa, ya, ba = (np.asarray(a, dtype=float) for a in (x, y, b))
     if not (xa.ndim == ya.ndim == ba.ndim == 1) or not (xa.size == ya.size == ba.size):
         raise ValueError(f"x, y, b must be 1-D of equal length, got shapes {xa.shape}, "
@@ -110,8 +140,6 @@ def grid_from_scattered(x: ArrayLike, y: ArrayLike, b: ArrayLike, resolution: fl
     if isinstance(resolution, (str, bytes, bool)) or not np.isscalar(resolution) or not (
             np.isfinite(resolution) and resolution > 0):
         raise ValueError(f"resolution must be a positive number of metres; got {resolution!r}")
-    if fill not in ("nearest", "raise"):
-        raise ValueError(f"fill must be 'nearest' or 'raise'; got {fill!r}")
     nx = int(np.floor((xa.max() - xa.min()) / resolution)) + 1
     ny = int(np.floor((ya.max() - ya.min()) / resolution)) + 1
     if nx < 2 or ny < 2:
@@ -122,12 +150,114 @@ def grid_from_scattered(x: ArrayLike, y: ArrayLike, b: ArrayLike, resolution: fl
                          f"({nx * ny} nodes > {MAX_NODES}): choose a coarser resolution")
     xs = xa.min() + resolution * np.arange(nx)
     ys = ya.min() + resolution * np.arange(ny)
-    pts = np.column_stack([xa, ya])
+    return xa, ya, ba, xs, ys
+
+
+def grid_scattered(x: ArrayLike, y: ArrayLike, b: ArrayLike, resolution: float, *,
+                   method: str = "linear", max_distance: float | None = None,
+                   fill: str = "nearest", damping: float | None = None
+                   ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64],
+                              NDArray[np.bool_], NDArray[np.float64]]:
+    r"""``(xs, ys, grid, mask, distance)``: a scattered survey gridded, far nodes masked.
+
+    The grid spans the points' bounding box at ``resolution`` [m] (the nodes of
+    :func:`grid_from_scattered`).
+
+    * ``method="linear"``: :func:`grid_from_scattered` on the raw points, piecewise-linear on
+      their Delaunay triangulation (the interpolant of :class:`verde.Linear`, which wraps the same
+      :class:`scipy.interpolate.LinearNDInterpolator`); nodes outside the convex hull by ``fill``.
+    * ``method="spline"``: the points are reduced to one per ``resolution`` block by their
+      median (:class:`verde.BlockReduce`, ``numpy.median``; along-line samples are much denser
+      than the lines), then fitted by a biharmonic spline (:class:`verde.Spline`, Green's
+      function :math:`\phi(r) = r^2 (\ln r - 1)`, ``damping`` its Tikhonov regularisation,
+      None for an exact interpolant) and predicted at the nodes.
+
+    ``distance[j, i]`` [m] is the distance from node ``(xs[i], ys[j])`` to the nearest survey
+    point (a KD-tree on the raw points, :class:`scipy.spatial.cKDTree`); nodes with
+    ``distance > max_distance`` are masked (``mask`` True, NaN in ``grid``), not invented.
+
+    Parameters
+    ----------
+    x, y, b : array_like, shape (n,)
+        Survey coordinates [m] and field [nT].
+    resolution : float
+        Grid spacing [m] (and the spline's block size).
+    method : {"linear", "spline"}
+        The gridder (:data:`GRIDDERS`).
+    max_distance : float, optional
+        Masking distance [m], > 0; default :data:`MAX_DISTANCE_CELLS` x ``resolution``;
+        ``numpy.inf`` masks nothing.
+    fill : {"nearest", "raise"}
+        ``method="linear"`` only: what unmasked nodes outside the convex hull get.
+    damping : float, optional
+        ``method="spline"`` only: :class:`verde.Spline`'s damping (>= 0).
+
+    Raises
+    ------
+    ValueError
+        Bad inputs (see :func:`grid_from_scattered`), an unknown ``method``, a ``max_distance``
+        that is not a positive number, ``damping`` with ``method="linear"``, more than
+        :data:`MAX_SPLINE_POINTS` blocks for the spline, or every node masked.
+    """
+    if method not in GRIDDERS:
+        raise ValueError(f"method must be one of {GRIDDERS} (the gridder); got {method!r}")
+    max_distance = default_max_distance(max_distance, resolution)
+    if damping is not None and method != "spline":
+        raise ValueError("damping applies to method='spline' only")
+    if method == "linear":
+        xs, ys, grid = grid_from_scattered(x, y, b, resolution, fill=fill)
+    else:
+        xs, ys, grid = _spline_grid(x, y, b, resolution, damping)
+    from scipy.spatial import cKDTree
+
+    xa, ya = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
     gx, gy = np.meshgrid(xs, ys)
-    grid = LinearNDInterpolator(pts, ba)(gx, gy)
-    out = np.isnan(grid)
-    if out.any():
-        if fill == "raise":
-            raise ValueError(f"{int(out.sum())} grid nodes lie outside the survey's convex hull")
-        grid[out] = NearestNDInterpolator(pts, ba)(gx[out], gy[out])
-    return xs, ys, grid
+    distance, _ = cKDTree(np.column_stack([xa, ya])).query(
+        np.column_stack([gx.ravel(), gy.ravel()]))
+    distance = distance.reshape(gx.shape)
+    mask = distance > max_distance
+    if mask.all():
+        raise ValueError(f"max_distance={max_distance!r} m masks every node")
+    grid[mask] = np.nan
+    return xs, ys, grid, mask, distance
+
+
+def default_max_distance(max_distance: float | None, resolution: float) -> float:
+    """``max_distance`` [m] checked, or :data:`MAX_DISTANCE_CELLS` x ``resolution`` for None."""
+    if max_distance is None:
+        max_distance = MAX_DISTANCE_CELLS * float(resolution) if _positive(resolution) else 1.0
+    if not _positive(max_distance, allow_inf=True):
+        raise ValueError(f"max_distance must be a positive number of metres (or numpy.inf); "
+                         f"got {max_distance!r}")
+    return float(max_distance)
+
+
+def _positive(v, allow_inf: bool = False) -> bool:
+    if isinstance(v, (str, bytes, bool)) or not np.isscalar(v):
+        return False
+    v = float(v)
+    return v > 0 and (np.isfinite(v) or (allow_inf and v == np.inf))
+
+
+def _spline_grid(x, y, b, resolution, damping):
+    import verde as vd
+
+    xa, ya, ba, xs, ys = _scattered_nodes(x, y, b, resolution)
+    if damping is not None and not (np.isscalar(damping) and np.isfinite(damping)
+                                    and float(damping) >= 0):
+        raise ValueError(f"damping must be a number >= 0 or None; got {damping!r}")
+    # blocks centred on the nodes: [x_i - r/2, x_i + r/2]
+    h = 0.5 * resolution
+    region = (xs[0] - h, xs[-1] + h, ys[0] - h, ys[-1] + h)
+    reducer = vd.BlockReduce(np.median, spacing=resolution, region=region)
+    (bx, by), bb = reducer.filter((xa, ya), ba)
+    if bx.size > MAX_SPLINE_POINTS:
+        raise ValueError(f"the survey reduces to {bx.size} blocks of {resolution!r} m, more than "
+                         f"the spline handles ({MAX_SPLINE_POINTS}, an n x n system): use a "
+                         "coarser resolution or method='linear'")
+    if bx.size < 3:
+        raise ValueError(f"the survey reduces to {bx.size} blocks; the spline needs at least 3")
+    spline = vd.Spline(damping=None if damping is None else float(damping))
+    spline.fit((bx, by), bb)
+    gx, gy = np.meshgrid(xs, ys)
+    return xs, ys, np.asarray(spline.predict((gx, gy)), dtype=float)
