@@ -30,7 +30,7 @@ _PUBLIC = {
     "GridMap": "magnav.maps.grid",
     "gaussian_peak_map": "magnav.maps.synthetic",
     "random_anomaly_map": "magnav.maps.random_maps",
-    "MaskedGridMap": "magnav.maps.masked",
+    "MaskedGridMap": "magnav.maps.grid",
     "upward_continue": "magnav.maps.continuation",
     "remove_core_field": "magnav.maps.core_field",
     "load_field": "magnav.io.datasets",

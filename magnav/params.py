@@ -328,12 +328,6 @@ SURVEY_PRESET: dict[str, Any] = {
 SURVEY_START = (20000.0, 55000.0, 0.0)
 SURVEY_GOAL = (60000.0, 55000.0)
 __all__ += ["SURVEY_START", "SURVEY_GOAL"]
-#: Flight altitude [m] of the survey scenario, on the datum of the map's own 305 m: the
-#: scenario's map (:func:`magnav.analysis.benchmark.scenario`) is MagNav.jl's map continued
-#: up by the difference (:func:`magnav.maps.continuation.upward_continue`). Not a key of
-#: :data:`SURVEY_PRESET`, whose keys are episode parameters (``run_episode(**SURVEY_PRESET)``).
-SURVEY_FLIGHT_ALTITUDE = 600.0
-__all__ += ["SURVEY_FLIGHT_ALTITUDE"]
 SURVEY_PROVENANCE: MappingProxyType = MappingProxyType({
     "v": "inferred: 60 m/s, the cruise speed of a light survey aircraft or a large fixed-wing "
          "drone",
@@ -393,10 +387,6 @@ PROVENANCE: MappingProxyType = MappingProxyType({
     "SURVEY_PROVENANCE": "this module",
     "SURVEY_START": "inferred: 40 km west-east crossing through the middle of the MagNav.jl map",
     "SURVEY_GOAL": "inferred: see SURVEY_START",
-    "SURVEY_FLIGHT_ALTITUDE": "inferred: 600 m, a light aircraft or fixed-wing drone cruising "
-                              "at about twice the survey's 305 m (MagNav.jl test_data_map.mat "
-                              "'alt'); the map is continued up 295 m, a third of its 865 m "
-                              "cell",
     "ROADMAP_DEFAULTS": "per key: PLANNER_PROVENANCE",
     "RECEDING_DEFAULTS": "per key: PLANNER_PROVENANCE",
     "PLANNER_PROVENANCE": "this module",

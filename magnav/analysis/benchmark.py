@@ -4,7 +4,7 @@ Scenarios (:func:`scenario`): ``"synthetic"`` (the paper's map, start and goal),
 UF lab map, heading-compensated, the emulated lab runs' start, goal and ``w_d = 0.1``),
 ``"random:<seed>"`` (:func:`magnav.maps.random_maps.random_anomaly_map`, the paper's start and
 goal) and ``"magnavjl"`` (MagNav.jl's aeromagnetic map, continued up from its 305 m to
-:data:`magnav.params.SURVEY_FLIGHT_ALTITUDE`, with :data:`magnav.params.SURVEY_PRESET`).
+:data:`SURVEY_FLIGHT_ALTITUDE`, with :data:`magnav.params.SURVEY_PRESET`).
 
 :func:`run_benchmark` gives one tidy row per run and :func:`aggregate` one row per
 (map, planner, weight, stopping rule), each metric's mean over seeds with a 95 %
@@ -43,7 +43,6 @@ from magnav.params import (
     PAPER_DEFAULTS,
     PAPER_GOAL,
     PAPER_START,
-    SURVEY_FLIGHT_ALTITUDE,
     SURVEY_GOAL,
     SURVEY_PRESET,
     SURVEY_START,
@@ -51,7 +50,7 @@ from magnav.params import (
 from magnav.sim.sweep import run_sweep
 
 __all__ = ["scenario", "run_benchmark", "aggregate", "run_metrics", "METRICS", "RATE_METRICS",
-           "COVERAGE_LEVELS", "DEFAULT_WEIGHTS"]
+           "COVERAGE_LEVELS", "DEFAULT_WEIGHTS", "SURVEY_FLIGHT_ALTITUDE"]
 
 #: Metrics of :func:`aggregate` (module docstring).
 METRICS = ("completion", "within_tol", "arrived", "false_arrival", "not_confident", "left_map",
@@ -73,6 +72,12 @@ def _field(spec: str):
 #: Altitude [m] of MagNav.jl's map (``magnavjl/test_data_map.mat`` ``alt``), for a map that
 #: does not carry its own ``altitude``.
 _MAGNAVJL_ALTITUDE = 305.0
+#: Flight altitude [m] of the survey scenario ``"magnavjl"`` (on the datum of the map's 305 m);
+#: its map is MagNav.jl's continued up by the difference. Inferred: a light aircraft or
+#: fixed-wing drone cruising at about twice the survey's altitude; 295 m up is a third of the
+#: map's 865 m cell. Not a key of :data:`magnav.params.SURVEY_PRESET`, whose keys are episode
+#: parameters (``run_episode(**SURVEY_PRESET)``).
+SURVEY_FLIGHT_ALTITUDE = 600.0
 
 
 @lru_cache(maxsize=1)

@@ -18,7 +18,7 @@ from magnav._compat import package_getattr
 _PUBLIC = {"upward_continue": "magnav.maps.continuation",
            "remove_core_field": "magnav.maps.core_field",
            "igrf_total_field": "magnav.maps.core_field",
-           "MaskedGridMap": "magnav.maps.masked"}
+           "MaskedGridMap": "magnav.maps.grid"}
 _old_getattr = package_getattr(__name__)
 
 

@@ -22,7 +22,7 @@ import warnings
 
 import numpy as np
 
-from magnav.maps.grid import GridMap
+from magnav.maps.grid import GridMap, MaskedGridMap
 
 __all__ = ["upward_continue", "PAD_FRACTION", "with_values"]
 
@@ -41,8 +41,6 @@ def with_values(field: GridMap, values: np.ndarray, **meta) -> GridMap:
     kw.update({k: v for k, v in meta.items() if k in kw})
     mask = getattr(field, "mask", None)
     if mask is not None:
-        from magnav.maps.masked import MaskedGridMap
-
         return MaskedGridMap(field.x, field.y, values, mask, distance=field.distance,
                              max_distance=field.max_distance, method=field.method,
                              outside=field.outside, **kw)

@@ -21,8 +21,9 @@ from scipy.interpolate import RectBivariateSpline
 
 from magnav.maps.bilinear import SNAP, bilinear_point, bilinear_points
 from magnav.maps.gridding import default_max_distance, grid_from_points, grid_scattered
+from magnav.maps.masked import MaskedMixin, deprecated_cubic
 
-__all__ = ["GridMap", "INTERPOLATIONS", "OUTSIDE_MODES"]
+__all__ = ["GridMap", "INTERPOLATIONS", "OUTSIDE_MODES", "MaskedGridMap"]
 
 #: Interpolation methods of a :class:`GridMap`.
 INTERPOLATIONS = ("linear", "cubic")
@@ -384,15 +385,16 @@ class GridMap:
     def from_scattered(cls, x: ArrayLike, y: ArrayLike, b: ArrayLike, resolution: float, *,
                        method: str = "linear", interpolation: str = "linear",
                        max_distance: float | None = None, fill: str = "nearest",
-                       damping: float | None = None, outside: str = "raise") -> GridMap:
-        """A scattered survey (flight lines) gridded at ``resolution`` [m] by ``method``
-        ("linear" | "spline"), nodes farther than ``max_distance`` [m] (default 3 x resolution)
-        from every point masked: a :class:`~magnav.maps.masked.MaskedGridMap` evaluated by
-        ``interpolation``; see :func:`magnav.maps.gridding.grid_scattered`."""
-        from magnav.maps.masked import MaskedGridMap, deprecated_cubic
+                       damping: float | None = None, outside: str = "raise") -> MaskedGridMap:
+        """Survey lines gridded by ``method`` ("linear" | "spline"), nodes farther than
+        ``max_distance`` [m] from the data masked: :func:`magnav.maps.gridding.grid_scattered`."""
         method, interpolation = deprecated_cubic(method, interpolation)
+        md = default_max_distance(max_distance, resolution)
         xs, ys, grid, mask, dist = grid_scattered(x, y, b, resolution, method=method, fill=fill,
-                                                  max_distance=max_distance, damping=damping)
-        return MaskedGridMap(xs, ys, grid, mask, distance=dist, method=interpolation,
-                             max_distance=default_max_distance(max_distance, resolution),
-                             outside=outside)
+                                                  max_distance=md, damping=damping)
+        return MaskedGridMap(xs, ys, grid, mask, distance=dist, max_distance=md,
+                             method=interpolation, outside=outside)
+
+
+class MaskedGridMap(MaskedMixin, GridMap):
+    __doc__ = MaskedMixin.__doc__

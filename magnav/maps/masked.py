@@ -1,4 +1,8 @@
-"""A :class:`~magnav.maps.grid.GridMap` with masked cells: nodes that no survey data support.
+"""Masked cells of a :class:`~magnav.maps.grid.GridMap`: nodes that no survey data support.
+
+:class:`MaskedMixin` holds the behaviour; :class:`magnav.maps.grid.MaskedGridMap` is
+``MaskedMixin`` on :class:`~magnav.maps.grid.GridMap` (defined in :mod:`magnav.maps.grid`,
+which this module does not import, so that ``GridMap.from_scattered`` can build one).
 
 :meth:`GridMap.from_scattered <magnav.maps.grid.GridMap.from_scattered>` masks the nodes
 farther than ``max_distance`` [m] from every survey point (between distant flight lines, beyond
@@ -6,7 +10,8 @@ the ends of the lines) instead of inventing values there. The masked nodes are N
 :attr:`MaskedGridMap.values`; :attr:`MaskedGridMap.mask` and :attr:`MaskedGridMap.distance`
 record which nodes and why.
 
-A query in a masked cell (a cell with at least one masked corner node) is treated like a query
+A query in a masked cell (whose value depends on a masked node: a corner of its cell with a
+nonzero bilinear weight; for the gradient any corner of its cell) is treated like a query
 outside the map, by the map's ``outside`` mode: ``"raise"`` raises a :class:`ValueError` naming
 the point, ``"nan"`` returns NaN, ``"nearest"`` returns the value of the nearest unmasked node
 (the fill of the masked nodes, :attr:`MaskedGridMap.filled_values`).
@@ -23,9 +28,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.ndimage import distance_transform_edt
 
-from magnav.maps.grid import GridMap
-
-__all__ = ["MaskedGridMap", "deprecated_cubic"]
+__all__ = ["MaskedMixin", "deprecated_cubic"]
 
 
 def deprecated_cubic(method: str, interpolation: str) -> tuple[str, str]:
@@ -46,8 +49,9 @@ def _fmt(v: float) -> str:
     return f"{float(v):g}"
 
 
-class MaskedGridMap(GridMap):
-    """A :class:`~magnav.maps.grid.GridMap` whose ``mask`` nodes [True = no data] are NaN.
+class MaskedMixin:
+    """A :class:`~magnav.maps.grid.GridMap` whose ``mask`` nodes [True = no data] are NaN
+    (mixed into :class:`magnav.maps.grid.MaskedGridMap`).
 
     Parameters
     ----------
@@ -133,21 +137,29 @@ class MaskedGridMap(GridMap):
         return ("Masked" + super().__repr__()[:-1] + f", masked={int(self._mask.sum())} of "
                 f"{self._mask.size} nodes, max_distance={self.max_distance})")
 
-    def in_masked_cell(self, px: ArrayLike, py: ArrayLike) -> NDArray[np.bool_]:
-        """Whether each point (clamped onto the map) lies in a cell with a masked corner."""
+    def in_masked_cell(self, px: ArrayLike, py: ArrayLike, *, whole_cell: bool = False
+                       ) -> NDArray[np.bool_]:
+        """Whether each point (clamped onto the map) depends on a masked node: a corner of its
+        cell with a nonzero bilinear weight, or (``whole_cell``, the gradient's rule) any
+        corner of its cell."""
         px, py = np.broadcast_arrays(np.asarray(px, dtype=float), np.asarray(py, dtype=float))
         if not self._any:
             return np.zeros(px.shape, dtype=bool)
         cx = np.clip(px, self._x0, self._x1)
         cy = np.clip(py, self._y0, self._y1)
-        i, _ = self._cell(cx, self._x0, self._dx, self._nx)
-        j, _ = self._cell(cy, self._y0, self._dy, self._ny)
-        return self._cell_mask[j, i]
+        i, fx = self._cell(cx, self._x0, self._dx, self._nx)
+        j, fy = self._cell(cy, self._y0, self._dy, self._ny)
+        if whole_cell:
+            return self._cell_mask[j, i]
+        m = self._mask
+        return ((m[j, i] & (fx < 1) & (fy < 1)) | (m[j, i + 1] & (fx > 0) & (fy < 1))
+                | (m[j + 1, i] & (fx < 1) & (fy > 0)) | (m[j + 1, i + 1] & (fx > 0) & (fy > 0)))
 
-    def _apply_mask(self, px: ArrayLike, py: ArrayLike, *outs: NDArray) -> None:
+    def _apply_mask(self, px: ArrayLike, py: ArrayLike, *outs: NDArray,
+                    whole_cell: bool = False) -> None:
         if not self._any:
             return
-        bad = self.in_masked_cell(px, py) & self.contains(px, py)
+        bad = self.in_masked_cell(px, py, whole_cell=whole_cell) & self.contains(px, py)
         if not bad.any() or self.outside == "nearest":
             return
         if self.outside == "raise":
@@ -161,6 +173,8 @@ class MaskedGridMap(GridMap):
         for o in outs:
             o[bad] = np.nan
 
+    # the methods below call GridMap's through super() (MaskedGridMap's MRO)
+
     def __call__(self, px: ArrayLike, py: ArrayLike) -> NDArray[np.float64]:
         """Field [nT] at the query points; masked cells as the module docstring says."""
         b = np.array(super().__call__(px, py), dtype=float)
@@ -169,23 +183,23 @@ class MaskedGridMap(GridMap):
 
     def gradient(self, px: ArrayLike, py: ArrayLike
                  ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """Gradient [nT/m] as :meth:`GridMap.gradient`; masked cells as for :meth:`__call__`."""
+        """Gradient [nT/m] as ``GridMap.gradient``; masked cells as for :meth:`__call__`."""
         gx, gy = super().gradient(px, py)
         gx, gy = np.array(gx, dtype=float), np.array(gy, dtype=float)
-        self._apply_mask(px, py, gx, gy)
+        self._apply_mask(px, py, gx, gy, whole_cell=True)
         return gx, gy
 
     def evaluate_clamped(self, px: ArrayLike, py: ArrayLike
                          ) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
-        """As :meth:`GridMap.evaluate_clamped`, with points in masked cells not inside."""
+        """As ``GridMap.evaluate_clamped``, with points in masked cells not inside."""
         values, inside = super().evaluate_clamped(px, py)
         if self._any:
             inside = inside & ~self.in_masked_cell(px, py)
         return values, inside
 
-    def gradient_magnitude(self) -> MaskedGridMap:
+    def gradient_magnitude(self):
         """:math:`|\\nabla B|` [nT/m] at the nodes, masked where this map is."""
         xx, yy = np.meshgrid(self._x, self._y)
-        gx, gy = GridMap.gradient(self, xx, yy)
-        return MaskedGridMap(self._x, self._y, np.hypot(gx, gy), self._mask,
-                             distance=self._distance, max_distance=self.max_distance)
+        gx, gy = super().gradient(xx, yy)
+        return type(self)(self._x, self._y, np.hypot(gx, gy), self._mask,
+                          distance=self._distance, max_distance=self.max_distance)

@@ -75,3 +75,18 @@ def test_scenarios():
     assert scenario("magnavjl")["params"]["v"] == 60.0
     with pytest.raises(ValueError, match="'moon'"):
         scenario("moon")
+
+
+def test_survey_scenario_flies_over_the_map_continued_to_its_altitude():
+    from magnav.analysis.benchmark import SURVEY_FLIGHT_ALTITUDE
+    from magnav.io.datasets import load_field
+    from magnav.maps.continuation import upward_continue
+
+    field = scenario("magnavjl")["field"]
+    raw = load_field("magnavjl")
+    expected = upward_continue(raw, SURVEY_FLIGHT_ALTITUDE - 305.0)
+    np.testing.assert_array_equal(field.values, expected.values)
+    assert np.array_equal(field.x, raw.x) and np.array_equal(field.y, raw.y)
+    # continued 295 m up the map is smoother: smaller spread, not the raw map
+    assert field.values.std() < raw.values.std() and not np.array_equal(field.values, raw.values)
+    assert "flight_altitude" not in scenario("magnavjl")["params"]  # not an episode parameter

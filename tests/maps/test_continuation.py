@@ -4,8 +4,7 @@ import numpy as np
 import pytest
 
 from magnav.maps.continuation import upward_continue
-from magnav.maps.grid import GridMap
-from magnav.maps.masked import MaskedGridMap
+from magnav.maps.grid import GridMap, MaskedGridMap
 
 INC, DEC = 60.0, 5.0  # inducing field [deg]
 DEPTH = 1000.0        # dipole 1 km below z = 0 [m]

@@ -6,8 +6,7 @@ import numpy as np
 import pytest
 
 from magnav.maps.core_field import igrf_total_field, remove_core_field
-from magnav.maps.grid import GridMap
-from magnav.maps.masked import MaskedGridMap
+from magnav.maps.grid import GridMap, MaskedGridMap
 
 pytest.importorskip("ppigrf")
 

@@ -105,3 +105,120 @@ def test_grid_from_scattered_spans_the_bounding_box_and_fills_outside_the_hull()
                                atol=1e-6)
     with pytest.raises(ValueError):
         grid_from_scattered(x, y, b, 0.1, fill="raise")
+
+
+# ---------------------------------------------------------------- flight lines (grid_scattered)
+L_FIELD = 2000.0   # wavelength of the closed-form field [m]
+RES = 25.0         # grid spacing [m]; default max_distance 3 x 25 = 75 m
+LINES = np.array([y for y in np.arange(0.0, 2000.1, 100.0) if not 750.0 < y < 1250.0])
+
+
+def _field(x, y):
+    """Closed-form test field [nT]: a 2-D sinusoid of 200 nT on a gentle trend."""
+    return (25_000.0 + 200.0 * np.sin(2 * np.pi * x / L_FIELD)
+            * np.cos(2 * np.pi * y / L_FIELD) + 0.02 * x)
+
+
+def _lines(seed=3):
+    """East-west lines every 100 m (the five lines 800 to 1200 m not flown), a sample every
+    20 m along them, the aircraft 3 m (rms) off the line."""
+    rng = np.random.default_rng(seed)
+    along = np.arange(0.0, 2000.1, 20.0)
+    x = np.tile(along, LINES.size)
+    y = np.repeat(LINES, along.size) + rng.normal(0.0, 3.0, x.size)
+    return x, y, _field(x, y)
+
+
+@pytest.fixture(scope="module", params=["linear", "spline"])
+def gridded(request):
+    x, y, b = _lines()
+    return request.param, (x, y, b), GridMap.from_scattered(x, y, b, RES, method=request.param)
+
+
+def test_line_survey_interior_matches_the_closed_form(gridded):
+    method, _, m = gridded
+    gx, gy = np.meshgrid(m.x, m.y)
+    # inside, away from the map's edges and from the gap between lines 700 and 1300 m
+    interior = (gx > 200) & (gx < 1800) & (gy > 100) & (gy < 1900) & (np.abs(gy - 1000) > 350)
+    err = np.abs(m.values - _field(gx, gy))[interior]
+    # linear between lines 100 m apart: about h^2/8 |f_yy| = 2.5 nT; measured max 2.3 nT
+    # (linear) and 2.4 nT (spline) of the 200 nT anomaly, rms 0.8 and 0.5 nT
+    assert np.all(np.isfinite(err)) and err.max() < 3.0
+    assert np.sqrt(np.mean(err**2)) < 1.0
+
+
+def test_nodes_far_from_every_line_are_masked_not_invented(gridded):
+    method, (x, y, _), m = gridded
+    gx, gy = np.meshgrid(m.x, m.y)
+    # brute force distance from each node to the nearest sample (independent of the KD-tree)
+    d = np.sqrt(np.min((gx.ravel()[:, None] - x) ** 2 + (gy.ravel()[:, None] - y) ** 2,
+                       axis=1)).reshape(gx.shape)
+    np.testing.assert_allclose(m.distance, d, rtol=0, atol=1e-9)
+    assert m.max_distance == 3 * RES
+    np.testing.assert_array_equal(m.mask, d > 75.0)
+    # the masked nodes are the rows in the gap more than 75 m from lines 700 and 1300 m
+    assert m.mask.any() and np.all(np.abs(gy[m.mask] - 1000.0) < 230.0)
+    assert np.all(np.isnan(m.values[m.mask])) and np.all(np.isfinite(m.values[~m.mask]))
+    with pytest.raises(ValueError, match=r"\(1000, 1000\).*masked cell"):
+        m(1000.0, 1000.0)
+    assert float(m(1000.0, 500.0)) == pytest.approx(_field(1000.0, 500.0), abs=3.0)
+
+
+def test_max_distance_inf_masks_nothing_and_small_max_distance_masks_more():
+    x, y, b = _lines()
+    full = GridMap.from_scattered(x, y, b, RES, max_distance=np.inf)
+    assert not full.mask.any() and np.all(np.isfinite(full.values))
+    tight = GridMap.from_scattered(x, y, b, RES, max_distance=30.0)
+    default = GridMap.from_scattered(x, y, b, RES)
+    assert tight.mask.sum() > default.mask.sum() > 0
+    # the same gridder: unmasked nodes agree whatever the mask
+    ok = ~default.mask
+    np.testing.assert_array_equal(full.values[ok], default.values[ok])
+
+
+def test_existing_linear_calls_keep_their_values_and_cubic_warns():
+    rng = np.random.default_rng(0)
+    gx, gy = np.meshgrid(np.arange(0, 3.01, 0.1), np.arange(0, 2.01, 0.1))
+    x = gx.ravel() + 0.01 * rng.standard_normal(gx.size)
+    y = gy.ravel() + 0.01 * rng.standard_normal(gx.size)
+    b = 25_000.0 + 100.0 * x + 50.0 * y + 10.0 * np.sin(3 * x)
+    m = GridMap.from_scattered(x, y, b, 0.05)
+    xs, ys, grid = grid_from_scattered(x, y, b, 0.05)
+    assert not m.mask.any()  # points at most 0.08 from every node: nothing masked
+    np.testing.assert_array_equal(m.values, grid)  # bit-identical to the Delaunay gridder
+    with pytest.warns(DeprecationWarning, match="interpolation='cubic'"):
+        old = GridMap.from_scattered(x, y, b, 0.05, method="cubic")
+    new = GridMap.from_scattered(x, y, b, 0.05, interpolation="cubic")
+    assert old.method == new.method == "cubic"
+    np.testing.assert_array_equal(old.values, new.values)
+    assert float(old(1.23, 0.77)) == float(new(1.23, 0.77))
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    ({"method": "nearest"}, "method must be one of"),
+    ({"max_distance": -1.0}, "max_distance must be a positive"),
+    ({"max_distance": "far"}, "max_distance must be a positive"),
+    ({"max_distance": np.nan}, "max_distance must be a positive"),
+    ({"damping": 1e-3}, "damping applies to method='spline'"),
+    ({"method": "spline", "damping": -1.0}, "damping must be"),
+    ({"interpolation": "quintic"}, "method must be one of"),
+])
+def test_bad_gridding_options_are_refused_by_name(kwargs, match):
+    x, y, b = _lines()
+    with pytest.raises(ValueError, match=match):
+        GridMap.from_scattered(x[::10], y[::10], b[::10], 100.0, **kwargs)
+
+
+def test_a_max_distance_that_masks_everything_is_refused():
+    x, y = np.array([0.0, 1.0, 0.5, 1.0]), np.array([0.5, 0.0, 1.0, 1.0])
+    with pytest.raises(ValueError, match="masks every node"):
+        GridMap.from_scattered(x, y, x + y, 0.3, max_distance=1e-6)
+
+
+def test_too_many_spline_blocks_is_refused(monkeypatch):
+    import magnav.maps.gridding as gridding
+
+    monkeypatch.setattr(gridding, "MAX_SPLINE_POINTS", 50)
+    x, y, b = _lines()
+    with pytest.raises(ValueError, match="method='linear'"):
+        GridMap.from_scattered(x, y, b, RES, method="spline")
