@@ -15,7 +15,7 @@ pytest.importorskip("ppigrf")
 # b_e.csv, b_n.csv, b_z.csv): 38 deg N, 95 deg W, 5 km above the WGS84 ellipsoid, 2010-01-01:
 # east 1042.8 nT, north 21034.2 nT, down 48243.1 nT.
 NCEI_LON, NCEI_LAT, NCEI_H, NCEI_DATE = -95.0, 38.0, 5000.0, dt.date(2010, 1, 1)
-NCEI_F = float(np.sqrt(1042.8**2 + 21034.2**2 + 48243.1**2))  # 52639.55 nT
+NCEI_F = float(np.sqrt(1042.8**2 + 21034.2**2 + 48243.1**2))  # 52639.54 nT
 
 
 def test_igrf_total_intensity_matches_the_published_value_within_1_nT():
