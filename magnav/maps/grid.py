@@ -20,9 +20,10 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.interpolate import RectBivariateSpline
 
 from magnav.maps.bilinear import SNAP, bilinear_point, bilinear_points
-from magnav.maps.gridding import grid_from_points, grid_from_scattered
+from magnav.maps.gridding import default_max_distance, grid_from_points, grid_scattered
+from magnav.maps.masked import MaskedMixin, deprecated_cubic
 
-__all__ = ["GridMap", "INTERPOLATIONS", "OUTSIDE_MODES"]
+__all__ = ["GridMap", "INTERPOLATIONS", "OUTSIDE_MODES", "MaskedGridMap"]
 
 #: Interpolation methods of a :class:`GridMap`.
 INTERPOLATIONS = ("linear", "cubic")
@@ -382,10 +383,18 @@ class GridMap:
 
     @classmethod
     def from_scattered(cls, x: ArrayLike, y: ArrayLike, b: ArrayLike, resolution: float, *,
-                       fill: str = "nearest", method: str = "linear",
-                       outside: str = "raise") -> GridMap:
-        """Build a map from a scattered survey (not on a grid) by linear interpolation on its
-        Delaunay triangulation onto a ``resolution`` [m] grid over the bounding box; see
-        :func:`magnav.maps.gridding.grid_from_scattered` (``fill`` of nodes outside the hull)."""
-        xs, ys, grid = grid_from_scattered(x, y, b, resolution, fill=fill)
-        return cls(xs, ys, grid, method=method, outside=outside)
+                       method: str = "linear", interpolation: str = "linear",
+                       max_distance: float | None = None, fill: str = "nearest",
+                       damping: float | None = None, outside: str = "raise") -> MaskedGridMap:
+        """Survey lines gridded by ``method`` ("linear" | "spline"), nodes farther than
+        ``max_distance`` [m] from the data masked: :func:`magnav.maps.gridding.grid_scattered`."""
+        method, interpolation = deprecated_cubic(method, interpolation)
+        md = default_max_distance(max_distance, resolution)
+        xs, ys, grid, mask, dist = grid_scattered(x, y, b, resolution, method=method, fill=fill,
+                                                  max_distance=md, damping=damping)
+        return MaskedGridMap(xs, ys, grid, mask, distance=dist, max_distance=md,
+                             method=interpolation, outside=outside)
+
+
+class MaskedGridMap(MaskedMixin, GridMap):
+    __doc__ = MaskedMixin.__doc__
