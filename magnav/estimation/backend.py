@@ -68,8 +68,11 @@ __all__ = ["Backend", "NumpyBackend", "NumbaBackend", "BACKENDS", "get_backend",
 #: The compute backends (``"auto"`` resolves to one of them, :func:`compute_backend`).
 BACKENDS = ("numpy", "numba")
 def supports_map(field) -> bool:
-    """Whether the compiled kernels can evaluate ``field`` (a bilinear GridMap)."""
-    return getattr(field, "method", None) == "linear" and hasattr(field, "dx")
+    """Whether the compiled kernels can evaluate ``field``: a bilinear GridMap without masked
+    nodes (a :class:`magnav.maps.grid.MaskedGridMap`'s holes need the reference's checks)."""
+    mask = getattr(field, "mask", None)
+    return (getattr(field, "method", None) == "linear" and hasattr(field, "dx")
+            and (mask is None or not np.any(mask)))
 
 
 def compute_backend(backend: str, field) -> str:

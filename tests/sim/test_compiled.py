@@ -110,3 +110,16 @@ def test_records_read_like_the_python_loops():
     assert isinstance(last["filter_status"], str)
     assert [r["x"] for r in res.records[:3]] == df["x"].iloc[:3].tolist()
     np.testing.assert_array_equal(res.final_xy, [df["x"].iloc[-1], last["y"]])
+
+
+def test_a_masked_map_runs_on_the_reference():
+    from magnav.estimation.backend import compute_backend, supports_map
+    from magnav.maps.grid import GridMap
+
+    rng = np.random.default_rng(0)
+    x, y = rng.uniform(0, 6, 4000), rng.uniform(0, 4.5, 4000)
+    keep = ~((x > 2.5) & (x < 3.5) & (y > 3.5))  # a hole far from the start-goal line
+    m = GridMap.from_scattered(x[keep], y[keep], 25000 + 100 * np.sin(x[keep]), 0.1,
+                               max_distance=0.3)
+    assert np.any(m.mask) and not supports_map(m) and compute_backend("auto", m) == "numpy"
+    assert supports_map(SYNTH)
