@@ -20,10 +20,12 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.interpolate import RectBivariateSpline
 
 from magnav.maps.bilinear import SNAP, bilinear_point, bilinear_points
-from magnav.maps.gridding import grid_from_points, grid_from_scattered
+from magnav.maps.gridding import default_max_distance, grid_from_points, grid_scattered
+from magnav.maps.masked import MaskedMixin, deprecated_cubic
 from magnav.maps.metadata import MapMetadata
+from magnav.maps.xarray_io import check_axis
 
-__all__ = ["GridMap", "INTERPOLATIONS", "OUTSIDE_MODES"]
+__all__ = ["GridMap", "INTERPOLATIONS", "OUTSIDE_MODES", "MaskedGridMap"]
 
 #: Interpolation methods of a :class:`GridMap`.
 INTERPOLATIONS = ("linear", "cubic")
@@ -37,31 +39,6 @@ _FLOATS = (float, np.float64, int)
 
 def _fmt(v: float) -> str:
     return f"{float(v):g}"
-
-
-def _check_axis(name: str, a: ArrayLike, min_n: int, method: str) -> NDArray[np.float64]:
-    arr = np.asarray(a, dtype=float)
-    if arr.ndim != 1:
-        raise ValueError(f"{name} must be 1-D, got an array of shape {arr.shape}")
-    if arr.size < min_n:
-        raise ValueError(f"{name} needs at least {min_n} points for method={method!r}, "
-                         f"got {arr.size}")
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} contains {int(np.sum(~np.isfinite(arr)))} NaN/inf coordinate(s)")
-    d = np.diff(arr)
-    if np.any(d <= 0):
-        k = int(np.argmax(d <= 0))
-        raise ValueError(f"{name} is not strictly increasing: {name}[{k}] = {_fmt(arr[k])}, "
-                         f"{name}[{k + 1}] = {_fmt(arr[k + 1])}")
-    step = (arr[-1] - arr[0]) / (arr.size - 1)
-    tol = max(1e-9 * step, 16 * np.finfo(float).eps * float(np.max(np.abs(arr))))
-    dev = np.abs(d - step)
-    if np.any(dev > tol):
-        k = int(np.argmax(dev))
-        raise ValueError(f"{name} is non-uniform: spacing {name}[{k + 1}] - {name}[{k}] = "
-                         f"{d[k]:.12g} differs from the mean spacing {step:.12g}; "
-                         "GridMap needs a uniform grid")
-    return arr
 
 
 class GridMap(MapMetadata):
@@ -94,9 +71,8 @@ class GridMap(MapMetadata):
         point).
     crs, altitude, units, attrs : keyword-only
         Metadata (:class:`~magnav.maps.metadata.MapMetadata`): CRS string of the x/y frame
-        (None: a local frame), survey altitude [m] (None: unknown), units of ``values``
-        (``"nT"``), other attributes (str/number values); they change no value of the map.
-        :meth:`to_xarray` and :meth:`from_xarray` convert to and from xarray.
+        (None: local), survey altitude [m], units (``"nT"``), other attributes; they change
+        no value of the map (:meth:`to_xarray`, :meth:`from_xarray`).
 
     Raises
     ------
@@ -118,8 +94,8 @@ class GridMap(MapMetadata):
             raise ValueError(f"outside must be one of {OUTSIDE_MODES}, got {outside!r}")
         self._set_metadata(crs, altitude, units, attrs)
         min_n = 4 if method == "cubic" else 2
-        xa = _check_axis("x", x, min_n, method)
-        ya = _check_axis("y", y, min_n, method)
+        xa = check_axis("x", x, min_n, method)
+        ya = check_axis("y", y, min_n, method)
         v = np.array(values, dtype=float)  # copy
         if v.shape != (ya.size, xa.size):
             raise ValueError(f"values has shape {v.shape} but must be (ny, nx) = "
@@ -390,10 +366,18 @@ class GridMap(MapMetadata):
 
     @classmethod
     def from_scattered(cls, x: ArrayLike, y: ArrayLike, b: ArrayLike, resolution: float, *,
-                       fill: str = "nearest", method: str = "linear",
-                       outside: str = "raise") -> GridMap:
-        """Build a map from a scattered survey (not on a grid) by linear interpolation on its
-        Delaunay triangulation onto a ``resolution`` [m] grid over the bounding box; see
-        :func:`magnav.maps.gridding.grid_from_scattered` (``fill`` of nodes outside the hull)."""
-        xs, ys, grid = grid_from_scattered(x, y, b, resolution, fill=fill)
-        return cls(xs, ys, grid, method=method, outside=outside)
+                       method: str = "linear", interpolation: str = "linear",
+                       max_distance: float | None = None, fill: str = "nearest",
+                       damping: float | None = None, outside: str = "raise") -> MaskedGridMap:
+        """Survey lines gridded by ``method`` ("linear" | "spline"), nodes farther than
+        ``max_distance`` [m] from the data masked: :func:`magnav.maps.gridding.grid_scattered`."""
+        method, interpolation = deprecated_cubic(method, interpolation)
+        md = default_max_distance(max_distance, resolution)
+        xs, ys, grid, mask, dist = grid_scattered(x, y, b, resolution, method=method, fill=fill,
+                                                  max_distance=md, damping=damping)
+        return MaskedGridMap(xs, ys, grid, mask, distance=dist, max_distance=md,
+                             method=interpolation, outside=outside)
+
+
+class MaskedGridMap(MaskedMixin, GridMap):
+    __doc__ = MaskedMixin.__doc__

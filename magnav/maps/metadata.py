@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from types import MappingProxyType
 from typing import Any
 
 import numpy as np
@@ -101,8 +100,8 @@ class MapMetadata:
         Height of the survey [m] (above the ellipsoid or the ground, as the source says).
     units : str
         Units of the values, ``"nT"`` unless told otherwise.
-    attrs : mapping
-        Other metadata (read-only view): source file, projection origin, NaN handling, ...
+    attrs : dict
+        Other metadata (a copy): source file, projection origin, NaN handling, ...
     """
 
     _crs: str | None
@@ -138,9 +137,9 @@ class MapMetadata:
         return self._units
 
     @property
-    def attrs(self) -> Mapping[str, Any]:
-        """Other metadata, a read-only mapping."""
-        return MappingProxyType(self._attrs)
+    def attrs(self) -> dict[str, Any]:
+        """Other metadata, a copy (changing it changes no map: pass ``attrs=`` to a new one)."""
+        return dict(self._attrs)
 
     def to_xarray(self):
         """The map as a 2-D :class:`xarray.DataArray` named ``"b"``, dims ``("y", "x")``

@@ -28,7 +28,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from magnav.maps.projection import project_lonlat_grid
 
-__all__ = ["NAN_MODES", "NT_UNITS", "check_field_units", "nan_rectangle", "regular_axis",
+__all__ = ["NAN_MODES", "NT_UNITS", "check_field_units", "check_axis", "uniform_tolerance",
+           "nan_rectangle", "regular_axis",
            "dataarray_to_grid", "grid_to_dataarray"]
 
 #: What to do with NaN nodes: raise, fill from the nearest valid node, trim to the largest
@@ -66,6 +67,43 @@ def check_field_units(units: Any, source: str | None = None) -> str:
     raise ValueError(f"{_pre(source)}values are in {u!r}, not nT; {hint}")
 
 
+def _fmt(v: float) -> str:
+    return f"{float(v):g}"
+
+
+def uniform_tolerance(arr: NDArray[np.float64], step: float) -> float:
+    """Largest deviation of a spacing from the mean ``step`` that a map's axis allows: 1e-9
+    of the step, or rounding of the coordinates' magnitude (16 ulp)."""
+    return max(1e-9 * step, 16 * np.finfo(float).eps * float(np.max(np.abs(arr))))
+
+
+def check_axis(name: str, a: ArrayLike, min_n: int, method: str) -> NDArray[np.float64]:
+    """A :class:`~magnav.maps.grid.GridMap` axis: 1-D, at least ``min_n`` finite values,
+    strictly increasing, uniform to :func:`uniform_tolerance` (else a ValueError naming it)."""
+    arr = np.asarray(a, dtype=float)
+    if arr.ndim != 1:
+        raise ValueError(f"{name} must be 1-D, got an array of shape {arr.shape}")
+    if arr.size < min_n:
+        raise ValueError(f"{name} needs at least {min_n} points for method={method!r}, "
+                         f"got {arr.size}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} contains {int(np.sum(~np.isfinite(arr)))} NaN/inf coordinate(s)")
+    d = np.diff(arr)
+    if np.any(d <= 0):
+        k = int(np.argmax(d <= 0))
+        raise ValueError(f"{name} is not strictly increasing: {name}[{k}] = {_fmt(arr[k])}, "
+                         f"{name}[{k + 1}] = {_fmt(arr[k + 1])}")
+    step = (arr[-1] - arr[0]) / (arr.size - 1)
+    tol = uniform_tolerance(arr, step)
+    dev = np.abs(d - step)
+    if np.any(dev > tol):
+        k = int(np.argmax(dev))
+        raise ValueError(f"{name} is non-uniform: spacing {name}[{k + 1}] - {name}[{k}] = "
+                         f"{d[k]:.12g} differs from the mean spacing {step:.12g}; "
+                         "GridMap needs a uniform grid")
+    return arr
+
+
 def regular_axis(name: str, a: ArrayLike, source: str | None = None
                  ) -> tuple[NDArray[np.float64], bool]:
     """A uniform coordinate axis in increasing order and whether it was reversed.
@@ -98,8 +136,7 @@ def regular_axis(name: str, a: ArrayLike, source: str | None = None
         raise ValueError(f"{s}coordinate {name!r} has non-uniform spacing: {name}[{k + 1}] - "
                          f"{name}[{k}] = {d[k]:.9g} but the mean step is {step:.9g}; a map needs "
                          "a uniform grid (resample it first, e.g. with verde or xarray.interp)")
-    tol = max(1e-9 * step, 16 * np.finfo(float).eps * float(np.max(np.abs(arr))))
-    if np.max(dev) > tol:  # uniform to float32 precision only: the exact grid
+    if np.max(dev) > uniform_tolerance(arr, step):  # uniform to float32 precision: exact grid
         arr = np.linspace(arr[0], arr[-1], arr.size)
     return arr, flip
 

@@ -28,13 +28,14 @@ def test_defaults_and_values():
     assert np.array_equal(m.gradient(px, py)[0], m2.gradient(px, py)[0])
 
 
-def test_attrs_are_a_read_only_copy():
+def test_attrs_are_a_copy():
     src = {"source": "a.nc"}
     m = _map(attrs=src)
     src["source"] = "changed"
+    a = m.attrs
+    assert isinstance(a, dict) and a == {"source": "a.nc"}
+    a["source"] = "x"
     assert m.attrs["source"] == "a.nc"
-    with pytest.raises(TypeError):
-        m.attrs["source"] = "x"
 
 
 def test_attr_values_are_normalised():

@@ -10,11 +10,13 @@ from pyproj import CRS
 
 from magnav.maps.grid import GridMap
 from magnav.maps.xarray_io import (
+    check_axis,
     check_field_units,
     dataarray_to_grid,
     grid_to_dataarray,
     nan_rectangle,
     regular_axis,
+    uniform_tolerance,
 )
 
 X = np.linspace(100.0, 400.0, 7)
@@ -225,3 +227,20 @@ def test_netcdf_round_trip(tmp_path):
     assert np.array_equal(back.values, m.values) and np.array_equal(back.x, m.x)
     assert (back.crs, back.altitude, back.units, dict(back.attrs)) == (
         m.crs, m.altitude, m.units, dict(m.attrs))
+
+
+def test_check_axis_is_the_gridmap_check():
+    assert np.array_equal(check_axis("x", [0.0, 0.5, 1.0], 2, "linear"), [0.0, 0.5, 1.0])
+    for a, n, method, match in (
+            ([0.0, 1.0, 3.0], 2, "linear", "x is non-uniform: spacing x\\[1\\] - x\\[0\\] = 1 "
+                                           "differs from the mean spacing 1.5"),
+            ([0.0, 1.0], 4, "cubic", "x needs at least 4 points for method='cubic'"),
+            ([1.0, 0.0], 2, "linear", "x is not strictly increasing")):
+        with pytest.raises(ValueError, match=match):
+            check_axis("x", a, n, method)
+    with pytest.raises(ValueError, match="GridMap needs a uniform grid"):
+        GridMap([0.0, 1.0, 3.0], [0.0, 1.0], np.zeros((2, 3)))
+    step = 0.1
+    arr = np.arange(4) * step + 1e6
+    assert uniform_tolerance(arr, step) == 16 * np.finfo(float).eps * float(arr.max())
+    assert uniform_tolerance(np.arange(4.0), 1.0) == 1e-9
