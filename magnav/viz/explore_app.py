@@ -12,7 +12,7 @@ path in "CSV path"), planner, ``w_h`` (0, then a 1-2-5 log scale,
 :func:`~magnav.viz.explore.w_h_options`), seed, start x/y/θ, goal x/y, N, M, H, max steps (0:
 no cap given, i.e. the default of :func:`magnav.sim.episode.run_episode`), the **Run episode**
 button with a status line (after a run: its steps, time, and the truth's first and last
-recorded positions); beside them the **place map** (an ipympl canvas) where a click places the
+recorded positions); below them the **place map** (an ipympl canvas) where a click places the
 start or the goal (the "click places: start | goal" toggle, which moves on to the other after
 each click); then the run's figure (:func:`~magnav.viz.explore.draw_run`), its
 summary (:func:`~magnav.viz.explore.summary_frame`), the **step** slider and the decision at
@@ -31,6 +31,7 @@ when the choice changes) or, for a survey CSV, the last run's.
 from __future__ import annotations
 
 import html
+import sys
 import time
 import warnings
 from collections.abc import Sequence
@@ -67,7 +68,7 @@ _ERROR = "<b style='color:#b00'>{}</b>"
 
 #: The place map's axes in its figure (left, bottom, width, height) [figure fractions]; fixed
 #: (the figure's size gives the map its aspect), so :func:`place_fraction` is exact.
-PLACE_AXES: tuple[float, float, float, float] = (0.15, 0.12, 0.80, 0.84)
+PLACE_AXES: tuple[float, float, float, float] = (0.15, 0.14, 0.80, 0.82)
 
 
 def _place_limits(field: Any) -> tuple[float, float, float, float]:
@@ -110,10 +111,14 @@ def place_fraction(field: Any, x: float, y: float) -> tuple[float, float]:
 def _ipympl() -> tuple[type, type]:
     """ipympl's ``Canvas`` and ``FigureManager``, imported without keeping ipympl as pyplot's
     backend (``import ipympl`` calls ``matplotlib.use``; the explorer's other figures stay
-    inline). The first import switches pyplot twice, which closes its open figures."""
+    inline). pyplot's backend is loaded first: the inline backend registers IPython's figure
+    formatters when it is loaded while it is the backend (later, ``display(fig)`` would show
+    "<Figure size ...>"). The first import switches pyplot, which closes its open figures."""
     import matplotlib
 
     backend = matplotlib.get_backend()
+    if "ipympl" not in sys.modules:
+        plt.switch_backend(backend)
     from ipympl.backend_nbagg import Canvas, FigureManager  # the notebooks extra
 
     if matplotlib.get_backend() != backend:
@@ -197,8 +202,13 @@ class Explorer(widgets.VBox):
             widgets.HBox([c["N"], c["M"], c["H"], c["max_steps"]]),
             widgets.HBox([c["run"], self.status]),
         ])
-        place = widgets.VBox([c["place"], self.place_canvas, self.place_status])
-        super().__init__([widgets.HBox([rows, place]), self.out_run, self.summary, c["step"],
+        self.place_canvas.layout = {"flex": "0 0 auto"}
+        hint = widgets.HTML("a click on the map moves the start (white dot; its tick: θ) or "
+                            "the goal (star) and writes it into the boxes above; typing in "
+                            "the boxes moves the markers", layout={"width": "380px"})
+        place = widgets.HBox([self.place_canvas, widgets.VBox(
+            [c["place"], self.place_status, hint], layout={"margin": "10px 0 0 10px"})])
+        super().__init__([widgets.VBox([rows, place]), self.out_run, self.summary, c["step"],
                           self.out_decision])
 
     # ------------------------------------------------------------------ the place map

@@ -15,7 +15,12 @@ Run with ``make test-browser`` (not collected by pytest: the file name does not 
    notebook-specific ``checks`` callbacks (e.g. move the ``w_h`` slider, the figure must change);
 5. saves screenshots and always stops the browser and the whole lab process group.
 
-Usage: ``python tests/browser/lab_browser.py --screenshots DIR [NAME ...]``.
+Usage: ``python tests/browser/lab_browser.py --screenshots DIR [--jupyter PATH] [NAME ...]``.
+``--jupyter PATH`` runs ``PATH lab`` with the options of the ``make lab`` recipe instead of
+``make lab`` (for a virtual environment that make did not build here): the same command line
+without ``MPLBACKEND``, and ``etc/jupyterlab-overrides.json`` given to JupyterLab as
+``labconfig/default_setting_overrides.json`` of the fresh config folder (where ``make lab``
+installs it as the venv's ``overrides.json``).
 """
 
 from __future__ import annotations
@@ -23,7 +28,9 @@ from __future__ import annotations
 import argparse
 import base64
 import json
+import math
 import os
+import re
 import secrets
 import shutil
 import signal
@@ -79,9 +86,25 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
+def lab_command(root_dir: Path, home: Path, args: str, jupyter: str | None) -> list[str]:
+    """``make lab`` with ``LAB_DIR`` and ``LAB_ARGS``; with ``jupyter``, the recipe's command
+    itself (see the module docstring), its overrides in ``home/jupyter-config/labconfig``."""
+    if jupyter is None:
+        return ["make", "--no-print-directory", "-C", str(ROOT), "lab", f"LAB_DIR={root_dir}",
+                f"LAB_ARGS={args}"]
+    overrides = json.loads((ROOT / "etc" / "jupyterlab-overrides.json").read_text())
+    labconfig = home / "jupyter-config" / "labconfig"
+    labconfig.mkdir(parents=True, exist_ok=True)
+    (labconfig / "default_setting_overrides.json").write_text(json.dumps(overrides, indent=1))
+    return ["env", "-u", "MPLBACKEND", jupyter, "lab", "--ip=127.0.0.1", "--no-browser",
+            "--allow-root", f"--config={ROOT / 'etc' / 'jupyter_server_config.py'}",
+            f"--ServerApp.root_dir={root_dir}", *args.split()]
+
+
 def start_lab(root_dir: Path, home: Path, port: int, token: str, log_path: Path,
-              timeout: float = 120.0) -> subprocess.Popen:
-    """Start ``make lab`` in its own process group and wait until the server answers."""
+              timeout: float = 120.0, jupyter: str | None = None) -> subprocess.Popen:
+    """Start ``make lab`` (or ``jupyter lab``, :func:`lab_command`) in its own process group
+    and wait until the server answers."""
     env = dict(os.environ)
     env.update(JUPYTERLAB_SETTINGS_DIR=str(home / "lab-user-settings"),
                JUPYTERLAB_WORKSPACES_DIR=str(home / "lab-workspaces"),
@@ -90,8 +113,7 @@ def start_lab(root_dir: Path, home: Path, port: int, token: str, log_path: Path,
                IPYTHONDIR=str(home / "ipython"))
     env.setdefault("MPLBACKEND", "Agg")  # as under make: the lab recipe must drop it
     args = f"--port={port} --ServerApp.port_retries=0 --IdentityProvider.token={token}"
-    cmd = ["make", "--no-print-directory", "-C", str(ROOT), "lab", f"LAB_DIR={root_dir}",
-           f"LAB_ARGS={args}"]
+    cmd = lab_command(root_dir, home, args, jupyter)
     with open(log_path, "w") as out:
         proc = subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT, env=env,
                                 start_new_session=True)
@@ -373,8 +395,94 @@ def screenshot_output(button: str, file_name: str) -> Check:
     return check
 
 
+def float_box(page: Page, description: str) -> Locator:
+    """The ``<input>`` of the one ipywidgets FloatText described ``description``."""
+    box = page.locator(".widget-text").filter(
+        has=page.locator(f'.widget-label:text-is("{description}")'))
+    assert box.count() == 1, f"{box.count()} text boxes described {description!r}"
+    return box.first.locator("input")
+
+
+def wait_value(page: Page, description: str, old: str, timeout_s: float = 20.0) -> str:
+    """The value of text box ``description`` once it differs from ``old``."""
+    t0 = time.perf_counter()
+    while time.perf_counter() - t0 < timeout_s:
+        now = float_box(page, description).input_value()
+        if now != old:
+            return now
+        page.wait_for_timeout(100)
+    raise AssertionError(f"{description!r} still reads {old!r} after {timeout_s} s")
+
+
+def click_places_start_and_goal(start: tuple[float, float], goal: tuple[float, float],
+                                map_spec: str = "synthetic") -> Check:
+    """Check: a click on the explorer's place map (the ipympl canvas) at the pixel of
+    ``start`` [m] (:func:`magnav.viz.explore_app.place_fraction`) writes it into the start
+    boxes, the toggle moves to "goal", a click at ``goal`` writes the goal boxes (within two
+    pixels); then **Run episode** runs from there: the status line's first recorded truth is
+    within 2 V dt + two pixels of the clicked start, its last within 0.5 m of the clicked goal,
+    and the run ended at the goal."""
+
+    def check(page: Page, shots: Path) -> None:
+        from magnav.io.datasets import load_field
+        from magnav.viz.explore_app import place_fraction
+
+        field = load_field(map_spec)
+        canvas = page.locator(".jupyter-matplotlib-canvas-div canvas").first
+        canvas.scroll_into_view_if_needed()
+        box = canvas.bounding_box()
+        assert box and box["width"] > 100, f"no ipympl canvas drawn (bounding box {box})"
+        x0, x1, _, _ = field.extent
+        tol = 2.0 * (x1 - x0) / box["width"]  # two pixels [m]
+        page.locator(".widget-toggle-button", has_text="start").click()  # the first click
+        placed = {}
+        for which, (x, y), nxt in (("start", start, "goal"), ("goal", goal, "start")):
+            old = float_box(page, f"{which} x").input_value()
+            fx, fy = place_fraction(field, x, y)
+            page.mouse.click(box["x"] + fx * box["width"], box["y"] + fy * box["height"])
+            got_x = float(wait_value(page, f"{which} x", old))
+            page.wait_for_timeout(300)  # y follows x in the same message
+            got_y = float(float_box(page, f"{which} y").input_value())
+            assert abs(got_x - x) <= tol and abs(got_y - y) <= tol, \
+                f"clicked the {which} at ({x}, {y}), the boxes read ({got_x}, {got_y})"
+            active = page.locator(".widget-toggle-button.mod-active").inner_text().strip()
+            assert active == nxt, f"after the {which} click the toggle reads {active!r}"
+            placed[which] = (got_x, got_y)
+            log(f"clicked the {which} at ({x}, {y}) m: boxes ({got_x}, {got_y})")
+        kernel_idle(page)
+        page.wait_for_timeout(1000)  # the markers' redraw
+        canvas.screenshot(path=str(shots / "place_map_clicked.png"))
+        status = page.locator(".widget-html", has_text="steps in").last
+        before = status.inner_text()
+        click_button(page, "Run episode")
+        t0 = time.perf_counter()
+        while status.inner_text() == before and time.perf_counter() - t0 < 90.0:
+            page.wait_for_timeout(200)
+        text = status.inner_text()
+        m = re.search(r"truth from \(([-\d.]+), ([-\d.]+)\) to \(([-\d.]+), ([-\d.]+)\)", text)
+        assert m, f"the status after the run reads {text!r}"
+        fx0, fy0, ex, ey = map(float, m.groups())
+        sx, sy = placed["start"]
+        gx, gy = placed["goal"]
+        assert math.hypot(fx0 - sx, fy0 - sy) <= 0.04 + tol, \
+            f"the run's first truth ({fx0}, {fy0}) is not near the clicked start ({sx}, {sy})"
+        assert math.hypot(ex - gx, ey - gy) <= 0.5, \
+            f"the run's last truth ({ex}, {ey}) is not near the clicked goal ({gx}, {gy})"
+        assert (float(float_box(page, "goal x").input_value()),
+                float(float_box(page, "goal y").input_value())) == (gx, gy)
+        summary = page.locator(".widget-html", has_text="termination").last.inner_text()
+        assert "goal" in summary.split("\n")[-1], f"the run did not end at the goal: {summary!r}"
+        kernel_idle(page)
+        page.wait_for_timeout(1000)
+        page.screenshot(path=str(shots / "clicked_run.png"))
+        log(f"run from the clicks: {text}")
+
+    return check
+
+
 def run_notebook_in_lab(name: str, notebooks_dir: Path, shots: Path, expect: Expect,
-                        timeout_s: float = 300.0) -> dict[str, float]:
+                        timeout_s: float = 300.0, jupyter: str | None = None
+                        ) -> dict[str, float]:
     """Run notebook ``name`` (without .ipynb) of a copy of ``notebooks_dir`` in ``make lab``.
 
     Returns the measured times [s] ``lab_start`` and ``run_all``. Raises AssertionError (or
@@ -391,7 +499,7 @@ def run_notebook_in_lab(name: str, notebooks_dir: Path, shots: Path, expect: Exp
                         ignore=shutil.ignore_patterns(".ipynb_checkpoints"))
         port, token = free_port(), secrets.token_hex(16)
         t0 = time.perf_counter()
-        proc = start_lab(root, tmp_p, port, token, shots / "lab.log")
+        proc = start_lab(root, tmp_p, port, token, shots / "lab.log", jupyter=jupyter)
         times["lab_start"] = time.perf_counter() - t0
         try:
             with sync_playwright() as pw:
@@ -464,6 +572,7 @@ def registry() -> dict[str, Expect]:
             slider_then_button_moves_figure("w_h", 2, "Run episode", img_index=0),
             slider_leaves_figure("step", -3, img_index=0),
             slider_moves_figure("step", -5, expect_readout=None, img_index=1),
+            click_places_start_and_goal(start=(1.0, 2.0), goal=(4.0, 3.0)),
         ]),
         "fig05_07_weight_sweep": Expect(min_images=3, progress_bar=True),
     }
@@ -473,6 +582,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--screenshots", type=Path, required=True, help="folder for PNGs and logs")
     ap.add_argument("--timeout", type=float, default=300.0, help="Run All limit per notebook [s]")
+    ap.add_argument("--jupyter", default=None,
+                    help="run this jupyter's lab with make lab's options instead of make lab")
     ap.add_argument("names", nargs="*", help="notebooks to run (default: all in the registry)")
     args = ap.parse_args(argv)
     if shutil.which("chromium") is None:
@@ -494,7 +605,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                 log(f"{name}.ipynb is not in notebooks/ (yet): skipped")
                 continue
             try:
-                t = run_notebook_in_lab(name, nbs, args.screenshots, reg[name], args.timeout)
+                t = run_notebook_in_lab(name, nbs, args.screenshots, reg[name], args.timeout,
+                                        jupyter=args.jupyter)
                 log(f"PASS {name}: lab start {t['lab_start']:.1f} s, run all {t['run_all']:.1f} s")
                 passed += 1
             except Exception as exc:  # report every notebook, fail at the end
