@@ -203,9 +203,10 @@ class Explorer(widgets.VBox):
             widgets.HBox([c["run"], self.status]),
         ])
         self.place_canvas.layout = {"flex": "0 0 auto"}
-        hint = widgets.HTML("a click on the map moves the start (white dot; its tick: θ) or "
-                            "the goal (star) and writes it into the boxes above; typing in "
-                            "the boxes moves the markers", layout={"width": "380px"})
+        hint = widgets.HTML("<span style='color:#555; line-height:1.4'>a click on the map "
+                            "moves the start (white dot; its tick: θ) or the goal (star) and "
+                            "writes it into the boxes above; typing in the boxes moves the "
+                            "markers</span>", layout={"width": "380px"})
         place = widgets.HBox([self.place_canvas, widgets.VBox(
             [c["place"], self.place_status, hint], layout={"margin": "10px 0 0 10px"})])
         super().__init__([widgets.VBox([rows, place]), self.out_run, self.summary, c["step"],

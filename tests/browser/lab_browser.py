@@ -416,12 +416,12 @@ def wait_value(page: Page, description: str, old: str, timeout_s: float = 20.0) 
 
 def click_places_start_and_goal(start: tuple[float, float], goal: tuple[float, float],
                                 map_spec: str = "synthetic") -> Check:
-    """Check: a click on the explorer's place map (the ipympl canvas) at the pixel of
-    ``start`` [m] (:func:`magnav.viz.explore_app.place_fraction`) writes it into the start
-    boxes, the toggle moves to "goal", a click at ``goal`` writes the goal boxes (within two
-    pixels); then **Run episode** runs from there: the status line's first recorded truth is
-    within 2 V dt + two pixels of the clicked start, its last within 0.5 m of the clicked goal,
-    and the run ended at the goal."""
+    """Check: a click on the explorer's place map (the ipympl canvas) off the map is refused;
+    a click at the pixel of ``start`` [m] (:func:`magnav.viz.explore_app.place_fraction`)
+    writes it into the start boxes, the toggle moves to "goal", a click at ``goal`` writes the
+    goal boxes (within two pixels); then **Run episode** runs from there: the status line's
+    first recorded truth is within 2 V dt + two pixels of the clicked start, its last within
+    0.5 m of the clicked goal, and the run ended at the goal."""
 
     def check(page: Page, shots: Path) -> None:
         from magnav.io.datasets import load_field
@@ -435,6 +435,13 @@ def click_places_start_and_goal(start: tuple[float, float], goal: tuple[float, f
         x0, x1, _, _ = field.extent
         tol = 2.0 * (x1 - x0) / box["width"]  # two pixels [m]
         page.locator(".widget-toggle-button", has_text="start").click()  # the first click
+        # a click on the margin (the tick labels' corner) is refused and changes nothing
+        boxes = [float_box(page, d).input_value() for d in ("start x", "start y")]
+        page.mouse.click(box["x"] + 0.02 * box["width"], box["y"] + 0.98 * box["height"])
+        refusal = page.locator(".widget-html", has_text="off the map")
+        refusal.wait_for(timeout=20_000)
+        assert [float_box(page, d).input_value() for d in ("start x", "start y")] == boxes
+        log(f"a click off the map: {refusal.inner_text()!r}")
         placed = {}
         for which, (x, y), nxt in (("start", start, "goal"), ("goal", goal, "start")):
             old = float_box(page, f"{which} x").input_value()
