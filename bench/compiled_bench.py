@@ -32,6 +32,7 @@ import subprocess  # noqa: E402
 import sys  # noqa: E402
 import tempfile  # noqa: E402
 import time  # noqa: E402
+import warnings  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import numba  # noqa: E402
@@ -270,6 +271,7 @@ def benchmark_episodes_per_s(config: Path = ROOT / "data" / "sweeps" / "planner_
     import tomllib
 
     from magnav.analysis.benchmark_config import parse_benchmark_config, run_benchmark_config
+    from magnav.sim.episode import StepCapWarning
 
     with open(config, "rb") as fh:
         raw = tomllib.load(fh)
@@ -278,7 +280,8 @@ def benchmark_episodes_per_s(config: Path = ROOT / "data" / "sweeps" / "planner_
     for planner in full.planners:
         sub = {**raw, "benchmark": {**raw["benchmark"], "maps": list(BENCH_MAPS),
                                     "planners": [planner], "seeds": BENCH_SEEDS}}
-        with tempfile.TemporaryDirectory() as tmp:
+        with tempfile.TemporaryDirectory() as tmp, warnings.catch_warnings():
+            warnings.simplefilter("ignore", StepCapWarning)  # the runs table has them
             t0 = time.perf_counter()
             runs, _ = run_benchmark_config(parse_benchmark_config(sub), tmp, n_jobs=n_jobs,
                                            progress=False)

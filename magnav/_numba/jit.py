@@ -70,7 +70,9 @@ def _warm_loop(p, lw, std, motion, field) -> None:
     loop.episode_loop(np.array([0.5, 2.25, 0.0]), p.copy(), lw.copy(), 5.0, 2.25, 2, 0.1, std,
                       motion.log_norm, 0.2, field, 150.0, True, 0.5, (9.0, 1e-10, True, 0.0),
                       np.array([0.1, -0.1]), 4, 2, 0.9, 0.002, 1000.0, 5.0, False, 0.0, False,
-                      0, 0.15, *rngs, out_f, out_i)
+                      0, 0.15, (0.0, 0.0, 0.0, False, 0.0, False, False, 0.0, 0.0, 0.0),
+                      np.zeros(3), np.zeros((2, 2)), np.zeros(2), np.zeros(2, dtype=np.bool_),
+                      *rngs, out_f, out_i)
 
 
 def warmup() -> float:

@@ -51,7 +51,7 @@ FLOATS = ("x", "y", "theta", "x_est", "y_est", "theta_est", "cov_xx", "cov_xy", 
           "cov_yy", "cov_yt", "cov_tt", "entropy", "entropy_printed", "omega", "v", "z", "eer",
           "ess", "p_goal", "credible_level", "cycle_s")
 #: The integer columns: ``resampled``, ``update_skipped`` and ``plan_fallback`` (0/1), and
-#: ``status`` (0: "ok", 1: "degenerate").
+#: ``status`` (0: "ok", 1: "degenerate", 2: "gated", 3: "no_reading", 4: "recovering").
 INTS = ("resampled", "update_skipped", "plan_fallback", "status")
 #: The termination codes of :func:`episode_loop`.
 TERMINATIONS = ("goal", "max_steps", "left_map")
@@ -179,6 +179,100 @@ def _now():
 
 
 @njit(cache=True)
+def _logaddexp(x, y):
+    """numpy's ``logaddexp`` of two floats (the same operations)."""
+    if x == y:
+        return x + LN2
+    tmp = x - y
+    if tmp > 0:
+        return x + math.log1p(math.exp(-tmp))
+    if tmp <= 0:
+        return y + math.log1p(math.exp(tmp))
+    return tmp
+
+
+@njit(cache=True)
+def _logsumexp(a):
+    """:func:`magnav.estimation.entropy.logsumexp` of a 1-D array (the same bits)."""
+    m = a.max()
+    if not math.isfinite(m):
+        m = 0.0
+    return math.log(pairwise_sum(np.exp(a - m), 0, a.size)) + m
+
+
+@njit(cache=True)
+def _evidence(tracker, log_evidence, a_slow, a_fast):
+    """:meth:`magnav.estimation.robust.EvidenceTracker.add` on ``tracker`` = [started, w_slow,
+    w_fast]; returns the injection probability."""
+    w = math.exp(log_evidence) if log_evidence > -700.0 else 0.0
+    if tracker[0] == 0.0:
+        tracker[0], tracker[1], tracker[2] = 1.0, w, w
+    else:
+        tracker[1] += a_slow * (w - tracker[1])
+        tracker[2] += a_fast * (w - tracker[2])
+    if tracker[1] <= 0.0:
+        return 0.0
+    return max(0.0, 1.0 - tracker[2] / tracker[1])
+
+
+@njit(cache=True)
+def _weigh(parts, lw_old, z, mp, sigma, reject, rob, tracker, ll, a, innov):
+    """The update of :meth:`magnav.estimation.particle_filter.ParticleFilter.update` with the
+    robust options ``rob`` (module docstring): ``(new log-weights or None, status, injection
+    probability)``; ``ll`` holds the log-likelihood the entropy uses (status 0)."""
+    x0, x1, y0, y1, dx, dy, nx, ny, vflat = mp
+    eps, log1m_eps, log_eps_r, gate, gate_thr, predict_missing, track, a_slow, a_fast, \
+        rec_min = rob
+    if math.isnan(z):
+        if predict_missing:
+            return lw_old, 3, 0.0
+        raise ValueError("measurement z must be a finite number of nT; got nan")
+    if not math.isfinite(z):
+        raise ValueError("measurement z must be a finite number of nT; got inf")
+    total = _update_terms(parts, lw_old, z, x0, x1, y0, y1, dx, dy, nx, ny, vflat,
+                          np.zeros(parts.shape[0]), sigma, reject, ll, a, innov)
+    inject = 0.0
+    active = eps > 0 or gate or predict_missing or track
+    if active and math.isfinite(total):
+        if track:
+            p = _evidence(tracker, total, a_slow, a_fast)
+            inject = p if p > rec_min else 0.0
+        if gate and total < gate_thr:
+            return lw_old, 2, inject
+        if eps > 0:
+            for i in range(ll.size):
+                ll[i] = (-np.inf if ll[i] == -np.inf
+                         else _logaddexp(log1m_eps + ll[i], log_eps_r))
+                a[i] = lw_old[i] + ll[i]
+            total = _logsumexp(a)
+    if not math.isfinite(total):
+        if track:  # every particle impossible: redraw them all
+            _evidence(tracker, -np.inf, a_slow, a_fast)
+            inject = 1.0
+        return lw_old, 1, inject
+    return a - total, 0, inject
+
+
+@njit(cache=True)
+def _inject(parts, mean, extent, rec_std, p, rng):
+    """The recovery draws of :func:`magnav.estimation.robust.recovery_draws` into the
+    resampled ``parts`` (in place)."""
+    n = parts.shape[0]
+    cx = min(max(mean[0], extent[0]), extent[1])
+    cy = min(max(mean[1], extent[2]), extent[3])
+    mask = rng.random(n) < p
+    k = int(mask.sum())
+    z = rng.standard_normal((k, 3))
+    j = 0
+    for i in range(n):
+        if mask[i]:
+            parts[i, 0] = cx + rec_std[0] * z[j, 0]
+            parts[i, 1] = cy + rec_std[1] * z[j, 1]
+            parts[i, 2] = _wrap(mean[2] + rec_std[2] * z[j, 2])
+            j += 1
+
+
+@njit(cache=True)
 def _plan(parts, lw, omegas, v, dt, std, log_norm, mp, sigma, reject, m, hzn, alpha, w_d,
           d_unit, w_h, h_ref, use_ref, paper, gx, gy, rng):
     """(index, EER [bits] of it, fallback) of the EER planner (module docstring, 1)."""
@@ -206,21 +300,26 @@ def _plan(parts, lw, omegas, v, dt, std, log_norm, mp, sigma, reject, m, hzn, al
 @njit(cache=True)
 def episode_loop(truth0, parts, lw, gx, gy, max_steps, dt, std, log_norm, v_cmd, mp, sigma,
                  reject, threshold, ent, omegas, m, hzn, alpha, w_d, d_unit, w_h, use_ref,
-                 h_initial, paper, stop_code, tol, rng_truth, rng_sensor, rng_filter, rng_plan,
-                 out_f, out_i):
+                 h_initial, paper, stop_code, tol, rob, rec_std, kidnap, z_offset, dropout,
+                 rng_truth, rng_sensor, rng_filter, rng_plan, out_f, out_i):
     """Run the episode (module docstring); returns ``(steps recorded, termination code)``.
 
     ``mp`` is the map tuple (x0, x1, y0, y1, dx, dy, nx, ny, flat values), ``ent`` the
-    entropy kernel's (cutoff, row_tol, truncate, side); ``out_f`` (max_steps, len(FLOATS))
-    and ``out_i`` (max_steps, len(INTS)) receive the steps.
+    entropy kernel's (cutoff, row_tol, truncate, side), ``rob`` the robust options
+    (epsilon, log(1 - epsilon), log(epsilon / R), gate on, gate threshold, NaN predicts,
+    recovery on, alpha_slow, alpha_fast, recovery_min) and ``rec_std`` (3,); the faults per
+    step k (index k - 1): ``kidnap`` (max_steps, 2) [m], ``z_offset`` (max_steps,) [nT] added
+    to the reading, ``dropout`` (max_steps,) (the reading is NaN); ``out_f`` (max_steps,
+    len(FLOATS)) and ``out_i`` (max_steps, len(INTS)) receive the steps.
     """
     x0, x1, y0, y1, dx, dy, nx, ny, vflat = mp
     cutoff, row_tol, truncate, side = ent
     n = parts.shape[0]
     tx, ty, tt = truth0[0], truth0[1], truth0[2]
     h = np.nan
-    zero = np.zeros(n)
     ll, a, innov = np.empty(n), np.empty(n), np.empty(n)
+    tracker = np.zeros(3)
+    extent = np.array([x0, x1, y0, y1])
     for k in range(1, max_steps + 1):
         t0 = _now()
         j, eer, fallback = _plan(parts, lw, omegas, v_cmd, dt, std, log_norm, mp, sigma,
@@ -233,35 +332,39 @@ def episode_loop(truth0, parts, lw, gx, gy, max_steps, dt, std, log_norm, v_cmd,
         my = ty + v_cmd * math.sin(tt) * dt
         mt = _wrap(tt + omega * dt)
         tx, ty, tt = mx + nz[0] * std[0], my + nz[1] * std[1], _wrap(mt + nz[2] * std[2])
+        tx, ty = tx + kidnap[k - 1, 0], ty + kidnap[k - 1, 1]
         if not (x0 <= tx <= x1 and y0 <= ty <= y1):
             return k - 1, 2
         z = _field_at(tx, ty, x0, y0, dx, dy, nx, ny, vflat) + sigma * rng_sensor.standard_normal()
+        z = np.nan if dropout[k - 1] else z + z_offset[k - 1]
         # predict and update
         old, lw_old = parts, lw
         parts = np.empty((n, 3))
         _propagate(old, rng_filter.standard_normal((n, 3)), v_cmd, omega, dt, std, parts)
-        total = _update_terms(parts, lw_old, z, x0, x1, y0, y1, dx, dy, nx, ny, vflat, zero,
-                              sigma, reject, ll, a, innov)
+        lw, status, inject = _weigh(parts, lw_old, z, mp, sigma, reject, rob, tracker, ll, a,
+                                    innov)
+        skipped = status != 0
         lp = _log_pred(parts, old, lw_old, v_cmd, omega, dt, std, log_norm, cutoff, row_tol,
                        truncate, side)[0]
-        if math.isfinite(total):
-            lw = a - total
+        if status == 0:
             h, hp = _entropies(lp, lw_old, ll, True)
-            status = 0
-        else:  # every particle impossible: a prediction-only step
+        else:  # a prediction-only step
             h, hp = _entropies(lp, lw_old, lp, False)
-            status = 1
         mean, cov = _estimate(parts, lw)
         ess = _ess(lw)
         w = np.exp(lw)
         p_goal = min(_masked_sum(w, np.hypot(parts[:, 0] - gx, parts[:, 1] - gy) < tol), 1.0)
         r = np.hypot(tx - mean[0], ty - mean[1])
         level = _masked_sum(w, np.hypot(parts[:, 0] - mean[0], parts[:, 1] - mean[1]) < r)
-        resampled = ess < threshold * n
+        resampled = inject > 0.0 or ess < threshold * n
         if resampled:
             idx = systematic(_safe_normalize(np.exp(lw)), n, rng_filter.random())
             parts = parts[idx]
             lw = np.full(n, -math.log(n))
+            if inject > 0.0:
+                _inject(parts, mean, extent, rec_std, inject, rng_filter)
+                if status != 1:
+                    status = 4
         row = out_f[k - 1]
         row[0], row[1], row[2] = tx, ty, tt
         row[3], row[4], row[5] = mean[0], mean[1], mean[2]
@@ -269,7 +372,7 @@ def episode_loop(truth0, parts, lw, gx, gy, max_steps, dt, std, log_norm, v_cmd,
         row[9], row[10], row[11] = cov[1, 1], cov[1, 2], cov[2, 2]
         row[12], row[13], row[14], row[15], row[16] = h, hp, omega, v_cmd, z
         row[17], row[18], row[19], row[20] = eer[j], ess, p_goal, level
-        out_i[k - 1, 0], out_i[k - 1, 1] = resampled, status == 1
+        out_i[k - 1, 0], out_i[k - 1, 1] = resampled, skipped
         out_i[k - 1, 2], out_i[k - 1, 3] = fallback, status
         row[21] = _now() - t0
         ex, ey = (mean[0], mean[1]) if stop_code == 0 else (tx, ty)

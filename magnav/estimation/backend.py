@@ -320,13 +320,21 @@ def entropy_kernel_args(n: int, motion, method: str, cutoff_sigma: float
                        DENSE_MAX_N)
 
 
+def _rob_types(rob: tuple) -> tuple:
+    """The robust options with the kernel's types (one compiled signature)."""
+    kinds = (float, float, float, bool, float, bool, bool, float, float, float)
+    return tuple(t(v) for t, v in zip(kinds, rob, strict=True))
+
+
 def compiled_episode(truth0: NDArray, particles: NDArray, log_weights: NDArray, gx: float,
                      gy: float, max_steps: int, motion, v: float, map_tuple: tuple,
                      measurement, threshold: float, ent: tuple, omegas: NDArray, m: int,
                      hzn: int, alpha: float, w_d: float, d_unit: float, w_h: float,
                      use_ref: bool, h_initial: float, paper: bool, stop_code: int, tol: float,
-                     rng_truth: np.random.Generator, rng_sensor: np.random.Generator,
-                     rng_filter: np.random.Generator, rng_plan: np.random.Generator
+                     rob: tuple, rec_std: NDArray, kidnap: NDArray, z_offset: NDArray,
+                     dropout: NDArray, rng_truth: np.random.Generator,
+                     rng_sensor: np.random.Generator, rng_filter: np.random.Generator,
+                     rng_plan: np.random.Generator
                      ) -> tuple[int, int, NDArray, NDArray]:
     """One closed-loop episode in one numba call (:func:`magnav._numba.loop.episode_loop`,
     used by :mod:`magnav.sim.compiled`): ``(steps, termination code, floats (max_steps,
@@ -348,7 +356,10 @@ def compiled_episode(truth0: NDArray, particles: NDArray, log_weights: NDArray, 
         (float(ent[0]), float(ent[1]), bool(ent[2]), float(ent[3])),
         np.array(omegas, dtype=float), int(m), int(hzn), float(alpha), float(w_d),
         float(d_unit), float(w_h), bool(use_ref), float(h_initial), bool(paper),
-        int(stop_code), float(tol), rng_truth,
+        int(stop_code), float(tol), _rob_types(rob),
+        np.ascontiguousarray(rec_std, dtype=float), np.ascontiguousarray(kidnap, dtype=float),
+        np.ascontiguousarray(z_offset, dtype=float),
+        np.ascontiguousarray(dropout, dtype=np.bool_), rng_truth,
         rng_sensor, rng_filter, rng_plan, out_f, out_i)
     return int(steps), int(code), out_f, out_i
 

@@ -4,10 +4,12 @@ r"""The closed loop as one compiled call per episode, where the configuration al
 :func:`magnav.sim.loop.closed_loop` when :func:`compiled_unsupported` finds nothing the kernel
 (:mod:`magnav._numba.loop`, through :func:`magnav.estimation.backend.compiled_episode`) lacks:
 the numba backend on a bilinear map, the EER planner (horizon-end update, noise-free
-hypotheses), the paper's Gaussian filter (no robust options, bias state or KLD; systematic
-resampling, no roughening), the ``"estimate"`` or ``"truth"`` stopping rule and no faults.
-Everything else (the belief planners, the confident stop with its terminal approach, faults,
-the lab's emulated magnetometer) runs in the Python loop, which stays the readable reference.
+hypotheses), the paper's Gaussian filter or the robust one (outlier mixture, gate, missing
+readings, Augmented-MCL recovery; no bias state or KLD; systematic resampling, no roughening),
+the ``"estimate"`` or ``"truth"`` stopping rule, and the faults of :mod:`magnav.sim.faults`
+(at most one reading offset per step). Everything else (the belief planners, the confident
+stop with its terminal approach, the bias state, the lab's emulated magnetometer) runs in the
+Python loop, which stays the readable reference.
 
 The compiled loop takes the same draws from the same generators in the same order, so the run
 is the same run: the same actions, resampling steps and numbers to the last bit on this
@@ -28,21 +30,23 @@ import numpy as np
 
 from magnav.estimation.backend import compiled_episode, entropy_kernel_args, map_args
 from magnav.estimation.entropy import LN2
+from magnav.estimation.robust import gate_threshold
 from magnav.planning.eer import DISTANCE_UNITS, EERPlanner
+from magnav.sim.faults import Bias, Dropout, Kidnap, Outlier, kidnap_offset, reading_fault
 
-__all__ = ["compiled_unsupported", "compiled_loop", "ColumnRecords", "LOOPS"]
+__all__ = ["compiled_unsupported", "compiled_loop", "ColumnRecords", "LOOPS", "fault_arrays",
+           "robust_args"]
 
 #: Values of ``run_episode(..., loop=)``: "auto" compiles when it can, "python" never,
 #: "compiled" always (an error naming what the kernel lacks when it cannot).
 LOOPS = ("auto", "python", "compiled")
 
-_STATUS = np.array(["ok", "degenerate"], dtype=object)
+_STATUS = np.array(["ok", "degenerate", "gated", "no_reading", "recovering"], dtype=object)
 
 
 def compiled_unsupported(field, pf, planner, cfg: Mapping, faults: Sequence) -> str | None:
     """Why the episode cannot run compiled (a sentence), or None when it can (module
     docstring)."""
-    rob = pf.robust
     checks = (
         (pf.backend == "numba", f"backend={pf.backend!r} (the kernel is numba's)"),
         (type(planner) is EERPlanner, f"planner {getattr(planner, 'name', planner)!r} "
@@ -53,19 +57,66 @@ def compiled_unsupported(field, pf, planner, cfg: Mapping, faults: Sequence) -> 
         (not getattr(planner, "hypothesis_noise", True), "hypothesis_noise=True"),
         (pf.bias is None, "a bias state"),
         (pf.kld is None, "KLD-adaptive particle counts"),
-        (not rob.active and rob.on_missing != "predict" and pf._tracker is None,
-         "robust filter options"),
         (pf.resampling == "systematic", f"resampling={pf.resampling!r}"),
         (pf.roughening == 0, "roughening"),
         (pf.compute_entropy and pf.on_degenerate == "skip", "the filter's entropy/degeneracy "
                                                              "options"),
         (cfg["stop_on"] in ("estimate", "truth"), f"stop_on={cfg['stop_on']!r}"),
-        (not faults, "faults"),
+        (_one_reading_fault_per_step(faults), "two reading faults at one step"),
     )
     for ok, why in checks:
         if not ok:
             return why
     return None
+
+
+def _one_reading_fault_per_step(faults: Sequence) -> bool:
+    """Whether no two reading offsets (outlier, bias, drift) act at one step (the kernel adds
+    one offset per step; two would be added in another order than the Python loop's)."""
+    offsets = [f for f in faults if not isinstance(f, (Kidnap, Dropout))]
+    if len(offsets) < 2:
+        return True
+    steps = [set(range(f.step, f.step + 1)) if isinstance(f, Outlier) else
+             set(range(f.start, f.start + f.steps)) if isinstance(f, Bias) else None
+             for f in offsets]
+    if any(s is None for s in steps):  # a drift acts on every later step
+        return False
+    return all(not (a & b) for i, a in enumerate(steps) for b in steps[i + 1:])
+
+
+def fault_arrays(faults: Sequence, max_steps: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The faults per step k (row k - 1): the kidnap jump (max_steps, 2) [m]
+    (:func:`magnav.sim.faults.kidnap_offset`), the reading's offset (max_steps,) [nT] and
+    whether it drops out (:func:`magnav.sim.faults.reading_fault`, of which each offset is the
+    same arithmetic)."""
+    kid = np.zeros((max_steps, 2))
+    off = np.zeros(max_steps)
+    drop = np.zeros(max_steps, dtype=np.bool_)
+    for k in range(1, max_steps + 1):
+        kid[k - 1] = kidnap_offset(faults, k)
+        drop[k - 1] = np.isnan(reading_fault(faults, k, 0.0))
+        for f in faults:  # the one offset of this step (compiled_unsupported checked it)
+            if isinstance(f, (Kidnap, Dropout)):
+                continue
+            o = reading_fault([f], k, 0.0)
+            if o != 0.0:
+                off[k - 1] = o
+    return kid, off, drop
+
+
+def robust_args(pf) -> tuple[tuple, np.ndarray]:
+    """The kernel's robust options of ``pf`` (:func:`magnav._numba.loop.episode_loop`'s
+    ``rob`` and ``rec_std``)."""
+    rob, tracker = pf.robust, pf._tracker
+    eps = float(rob.outlier_prob)
+    gate = rob.gate_sigma is not None
+    alphas = (0.0, 0.0) if tracker is None else (tracker.alpha_slow, tracker.alpha_fast)
+    return ((eps, math.log1p(-eps) if eps > 0 else 0.0,
+             math.log(eps / rob.outlier_range) if eps > 0 else 0.0, gate,
+             gate_threshold(pf.measurement.sigma, rob.gate_sigma) if gate else 0.0,
+             rob.on_missing == "predict", tracker is not None, float(alphas[0]),
+             float(alphas[1]), float(rob.recovery_min)),
+            np.asarray(rob.recovery_std, dtype=float))
 
 
 class ColumnRecords(Sequence):
@@ -89,7 +140,8 @@ class ColumnRecords(Sequence):
 
 def compiled_loop(field, pf, planner: EERPlanner, *, start, goal, w_h: float, max_steps: int,
                   cfg: Mapping, rng_truth: np.random.Generator,
-                  rng_sensor: np.random.Generator, rng_plan: np.random.Generator):
+                  rng_sensor: np.random.Generator, rng_plan: np.random.Generator,
+                  faults: Sequence = ()):
     """:func:`magnav.sim.loop.closed_loop` with the default sensor, compiled (module
     docstring); the same :class:`magnav.sim.loop.LoopResult`, its records a
     :class:`ColumnRecords`. The filter ``pf`` is not advanced (its particles stay those of
@@ -115,6 +167,7 @@ def compiled_loop(field, pf, planner: EERPlanner, *, start, goal, w_h: float, ma
         float(planner.alpha), float(planner.w_d), DISTANCE_UNITS[planner.distance_unit],
         float(w_h), use_ref, float(h_initial), spec.weighting == "paper",
         0 if rule.stop_on == "estimate" else 1, float(rule.goal_tolerance),
+        *robust_args(pf), *fault_arrays(faults, int(max_steps)),
         rng_truth, rng_sensor, pf.rng, rng_plan)
     wall = time.perf_counter() - t_start
     cols = _columns(steps, out_f, out_i, cfg["dt"], pf.n)

@@ -30,6 +30,7 @@ from magnav.estimation.information import episode_pcrb, position_det
 from magnav.params import PAPER_DEFAULTS, PAPER_GOAL, PAPER_START
 from magnav.planning.base import planner_name, planner_params
 from magnav.sim.compiled import LOOPS, compiled_loop, compiled_unsupported
+from magnav.sim.faults import check_faults
 from magnav.sim.loop import (
     COLUMNS,
     build_filter_and_planner,
@@ -183,12 +184,12 @@ def run_episode(field, *, start=(*PAPER_START, 0.0), goal=PAPER_GOAL, w_h: float
     def measure(truth, v, omega, rng):
         return float(sensor.sample(field, truth[0], truth[1], rng)), {}
 
-    faults = () if faults is None else faults
+    faults = check_faults(() if faults is None else faults)
     which = _which_loop(loop, field, pf, planner, cfg, faults)
     if which == "compiled":
         result = compiled_loop(field, pf, planner, start=start, goal=goal, w_h=w_h,
                                max_steps=max_steps, cfg=cfg, rng_truth=rng_truth,
-                               rng_sensor=rng_sensor, rng_plan=rng_plan)
+                               rng_sensor=rng_sensor, rng_plan=rng_plan, faults=faults)
     else:
         result = closed_loop(field, pf, planner, start=start, goal=goal, w_h=w_h,
                              max_steps=max_steps, cfg=cfg, rng_truth=rng_truth,

@@ -6,8 +6,9 @@ import pandas as pd
 import pytest
 
 from magnav.io.datasets import load_field
+from magnav.params import ROBUST_DEFAULTS
 from magnav.sim.episode import run_episode
-from magnav.sim.faults import Outlier
+from magnav.sim.faults import Bias, Drift, Dropout, Kidnap, Outlier
 
 SYNTH = load_field("synthetic")
 EXACT = ("step", "omega", "v", "resampled", "update_skipped", "filter_status", "plan_fallback",
@@ -72,9 +73,11 @@ def test_a_real_map():
 
 def test_auto_compiles_what_it_can_and_says_so():
     assert run_episode(SYNTH, w_h=5.0, seed=0, max_steps=5).attrs["loop"] == "compiled"
+    assert run_episode(SYNTH, w_h=5.0, seed=0, max_steps=5, faults=[Outlier(3, 500.0)],
+                       **ROBUST_DEFAULTS).attrs["loop"] == "compiled"
     for kw in ({"planner": "straight"}, {"backend": "numpy"}, {"stop_on": "confident"},
-               {"bias_model": "fogm"}, {"outlier_prob": 0.05}, {"roughening": 0.1},
-               {"n_particles": (50, 200)}, {"faults": [Outlier(step=3, offset=500.0)]}):
+               {"bias_model": "fogm"}, {"roughening": 0.1}, {"n_particles": (50, 200)},
+               {"faults": [Outlier(3, 500.0), Bias(2, 5, 100.0)]}):
         df = run_episode(SYNTH, w_h=5.0, seed=0, max_steps=5, **kw)
         assert df.attrs["loop"] == "python", kw
 
@@ -123,3 +126,39 @@ def test_a_masked_map_runs_on_the_reference():
                                max_distance=0.3)
     assert np.any(m.mask) and not supports_map(m) and compute_backend("auto", m) == "numpy"
     assert supports_map(SYNTH)
+
+
+FAULTS = {
+    "outlier": [Outlier(40, 3000.0), Outlier(90, -2500.0)],
+    "bias": [Bias(30, 40, 400.0)],
+    "drift": [Drift(20, 20.0)],
+    "dropout": [Dropout(50, 30)],
+    "kidnap": [Kidnap(60, 1.5, -0.8)],
+    "all": [Outlier(25, 3000.0), Dropout(50, 10), Kidnap(80, 0.5, 0.3), Bias(100, 20, 500.0)],
+}
+
+
+@pytest.mark.parametrize("name", sorted(FAULTS))
+@pytest.mark.parametrize("robust", [True, False])
+def test_faults_and_the_robust_filter(name, robust):
+    kw = dict(ROBUST_DEFAULTS) if robust else {"on_missing": "predict"}
+    a, b = both(SYNTH, w_h=5.0, seed=7, faults=FAULTS[name], **kw)
+    assert_same_run(a, b)
+    if name in ("dropout", "all"):
+        assert "no_reading" in set(a["filter_status"])
+
+
+@pytest.mark.parametrize("kw", [{"gate_sigma": 2.0}, {"outlier_prob": 0.2},
+                                {"recovery_alphas": (0.01, 0.5), "recovery_min": 0.0}])
+def test_each_robust_option_alone(kw):
+    a, b = both(SYNTH, w_h=5.0, seed=3, faults=FAULTS["all"], on_missing="predict", **kw)
+    assert_same_run(a, b)
+    status = set(a["filter_status"])  # each path was taken
+    assert ("gated" if "gate_sigma" in kw else "recovering" if "recovery_alphas" in kw
+            else "ok") in status
+
+
+def test_a_dropout_without_on_missing_fails_loudly_in_both_loops():
+    for loop in ("compiled", "python"):
+        with pytest.raises(ValueError, match="finite number of nT"):
+            run_episode(SYNTH, w_h=5.0, seed=0, faults=[Dropout(3, 2)], loop=loop)
