@@ -241,18 +241,24 @@ def step_ms_run_episode(field, n_episodes: int = 12) -> dict:
     of each :func:`magnav.sim.episode.run_episode` call's wall time over its steps [ms], in
     this process (everything a user's call pays: set-up, the loop, the frame, the PCRB);
     ``step_ms_run_episode_python`` the same with the Python loop (``loop="python"``),
-    interleaved with the compiled runs so that both see the same load."""
+    interleaved with the compiled runs so that both see the same load;
+    ``cycle_ms_compiled_loop`` the median over those episodes of the compiled loop's median
+    cycle (one step inside the compiled call, planning to resampling) [ms]."""
     from magnav.sim.episode import run_episode
 
     run_episode(field, w_h=5.0, seed=0)  # load the compiled loop
     per = {"compiled": [], "python": []}
+    cycles = []
     for seed in range(200, 200 + n_episodes):
         for loop in per:
             t0 = time.perf_counter()
             df = run_episode(field, w_h=5.0, seed=seed, loop=loop)
             per[loop].append((time.perf_counter() - t0) * 1e3 / len(df))
+            if loop == "compiled":
+                cycles.append(df.attrs["cycle_ms_median"])
     return {"step_ms_run_episode": float(np.median(per["compiled"])),
-            "step_ms_run_episode_python": float(np.median(per["python"]))}
+            "step_ms_run_episode_python": float(np.median(per["python"])),
+            "cycle_ms_compiled_loop": float(np.median(cycles))}
 
 
 #: The fixed subset of the planner benchmark that ``benchmark_episodes_per_s`` runs: these

@@ -79,7 +79,8 @@ def table(s: dict) -> str:
          ">= 40 /s", _met(s, "episodes_per_s")),
         ("one step through `run_episode`, paper size, one process (`step_ms_run_episode`)",
          f"{_f(s.get('step_ms_run_episode'), 3)} ms (the Python loop "
-         f"{_f(s.get('step_ms_run_episode_python'), 3)} ms)",
+         f"{_f(s.get('step_ms_run_episode_python'), 3)} ms; one cycle inside the compiled loop "
+         f"{_f(s.get('cycle_ms_compiled_loop'), 3)} ms)",
          "<= 0.25 ms", _met(s, "step_ms_run_episode")),
         ("planner benchmark subset on two cores (`benchmark_episodes_per_s`)",
          ", ".join(f"{k} {_f(v, 1)}" for k, v in s.get("benchmark_episodes_per_s", {}).items())
