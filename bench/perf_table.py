@@ -207,6 +207,16 @@ slab takes about half the all-pairs time in a closed-loop episode (`magnav._numb
 `magnav._numba.predictive`); in numpy, the product form is the fastest exact route at the
 paper's N, and an `exp` that underflows takes numpy's slow path, 10-100x slower, which is why
 the numpy kernels clip the exponent at -700 (`magnav.estimation.predictive`).
+
+The closed loop itself runs as one compiled call per episode (`magnav._numba.loop`, chosen by
+`magnav.sim.compiled` through `run_episode(..., loop="auto")`) for the EER planner with the
+paper's or the robust filter and the faults: planning, truth, reading, filter, entropy,
+estimate, ESS, resampling and recovery in one numba function that calls the kernels above and
+takes its draws from the caller's generators (numba shares their state) in the Python loop's
+order, so the runs are the same to the last bit (tested over whole episodes); the per-step
+record goes into preallocated arrays. The belief planners, the confident stop (its terminal
+approach and roughening), the bias state, KLD and the lab's emulated magnetometer stay in the
+Python loop.
 """
 
 
