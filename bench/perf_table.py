@@ -79,7 +79,8 @@ def table(s: dict) -> str:
          ">= 40 /s", _met(s, "episodes_per_s")),
         ("one step through `run_episode`, paper size, one process (`step_ms_run_episode`)",
          f"{_f(s.get('step_ms_run_episode'), 3)} ms (the Python loop "
-         f"{_f(s.get('step_ms_run_episode_python'), 3)} ms)",
+         f"{_f(s.get('step_ms_run_episode_python'), 3)} ms; one cycle inside the compiled loop "
+         f"{_f(s.get('cycle_ms_compiled_loop'), 3)} ms)",
          "<= 0.25 ms", _met(s, "step_ms_run_episode")),
         ("planner benchmark subset on two cores (`benchmark_episodes_per_s`)",
          ", ".join(f"{k} {_f(v, 1)}" for k, v in s.get("benchmark_episodes_per_s", {}).items())
@@ -206,6 +207,16 @@ slab takes about half the all-pairs time in a closed-loop episode (`magnav._numb
 `magnav._numba.predictive`); in numpy, the product form is the fastest exact route at the
 paper's N, and an `exp` that underflows takes numpy's slow path, 10-100x slower, which is why
 the numpy kernels clip the exponent at -700 (`magnav.estimation.predictive`).
+
+The closed loop itself runs as one compiled call per episode (`magnav._numba.loop`, chosen by
+`magnav.sim.compiled` through `run_episode(..., loop="auto")`) for the EER planner with the
+paper's or the robust filter and the faults: planning, truth, reading, filter, entropy,
+estimate, ESS, resampling and recovery in one numba function that calls the kernels above and
+takes its draws from the caller's generators (numba shares their state) in the Python loop's
+order, so the runs are the same to the last bit (tested over whole episodes); the per-step
+record goes into preallocated arrays. The belief planners, the confident stop (its terminal
+approach and roughening), the bias state, KLD and the lab's emulated magnetometer stay in the
+Python loop.
 """
 
 
