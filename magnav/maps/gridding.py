@@ -4,7 +4,7 @@
 rows to nodes by rounding and refuses duplicates and gaps instead of filling them.
 :func:`grid_scattered` is what :meth:`magnav.maps.grid.GridMap.from_scattered` uses: a scattered
 survey (flight lines) gridded linearly or by a verde spline, with the nodes far from every survey
-point masked (``docs/surveys_processing.md``).
+point masked (``docs/surveys.md``, "Scattered survey lines").
 """
 
 from __future__ import annotations
