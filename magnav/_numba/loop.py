@@ -1,9 +1,9 @@
 r"""The closed loop of :func:`magnav.sim.loop.closed_loop` compiled as one call per episode.
 
 :func:`episode_loop` runs the steps k = 1 .. ``max_steps`` of an episode in one numba call,
-for the configuration the kernels cover (the paper's: the EER planner with its horizon-end
-update, a bilinear map, the Gaussian filter with systematic resampling, no bias state, no
-faults; :func:`magnav.sim.compiled.compiled_supported` decides). Per step, in the order of the
+for the configuration the kernels cover (the EER planner with its horizon-end update, a
+bilinear map, the Gaussian or the robust filter with systematic resampling, no bias state, the
+faults; :func:`magnav.sim.compiled.compiled_unsupported` decides). Per step, in the order of the
 Python loop and with the same kernels of :mod:`magnav._numba` (so the same operations):
 
 1. plan: hypotheses by systematic resampling (one uniform of ``rng_plan``), the (H, M, 3)
@@ -14,11 +14,14 @@ Python loop and with the same kernels of :mod:`magnav._numba` (so the same opera
 3. reading: the bilinear field at the truth (with the node snapping of
    :func:`magnav.maps.bilinear.bilinear_point`) plus :math:`\sigma` times one normal of
    ``rng_sensor``;
-4. filter: propagation with (N, 3) normals of ``rng_filter``, weighing, the Boers entropy
+4. filter: propagation with (N, 3) normals of ``rng_filter``, weighing (with the robust
+   options: the outlier mixture, the gate, a missing reading, the evidence averages of the
+   recovery; :func:`_weigh`), the Boers entropy
    (:func:`magnav._numba.predictive._log_pred` with the arguments of the seam's method), the
    estimate, ESS, :math:`P_{goal}` and the credible level (sums in numpy's pairwise order), and
    systematic resampling when ESS < threshold N (one uniform of ``rng_filter``; the weights
-   normalised as :func:`magnav.estimation.resampling.safe_normalize`);
+   normalised as :func:`magnav.estimation.resampling.safe_normalize`), then the recovery's
+   injection around the estimate when it fires (:func:`_inject`);
 5. stop: the estimate (``stop_code`` 0) or the truth (1) within the tolerance of the goal.
 
 The random draws come from the caller's generators (numba shares their state), in the same
