@@ -414,6 +414,8 @@ def check_targets(s: dict) -> dict:
         "cycle_ms_n10000": ("<= 20 ms", s["cycle_ms_n10000"], s["cycle_ms_n10000"] <= 20.0),
         "entropy_ms.10000": ("<= 5 ms", s["entropy_ms"]["10000"],
                              s["entropy_ms"]["10000"] <= 5.0),
+        "entropy_ms.100000": ("<= 200 ms", s["entropy_ms"]["100000"],
+                              s["entropy_ms"]["100000"] <= 200.0),
         "pf_step_us": ("<= half the fastest peer's" + ("" if half is None else f" ({half:.1f})"),
                        s["pf_step_us"], half is not None and s["pf_step_us"] <= half),
         "episodes_per_s": (f">= 10 on {s['episodes_n_jobs']} cores", s["episodes_per_s"],

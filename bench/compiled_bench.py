@@ -45,7 +45,7 @@ from magnav.maps.synthetic import gaussian_peak_map  # noqa: E402
 from magnav.planning.eer import EERPlanner  # noqa: E402
 
 TARGETS = {"cycle_ms": 0.25, "cycle_ms_n10000": 20.0, "entropy_ms.10000": 5.0,
-           "pf_step_us": 72.0}
+           "entropy_ms.100000": 200.0, "pf_step_us": 72.0}
 
 
 def timeit(fn, reps: int, warmup: int = 2, setup=None) -> tuple[float, float]:
@@ -271,7 +271,8 @@ def main() -> int:
         s.update(jit_compile_seconds())
     s["loadavg_end"] = os.getloadavg()
     flat = {"cycle_ms": s["cycle_ms"], "cycle_ms_n10000": s["cycle_ms_n10000"],
-            "entropy_ms.10000": s["entropy_ms"]["10000"], "pf_step_us": s["pf_step_us"]}
+            "entropy_ms.10000": s["entropy_ms"]["10000"],
+            "entropy_ms.100000": s["entropy_ms"]["100000"], "pf_step_us": s["pf_step_us"]}
     s["targets"] = {k: {"target": f"<= {t}", "value": flat[k], "met": flat[k] <= t}
                     for k, t in TARGETS.items()}
     with open(args.out, "w") as fh:

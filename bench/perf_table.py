@@ -52,6 +52,7 @@ def table(s: dict) -> str:
     """The Markdown table (one row per target, then the scaling rows) of summary ``s``."""
     ent, plan = s["entropy_ms"], s["plan_ms"]
     e10 = s["entropy_numba"]["10000"]
+    e100 = s["entropy_numba"].get("100000")
     peers = {k: v for k, v in s["peers_pf_step_us"].items() if v is not None}
     peer_txt = ", ".join(f"{k} {_f(v, 0)}" for k, v in peers.items()) or "peers not run"
     plan_np = s.get("plan_ms_numpy", {}).get("1000")
@@ -71,6 +72,10 @@ def table(s: dict) -> str:
          f"{e10['pairs_within_r'] / 1e6:.2f} M within 7 sigma, "
          f"{_f(e10['ns_per_pair_cpu'], 1)} ns CPU per visited pair)",
          "<= 5 ms", _met(s, "entropy_ms.10000")),
+        ("Boers entropy, N = 100,000 (`entropy_ms['100000']`)",
+         f"{_f(ent.get('100000'), 1)} ms ({e100['pairs'] / 1e6:.1f} M pairs visited, "
+         f"{e100['pairs_within_r'] / 1e6:.1f} M within 7 sigma)" if e100 else "n/a",
+         "<= 200 ms", _met(s, "entropy_ms.100000")),
         ("paper-size episodes, w_h = 5, run_sweep (`episodes_per_s`)",
          f"{_f(s['episodes_per_s'], 2)} /s on {s['episodes_n_jobs']} cores "
          f"({_f(s.get('episodes_per_s_1job'), 2)} /s on one, "
@@ -89,8 +94,9 @@ def table(s: dict) -> str:
          + ("" if plan_np is None else f" (numpy reference EER at M = 1,000: {_f(plan_np, 0)}"
                                        " ms)"),
          "M = 1,000 <= 100 ms", _met(s, "plan_ms.1000")),
-        ("Boers entropy N = 250 / 1,000 / 100,000 (`entropy_ms`)",
-         " / ".join(f"{_f(ent[k], 2)}" for k in ("250", "1000", "100000") if k in ent)
+        ("Boers entropy at the other N (`entropy_ms`)",
+         ", ".join(f"N = {int(k):,}: {_f(v, 2)}" for k, v in ent.items()
+                   if k not in ("10000", "100000"))
          + f" ms; fitted exponent {_f(s['entropy_fit_exponent']['numba'], 2)}, "
            f"t / (N log N) at 100,000 vs 1,000: {_f(s['entropy_nlogn_ratio'], 2)}",
          "scaling reported", "n/a"),

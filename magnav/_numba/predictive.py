@@ -10,9 +10,11 @@ exponential: :mod:`magnav._numba.base`.
 Cell list (:func:`log_predictive_cells`). The predicted means :math:`\mu_j = f(x_{k-1}^j, u)`
 and the particles are bucketed in noise-scaled coordinates
 :math:`(x/\sigma_x, y/\sigma_y, \theta/\sigma_\theta)` into x-y columns of side ``side`` * r
-(``cutoff_sigma`` = r) and sorted by heading (:func:`magnav._numba.cells.column_sums`); each
-particle visits, in each column within r, only the heading window that can hold means within
-r. Every mean within r is visited, so the per-row bound of :mod:`magnav.estimation.predictive`,
+(``cutoff_sigma`` = r; by default chosen from the cloud's density) and heading bins, sorted by
+heading within each column (:func:`magnav._numba.cells.column_sums`); each particle visits, in
+each column within r, only the heading window :math:`|\Delta\theta| \le \sqrt{r^2 - e^2}`
+(e its x-y distance to the column) that can hold means within r. Every mean within r is
+visited, so the per-row bound of :mod:`magnav.estimation.predictive`,
 :math:`\delta_i = \log(1 + e^{-r^2/2} W_{out,i} / s_i)`, holds with :math:`W_{out,i}` the
 weight not visited. Rows whose bound exceeds ``row_tol`` or whose sum underflows are recomputed
 over every mean.
