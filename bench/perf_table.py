@@ -191,10 +191,18 @@ that vectorises.
 
 Design measurements, taken on this 2-core VM when the kernels were written (not re-measured by
 `make bench`): the degree-10 exponential costs about 1.5 ns per Gaussian-kernel term, against
-2.3 ns at degree 13 (`magnav._numba.base`); the cell list's columns one cutoff wide are faster
-than half a cutoff wide (fewer windows, although each particle visits about 18 r^3 of volume
-against 11 r^3), and summing four heading-sorted particles per window in one pass took the
-entropy at N = 10,000 from 14.7 to 10.2 ms (`magnav._numba.cells`); at the paper's N = 250 the
+2.3 ns at degree 13 (`magnav._numba.base`); the cell list (`magnav._numba.cells`: x-y columns and
+heading bins, each column's window shared by four heading-consecutive particles with the half-width
+of the nearest, squared distances written in one pass and summed by one vectorised exponential
+pass), timed interleaved against its previous version (columns one r wide with their neighbours'
+half-width, the exponential fused into the window loop) under a load of about 4 on the 2 cores,
+takes at the paper's initial belief 0.35 against 0.62 ms at N = 1,000, 12.8 against 24.9 ms at N =
+10,000 (8.0 against 15.2 ms in a quieter moment) and 0.80 against 1.83 s at N = 100,000 (columns
+0.47 r wide there); it visits 3.86 M pairs at N = 10,000 (4.2x the 0.93 M within r; before 3.67 M)
+and 232 M at N = 100,000 (2.5x the 91.4 M; before 342 M), and spends about 1.4 ns per visited pair
+in the exponential pass, 0.5 ns writing the squared distances and 0.6 ms on the sort at N = 10,000;
+one window per particle (1.7-2.1x the pairs within r) or columns half as wide at N = 10,000 cost
+more in loop overhead (40-150 ns per window) than they save; at the paper's N = 250 the
 slab takes about half the all-pairs time in a closed-loop episode (`magnav._numba.slab`,
 `magnav._numba.predictive`); in numpy, the product form is the fastest exact route at the
 paper's N, and an `exp` that underflows takes numpy's slow path, 10-100x slower, which is why
@@ -241,8 +249,9 @@ windows plus the map lookups; {_f(world, 0)} us per cycle is the simulated truth
 which the benchmark counts.
 
 *Entropy at N = 10,000* ({_f(s['entropy_ms']['10000'], 1)} ms): the cell list visits
-{visited / 1e6:.2f} M pairs for {within / 1e6:.2f} M within the 7-sigma cutoff (its windows are
-boxes around a ball: {visited / within:.1f}x), at {_f(ns, 1)} ns CPU per visited pair; an
+{visited / 1e6:.2f} M pairs for {within / 1e6:.2f} M within the 7-sigma cutoff (four
+heading-consecutive particles share each column's window, with the half-width of the group's
+nearest particle: {visited / within:.1f}x), at {_f(ns, 1)} ns CPU per visited pair; an
 exact-to-the-bound sum cannot visit fewer than the {within / 1e6:.2f} M, about
 {_f(within * ns * 1e-6, 1)} ms at that rate.
 
