@@ -52,6 +52,7 @@ def table(s: dict) -> str:
     """The Markdown table (one row per target, then the scaling rows) of summary ``s``."""
     ent, plan = s["entropy_ms"], s["plan_ms"]
     e10 = s["entropy_numba"]["10000"]
+    e100 = s["entropy_numba"].get("100000")
     peers = {k: v for k, v in s["peers_pf_step_us"].items() if v is not None}
     peer_txt = ", ".join(f"{k} {_f(v, 0)}" for k, v in peers.items()) or "peers not run"
     plan_np = s.get("plan_ms_numpy", {}).get("1000")
@@ -71,6 +72,10 @@ def table(s: dict) -> str:
          f"{e10['pairs_within_r'] / 1e6:.2f} M within 7 sigma, "
          f"{_f(e10['ns_per_pair_cpu'], 1)} ns CPU per visited pair)",
          "<= 5 ms", _met(s, "entropy_ms.10000")),
+        ("Boers entropy, N = 100,000 (`entropy_ms['100000']`)",
+         f"{_f(ent.get('100000'), 1)} ms ({e100['pairs'] / 1e6:.1f} M pairs visited, "
+         f"{e100['pairs_within_r'] / 1e6:.1f} M within 7 sigma)" if e100 else "n/a",
+         "<= 200 ms", _met(s, "entropy_ms.100000")),
         ("paper-size episodes, w_h = 5, run_sweep (`episodes_per_s`)",
          f"{_f(s['episodes_per_s'], 2)} /s on {s['episodes_n_jobs']} cores "
          f"({_f(s.get('episodes_per_s_1job'), 2)} /s on one, "
@@ -103,8 +108,9 @@ def table(s: dict) -> str:
          + ("" if plan_np is None else f" (numpy reference EER at M = 1,000: {_f(plan_np, 0)}"
                                        " ms)"),
          "M = 1,000 <= 100 ms", _met(s, "plan_ms.1000")),
-        ("Boers entropy N = 250 / 1,000 / 100,000 (`entropy_ms`)",
-         " / ".join(f"{_f(ent[k], 2)}" for k in ("250", "1000", "100000") if k in ent)
+        ("Boers entropy at the other N (`entropy_ms`)",
+         ", ".join(f"N = {int(k):,}: {_f(v, 2)}" for k, v in ent.items()
+                   if k not in ("10000", "100000"))
          + f" ms; fitted exponent {_f(s['entropy_fit_exponent']['numba'], 2)}, "
            f"t / (N log N) at 100,000 vs 1,000: {_f(s['entropy_nlogn_ratio'], 2)}",
          "scaling reported", "n/a"),
@@ -199,10 +205,18 @@ that vectorises.
 
 Design measurements, taken on this 2-core VM when the kernels were written (not re-measured by
 `make bench`): the degree-10 exponential costs about 1.5 ns per Gaussian-kernel term, against
-2.3 ns at degree 13 (`magnav._numba.base`); the cell list's columns one cutoff wide are faster
-than half a cutoff wide (fewer windows, although each particle visits about 18 r^3 of volume
-against 11 r^3), and summing four heading-sorted particles per window in one pass took the
-entropy at N = 10,000 from 14.7 to 10.2 ms (`magnav._numba.cells`); at the paper's N = 250 the
+2.3 ns at degree 13 (`magnav._numba.base`); the cell list (`magnav._numba.cells`: x-y columns and
+heading bins, each column's window shared by four heading-consecutive particles with the half-width
+of the nearest, squared distances written in one pass and summed by one vectorised exponential
+pass), timed interleaved against its previous version (columns one r wide with their neighbours'
+half-width, the exponential fused into the window loop) under a load of about 4 on the 2 cores,
+takes at the paper's initial belief 0.35 against 0.62 ms at N = 1,000, 12.8 against 24.9 ms at N =
+10,000 (8.0 against 15.2 ms in a quieter moment) and 0.80 against 1.83 s at N = 100,000 (columns
+0.47 r wide there); it visits 3.86 M pairs at N = 10,000 (4.2x the 0.93 M within r; before 3.67 M)
+and 232 M at N = 100,000 (2.5x the 91.4 M; before 342 M), and spends about 1.4 ns per visited pair
+in the exponential pass, 0.5 ns writing the squared distances and 0.6 ms on the sort at N = 10,000;
+one window per particle (1.7-2.1x the pairs within r) or columns half as wide at N = 10,000 cost
+more in loop overhead (40-150 ns per window) than they save; at the paper's N = 250 the
 slab takes about half the all-pairs time in a closed-loop episode (`magnav._numba.slab`,
 `magnav._numba.predictive`); in numpy, the product form is the fastest exact route at the
 paper's N, and an `exp` that underflows takes numpy's slow path, 10-100x slower, which is why
@@ -259,8 +273,9 @@ windows plus the map lookups; {_f(world, 0)} us per cycle is the simulated truth
 which the benchmark counts.
 
 *Entropy at N = 10,000* ({_f(s['entropy_ms']['10000'], 1)} ms): the cell list visits
-{visited / 1e6:.2f} M pairs for {within / 1e6:.2f} M within the 7-sigma cutoff (its windows are
-boxes around a ball: {visited / within:.1f}x), at {_f(ns, 1)} ns CPU per visited pair; an
+{visited / 1e6:.2f} M pairs for {within / 1e6:.2f} M within the 7-sigma cutoff (four
+heading-consecutive particles share each column's window, with the half-width of the group's
+nearest particle: {visited / within:.1f}x), at {_f(ns, 1)} ns CPU per visited pair; an
 exact-to-the-bound sum cannot visit fewer than the {within / 1e6:.2f} M, about
 {_f(within * ns * 1e-6, 1)} ms at that rate.
 
