@@ -42,7 +42,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from magnav.estimation import ekf, predictive
+from magnav.estimation import ekf, predictive, transfer
 from magnav.estimation.eer import (
     EERSpec,
     checked_belief,
@@ -172,6 +172,26 @@ class Backend:
         steps with ``active`` False skipped)."""
         return ekf.covariance_steps(p6, a13, a23, gx, gy, *q, s2, active)
 
+    def transfer_chains(self, thetas: NDArray, grads: NDArray, *, v: float, dt: float,
+                        motion_std: ArrayLike, sigma: float, split: int) -> NDArray:
+        """Half-path covariance transfers (E, 2, 6, 6) of E paths of K steps
+        (:func:`magnav.estimation.transfer.transfer_chains`)."""
+        return transfer.transfer_chains(thetas, grads, v=v, dt=dt, motion_std=motion_std,
+                                        sigma=sigma, split=split)
+
+    def apply_transfer(self, psi: NDArray, P: NDArray) -> NDArray:
+        """Covariances (..., 3, 3) after transfers ``psi`` (..., 6, 6) from ``P``
+        (:func:`magnav.estimation.transfer.apply_transfer`)."""
+        return transfer.apply_transfer(psi, P)
+
+    def label_search(self, graph: dict, hdist: NDArray, init: tuple, *, lam: float, v: float,
+                     logdet_floor: float, band: float, goal_node: int | None = None
+                     ) -> tuple[NDArray, NDArray, NDArray, NDArray]:
+        """``(cost, cov, parent, length)`` of the belief roadmap's label-correcting search
+        (:func:`magnav.estimation.transfer.label_search`)."""
+        return transfer.label_search(graph, hdist, init, lam=lam, v=v,
+                                     logdet_floor=logdet_floor, band=band, goal_node=goal_node)
+
 
 NumpyBackend = Backend
 
@@ -183,10 +203,10 @@ class NumbaBackend(Backend):
     name = "numba"
 
     def __init__(self) -> None:
-        from magnav._numba import covariance, eer, predictive, step, summary
+        from magnav._numba import covariance, eer, lattice, predictive, step, summary
 
-        self._k = {"covariance": covariance, "eer": eer, "predictive": predictive,
-                   "step": step, "summary": summary}
+        self._k = {"covariance": covariance, "eer": eer, "lattice": lattice,
+                   "predictive": predictive, "step": step, "summary": summary}
 
     def propagate(self, particles, v, omega, motion, rng):
         noise = rng.standard_normal(particles.shape)
@@ -240,6 +260,35 @@ class NumbaBackend(Backend):
         if active is None:
             return k.covariance_steps(*args)
         return k.covariance_steps_masked(*args, np.ascontiguousarray(active, dtype=np.bool_))
+
+    def transfer_chains(self, thetas, grads, *, v, dt, motion_std, sigma, split):
+        th, g = np.asarray(thetas, dtype=float), np.asarray(grads, dtype=float)
+        a13, a23 = -v * dt * np.sin(th), v * dt * np.cos(th)  # the reference's F entries
+        c = np.ascontiguousarray
+        return self._k["lattice"].transfer_chains(
+            c(a13), c(a23), c(g[..., 0]), c(g[..., 1]),
+            np.square(np.asarray(motion_std, dtype=float)), float(sigma) ** 2, int(split))
+
+    def apply_transfer(self, psi, P):
+        psi, P = np.asarray(psi, dtype=float), np.asarray(P, dtype=float)
+        shape = np.broadcast_shapes(psi.shape[:-2], P.shape[:-2])
+        flat = [np.ascontiguousarray(np.broadcast_to(a, (*shape, *a.shape[-2:]))).reshape(
+            (-1, *a.shape[-2:])) for a in (psi, P)]
+        return self._k["lattice"].apply_transfers(*flat).reshape((*shape, 3, 3))
+
+    def label_search(self, graph, hdist, init, *, lam, v, logdet_floor, band, goal_node=None):
+        nodes, c0, p0, d0 = init
+        c = np.ascontiguousarray
+        *out, status = self._k["lattice"].label_search(
+            graph["starts"], graph["dst"], c(graph["psi"]), graph["dur"], graph["len"],
+            c(hdist, dtype=float), c(nodes, dtype=np.int64), c(c0, dtype=float),
+            c(p0, dtype=float), c(d0, dtype=float), float(lam), float(v),
+            float(logdet_floor), float(band), -1 if goal_node is None else int(goal_node))
+        if status:  # an edge cost negative or not finite: the reference raises its error
+            return super().label_search(graph, hdist, init, lam=lam, v=v,
+                                        logdet_floor=logdet_floor, band=band,
+                                        goal_node=goal_node)
+        return tuple(out)
 
     @staticmethod
     def _eer_supported(spec: EERSpec) -> bool:

@@ -14,17 +14,10 @@ with motion noise :math:`Q = \operatorname{diag}(\mathrm{motion\_std}^2)` and th
 * :func:`belief_moments`: mean and covariance of a weighted particle set (circular heading);
 * :func:`propagate` : the recursion for a batch of nominal trajectories, giving every step's
   :math:`\log\det P^+_{xy}` [log m^4] and the final :math:`P`;
-* :func:`step_transfer`, :func:`chain_transfer`, :func:`apply_transfer`: the same recursion as a
-  linear-fractional "covariance transfer" (Prentice & Roy 2009, the belief roadmap):
-  :math:`P = B C^{-1}` with :math:`[B; C] \leftarrow \Psi [B; C]`,
-
-  .. math::
-      \Psi_k = \begin{pmatrix} I & 0 \\ M_k & I \end{pmatrix}
-               \begin{pmatrix} F_k & Q F_k^{-\top} \\ 0 & F_k^{-\top} \end{pmatrix},
-      \quad M_k = H_k^\top H_k / \sigma^2,
-
-  so that the covariance after a whole edge is one 6 x 6 product, whatever the start
-  covariance;
+* the same recursion as a linear-fractional "covariance transfer" (Prentice & Roy 2009, the
+  belief roadmap): :func:`magnav.estimation.transfer.step_transfer`, ``chain_transfer``,
+  ``apply_transfer`` (moved there, next to their compiled twins behind the backend seam;
+  still importable from here);
 * :func:`heading_errors`, :func:`step_information`: the per-action numbers of a
   :class:`magnav.planning.base.PlanResult`;
 * :class:`BeliefPlanner`: the base of the planners that predict a Gaussian belief
@@ -44,13 +37,18 @@ from magnav.estimation.backend import get_backend
 from magnav.estimation.entropy import LN2
 from magnav.estimation.estimate import weighted_estimate
 from magnav.estimation.models import expected_positions
+from magnav.estimation.transfer import (  # noqa: F401  (their old home)
+    apply_transfer,
+    chain_transfer,
+    step_transfer,
+)
 from magnav.params import PAPER_DEFAULTS
 from magnav.planning.base import PlanResult
 from magnav.validate import check_number
 
 __all__ = ["arrival_planner_from_config", "belief_moments", "propagate", "straight_legs",
-           "step_transfer", "chain_transfer", "apply_transfer", "heading_errors",
-           "step_information", "pos_logdet", "map_gradient", "BeliefPlanner"]
+           "heading_errors", "step_information", "pos_logdet", "map_gradient",
+           "BeliefPlanner"]
 
 
 def belief_moments(particles: ArrayLike, weights: ArrayLike) -> tuple[NDArray, NDArray]:
@@ -147,74 +145,6 @@ def straight_legs(field, P0: ArrayLike, p0: ArrayLike, p1: ArrayLike, *, v: floa
     th = np.broadcast_to(np.arctan2(d[:, 1], d[:, 0])[:, None], px.shape)
     return propagate(P0, th, np.stack([gx, gy], axis=-1), v=v, dt=dt, motion_std=motion_std,
                      sigma=sigma, backend=backend, active=active)[1]
-
-
-def step_transfer(thetas: ArrayLike, grads: ArrayLike, *, v: float, dt: float,
-                  motion_std: ArrayLike, sigma: float) -> NDArray:
-    r"""Covariance transfer matrices :math:`\Psi_k` (..., 6, 6) of single steps (module
-    docstring) at headings ``thetas`` (...) [rad] and gradients ``grads`` (..., 2) [nT/m]."""
-    th = np.asarray(thetas, dtype=float)
-    g = np.asarray(grads, dtype=float)
-    shape = th.shape
-    F = np.broadcast_to(np.eye(3), (*shape, 3, 3)).copy()
-    F[..., 0, 2] = -v * dt * np.sin(th)
-    F[..., 1, 2] = v * dt * np.cos(th)
-    Finv = F.copy()  # F = I + (a13, a23) in column 2, so F^-1 negates them
-    Finv[..., :2, 2] *= -1.0
-    Finv_t = np.swapaxes(Finv, -1, -2)
-    Q = np.diag(np.square(np.asarray(motion_std, dtype=float)))
-    H = np.zeros((*shape, 3))
-    H[..., :2] = g
-    M = H[..., :, None] * H[..., None, :] / float(sigma) ** 2
-    psi = np.zeros((*shape, 6, 6))
-    psi[..., :3, :3] = F
-    psi[..., :3, 3:] = Q @ Finv_t
-    psi[..., 3:, :3] = M @ F
-    psi[..., 3:, 3:] = M @ Q @ Finv_t + Finv_t
-    return psi
-
-
-def chain_transfer(psi: NDArray) -> NDArray:
-    """Product :math:`\\Psi_{K-1}\\cdots\\Psi_0` over axis -3 of step transfers (..., K, 6, 6),
-    normalised by its largest entry (P = B C^{-1} does not depend on a common scale)."""
-    out = psi[..., 0, :, :]
-    for k in range(1, psi.shape[-3]):
-        out = psi[..., k, :, :] @ out
-        out = out / np.abs(out).max(axis=(-1, -2), keepdims=True)
-    return out
-
-
-def apply_transfer(psi: NDArray, P: NDArray) -> NDArray:
-    """Covariances (..., 3, 3) after transfers ``psi`` (..., 6, 6) from ``P`` (..., 3, 3)."""
-    bc = psi[..., :, :3] @ P + psi[..., :, 3:]
-    B, C = bc[..., :3, :], bc[..., 3:, :]
-    out = B @ _inv3(C)
-    out = 0.5 * (out + np.swapaxes(out, -1, -2))
-    # with very informative edges (UF lab gradients ~1e4 nT/m) B C^-1 can lose positive
-    # definiteness by rounding: project those few onto the PD cone (eigenvalues >= 1e-14 m^2)
-    det2 = out[..., 0, 0] * out[..., 1, 1] - out[..., 0, 1] ** 2
-    bad = ~((out[..., 0, 0] > 0) & (det2 > 0) & (np.linalg.det(out) > 0))
-    if np.any(bad):
-        lam, vec = np.linalg.eigh(out[bad])
-        out[bad] = (vec * np.maximum(lam, 1e-14)[..., None, :]) @ np.swapaxes(vec, -1, -2)
-    return out
-
-
-def _inv3(a: NDArray) -> NDArray:
-    """Inverse of 3 x 3 matrices (..., 3, 3) by cofactors (no LAPACK call per batch)."""
-    c = np.empty_like(a)
-    c[..., 0, 0] = a[..., 1, 1] * a[..., 2, 2] - a[..., 1, 2] * a[..., 2, 1]
-    c[..., 0, 1] = a[..., 0, 2] * a[..., 2, 1] - a[..., 0, 1] * a[..., 2, 2]
-    c[..., 0, 2] = a[..., 0, 1] * a[..., 1, 2] - a[..., 0, 2] * a[..., 1, 1]
-    c[..., 1, 0] = a[..., 1, 2] * a[..., 2, 0] - a[..., 1, 0] * a[..., 2, 2]
-    c[..., 1, 1] = a[..., 0, 0] * a[..., 2, 2] - a[..., 0, 2] * a[..., 2, 0]
-    c[..., 1, 2] = a[..., 0, 2] * a[..., 1, 0] - a[..., 0, 0] * a[..., 1, 2]
-    c[..., 2, 0] = a[..., 1, 0] * a[..., 2, 1] - a[..., 1, 1] * a[..., 2, 0]
-    c[..., 2, 1] = a[..., 0, 1] * a[..., 2, 0] - a[..., 0, 0] * a[..., 2, 1]
-    c[..., 2, 2] = a[..., 0, 0] * a[..., 1, 1] - a[..., 0, 1] * a[..., 1, 0]
-    det = (a[..., 0, 0] * c[..., 0, 0] + a[..., 0, 1] * c[..., 1, 0]
-           + a[..., 0, 2] * c[..., 2, 0])
-    return c / det[..., None, None]
 
 
 def heading_errors(mean: ArrayLike, omegas: NDArray, dt: float, target: ArrayLike) -> NDArray:

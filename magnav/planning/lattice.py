@@ -22,18 +22,12 @@ r"""The belief lattice of the roadmap planner: nodes, edge covariance transfers,
 
 from __future__ import annotations
 
-import heapq
-
 import numpy as np
 from numpy.typing import NDArray
 
-from magnav.planning.gaussian import (
-    apply_transfer,
-    chain_transfer,
-    map_gradient,
-    pos_logdet,
-    step_transfer,
-)
+from magnav.estimation.backend import get_backend
+from magnav.estimation.transfer import edge_cost
+from magnav.planning.gaussian import map_gradient, pos_logdet
 
 __all__ = ["BeliefLattice", "NEIGHBOURS"]
 
@@ -62,14 +56,20 @@ class BeliefLattice:
     logdet_floor : float
         :math:`\\log\\det P_{floor}` [log m^4] of the edge cost.
     band : float
-        Labels within ``band`` [m] of the best are expanded together.
+        Labels within ``band`` x ``spacing`` of the best are expanded together.
+    backend : {"numpy", "numba", "auto"}
+        Who computes the edge transfers and runs the search
+        (:meth:`magnav.estimation.backend.Backend.transfer_chains`, ``apply_transfer``,
+        ``label_search``: the same operations, the same bits).
     """
 
     def __init__(self, field, xs: NDArray, ys: NDArray, *, spacing: float, v: float, dt: float,
-                 motion_std: NDArray, sigma: float, logdet_floor: float, band: float) -> None:
+                 motion_std: NDArray, sigma: float, logdet_floor: float, band: float,
+                 backend: str = "numpy") -> None:
         self.field, self.xs, self.ys, self.spacing = field, xs, ys, spacing
         self.v, self.dt, self.motion_std, self.sigma = v, dt, motion_std, sigma
         self.logdet_floor, self.band = logdet_floor, band
+        self._be = get_backend(backend, field)
         self._edges: dict | None = None
 
     @property
@@ -92,11 +92,9 @@ class BeliefLattice:
             py = p0[sel, 1, None] + frac * d[sel, 1, None]
             gx, gy = map_gradient(self.field, px, py)
             th = np.broadcast_to(heading[sel, None], px.shape)
-            st = step_transfer(th, np.stack([gx, gy], axis=-1), v=self.v, dt=self.dt,
-                               motion_std=self.motion_std, sigma=self.sigma)
-            h = kk // 2
-            psi[sel, 0] = chain_transfer(st[:, :h])
-            psi[sel, 1] = chain_transfer(st[:, h:])
+            psi[sel] = self._be.transfer_chains(th, np.stack([gx, gy], axis=-1), v=self.v,
+                                                dt=self.dt, motion_std=self.motion_std,
+                                                sigma=self.sigma, split=int(kk // 2))
         return psi, k * self.dt, length
 
     @property
@@ -127,14 +125,8 @@ class BeliefLattice:
              lam: float) -> NDArray:
         """Edge costs from the log dets at an edge's start, middle and end (module
         docstring); ValueError when one is negative or not finite."""
-        f = self.logdet_floor
-        ex = [np.maximum(a - f, 0.0) for a in (l0, lm, l1)]
-        cost = length + lam * self.v * dur / 6.0 * (ex[0] + 4.0 * ex[1] + ex[2])
-        if not np.all((cost >= 0.0) & np.isfinite(cost)):  # A* needs non-negative edges
-            bad = cost[~((cost >= 0.0) & np.isfinite(cost))]
-            raise ValueError(f"roadmap edge costs must be non-negative and finite; got "
-                             f"{bad[:3]!r} (lam={lam!r}, logdet_floor={f!r})")
-        return cost
+        return edge_cost(l0, lm, l1, dur, length, lam=lam, v=self.v,
+                         logdet_floor=self.logdet_floor)
 
     def nearest(self, p: NDArray) -> int:
         """The node nearest to ``p`` (x, y)."""
@@ -160,53 +152,14 @@ class BeliefLattice:
         if near.size == 0:
             near = np.array([int(np.argmin(dist0))])
         psi, dur, length = self.edge_transfers(np.repeat(start[None], near.size, 0), xy[near])
-        cost = np.full(n, np.inf)
-        dist = np.full(n, np.inf)
-        cov = np.empty((n, 3, 3))
-        parent = np.full(n, -1)
-        pm = apply_transfer(psi[:, 0], np.broadcast_to(P0, (near.size, 3, 3)))
-        p1 = apply_transfer(psi[:, 1], pm)
+        be = self._be
+        pm = be.apply_transfer(psi[:, 0], np.broadcast_to(P0, (near.size, 3, 3)))
+        p1 = be.apply_transfer(psi[:, 1], pm)
         c = self.cost(np.full(near.size, float(pos_logdet(P0))), pos_logdet(pm), pos_logdet(p1),
                       dur, length, lam)
-        heap = []
-        for i, node in enumerate(near):
-            if c[i] < cost[node]:
-                cost[node], cov[node], parent[node], dist[node] = c[i], p1[i], -2, length[i]
-                heapq.heappush(heap, (c[i] + hdist[node], c[i], int(node)))
-        band = self.band * spacing
-        stop = np.inf if goal_node is None else None
-        # label correcting: pop a band of the best labels at once, relax all their edges in
-        # one batch, re-open a node whenever it gets a better label; towards a goal, stop once
-        # no open label can improve the goal's (the heuristic is a lower bound of the rest)
-        while heap and heap[0][0] < (cost[goal_node] if stop is None else stop):
-            f0 = heap[0][0]
-            batch = []
-            while heap and heap[0][0] <= f0 + band:
-                _, cu, u = heapq.heappop(heap)
-                if cu <= cost[u] and u != goal_node:
-                    batch.append(u)
-            if not batch:
-                continue
-            us = np.unique(batch)
-            a, b = e["starts"][us], e["starts"][us + 1]
-            sl = np.concatenate([np.arange(i, j) for i, j in zip(a, b, strict=True)])
-            src = np.repeat(us, b - a)
-            nb = e["dst"][sl]
-            pm = apply_transfer(e["psi"][sl, 0], cov[src])
-            p1 = apply_transfer(e["psi"][sl, 1], pm)
-            cn = cost[src] + self.cost(pos_logdet(cov[src]), pos_logdet(pm), pos_logdet(p1),
-                                       e["dur"][sl], e["len"][sl], lam)
-            order = np.lexsort((cn, nb))  # best label per target first
-            first = np.ones(order.size, dtype=bool)
-            first[1:] = nb[order][1:] != nb[order][:-1]
-            pick = order[first]
-            better = pick[cn[pick] < cost[nb[pick]]]
-            for i in better:
-                node = int(nb[i])
-                cost[node], cov[node], parent[node] = cn[i], p1[i], int(src[i])
-                dist[node] = dist[src[i]] + e["len"][sl[i]]
-                heapq.heappush(heap, (cn[i] + hdist[node], cn[i], node))
-        return cost, cov, parent, dist
+        return be.label_search(e, hdist, (near, c, p1, length), lam=lam, v=self.v,
+                               logdet_floor=self.logdet_floor, band=self.band * spacing,
+                               goal_node=goal_node)
 
     def nodes_to(self, parent: NDArray, node: int) -> list[int]:
         """The nodes of the searched path from the start to ``node``, in order."""

@@ -195,7 +195,7 @@ class RoadmapPlanner(BeliefPlanner):
             self._lattice = BeliefLattice(self.field, self.xs, self.ys, spacing=self.spacing,
                                           v=self.v, dt=self.dt, motion_std=self.motion_std,
                                           sigma=self.sigma, logdet_floor=self.logdet_floor,
-                                          band=self.band)
+                                          band=self.band, backend=self.backend)
         return self._lattice
 
     def _search(self, start: NDArray, P0: NDArray, goal: NDArray, lam: float
