@@ -28,7 +28,7 @@ from numba.core.extending import intrinsic
 
 import magnav._numba.base  # noqa: F401  (the JIT cache folder, before the first kernel)
 
-__all__ = ["transfer_chains", "apply_transfers", "label_search", "fix_pd", "fma"]
+__all__ = ["transfer_chains", "edge_chains", "apply_transfers", "label_search", "fix_pd", "fma"]
 
 
 @intrinsic
@@ -67,39 +67,38 @@ def _mm(a, b, out):
             out[i, j] = acc
 
 
-@njit(cache=True, error_model="numpy")
-def _step_psi(a13, a23, hx, hy, qd, s2, w, st):
-    """The step transfer :math:`\\Psi_k` (6, 6) into ``st`` (the reference's
-    :func:`~magnav.estimation.transfer.step_transfer`); ``w`` (6, 3, 3) work space."""
-    F, Ft, Q, M, T, U = w[0], w[1], w[2], w[3], w[4], w[5]
-    F[:] = 0.0
-    F[0, 0] = F[1, 1] = F[2, 2] = 1.0
-    F[0, 2], F[1, 2] = a13, a23
-    Ft[:] = 0.0
-    Ft[0, 0] = Ft[1, 1] = Ft[2, 2] = 1.0
-    Ft[2, 0], Ft[2, 1] = a13 * -1.0, a23 * -1.0
-    Q[:] = 0.0
-    Q[0, 0], Q[1, 1], Q[2, 2] = qd[0], qd[1], qd[2]
-    h = (hx, hy, 0.0)
-    for i in range(3):
-        for j in range(3):
-            M[i, j] = h[i] * h[j] / s2
-    for i in range(3):
-        for j in range(3):
-            st[i, j] = F[i, j]
-    _mm(Q, Ft, T)
-    for i in range(3):
-        for j in range(3):
-            st[i, 3 + j] = T[i, j]
-    _mm(M, F, T)
-    for i in range(3):
-        for j in range(3):
-            st[3 + i, j] = T[i, j]
-    _mm(M, Q, T)
-    _mm(T, Ft, U)
-    for i in range(3):
-        for j in range(3):
-            st[3 + i, 3 + j] = U[i, j] + Ft[i, j]
+@njit(cache=True, inline="always", error_model="numpy")
+def _step_psi(a13, a23, hx, hy, qx, qy, qt, s2, st):
+    """The step transfer :math:`\\Psi_k` (6, 6) into ``st``: the reference's
+    :func:`~magnav.estimation.transfer.step_transfer` with its products' fma chains written
+    out (F, :math:`F^{-\\top}`, Q and the last row and column of M hold exact zeros and
+    ones: a chain term with a 0 factor adds nothing, one with a 1 factor adds the other)."""
+    m00, m01, m10, m11 = hx * hx / s2, hx * hy / s2, hy * hx / s2, hy * hy / s2
+    na13, na23 = a13 * -1.0, a23 * -1.0  # F^-1 negates F's column-2 entries
+    st[:] = 0.0
+    st[0, 0], st[0, 2], st[0, 3] = 1.0, a13, qx  # F | Q F^-T
+    st[1, 1], st[1, 2], st[1, 4] = 1.0, a23, qy
+    st[2, 2], st[2, 3], st[2, 4], st[2, 5] = 1.0, qt * na13, qt * na23, qt
+    st[3, 0], st[3, 1], st[3, 2] = m00, m01, fma(m01, a23, m00 * a13)  # M F
+    st[4, 0], st[4, 1], st[4, 2] = m10, m11, fma(m11, a23, m10 * a13)
+    st[3, 3], st[3, 4] = m00 * qx + 1.0, m01 * qy  # M Q F^-T + F^-T
+    st[4, 3], st[4, 4] = m10 * qx, m11 * qy + 1.0
+    st[5, 3], st[5, 4], st[5, 5] = na13, na23, 1.0
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _mm_step(st, b, out):
+    """``out = st @ b`` for a step transfer ``st`` (the fma chain of :func:`_mm` over the
+    entries of ``st`` that are not structurally 0: same values)."""
+    for j in range(6):
+        b0, b1, b2, b3, b4, b5 = b[0, j], b[1, j], b[2, j], b[3, j], b[4, j], b[5, j]
+        out[0, j] = fma(st[0, 3], b3, fma(st[0, 2], b2, st[0, 0] * b0))
+        out[1, j] = fma(st[1, 4], b4, fma(st[1, 2], b2, st[1, 1] * b1))
+        out[2, j] = fma(st[2, 5], b5, fma(st[2, 4], b4, fma(st[2, 3], b3, st[2, 2] * b2)))
+        for r in (3, 4):
+            out[r, j] = fma(st[r, 4], b4, fma(st[r, 3], b3, fma(st[r, 2], b2, fma(
+                st[r, 1], b1, st[r, 0] * b0))))
+        out[5, j] = fma(st[5, 5], b5, fma(st[5, 4], b4, st[5, 3] * b3))
 
 
 @njit(cache=True, error_model="numpy")
@@ -110,17 +109,17 @@ def transfer_chains(a13, a23, gx, gy, qd, s2, split):
     ``qd`` the motion noise variances (3,), ``s2`` the reading variance [nT^2]."""
     e, k = a13.shape
     out = np.empty((e, 2, 6, 6))
-    w = np.empty((6, 3, 3))
+    qx, qy, qt = qd[0], qd[1], qd[2]
     st = np.empty((6, 6))
     acc = np.empty((6, 6))
     tmp = np.empty((6, 6))
     for i in range(e):
         for t in range(k):
-            _step_psi(a13[i, t], a23[i, t], gx[i, t], gy[i, t], qd, s2, w, st)
+            _step_psi(a13[i, t], a23[i, t], gx[i, t], gy[i, t], qx, qy, qt, s2, st)
             if t == 0 or t == split:
                 acc[:] = st
             else:
-                _mm(st, acc, tmp)
+                _mm_step(st, acc, tmp)
                 big = 0.0
                 for r in range(6):
                     for c in range(6):
@@ -133,6 +132,45 @@ def transfer_chains(a13, a23, gx, gy, qd, s2, split):
             if t == k - 1:
                 out[i, 1] = acc
     return out
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _cell(p, p0, d, n, snap):
+    """Cell index and fraction of a grid coordinate (:class:`magnav.maps.grid.GridMap`'s, with
+    its snap onto a node)."""
+    t = (p - p0) / d
+    r = np.rint(t)
+    if abs(t - r) <= snap * max(1.0, abs(t)):
+        t = r
+    i = int(min(max(math.floor(t), 0.0), n - 2.0))
+    return i, t - i
+
+
+@njit(cache=True, error_model="numpy")
+def edge_chains(p0, d, a13, a23, x0, x1, y0, y1, mdx, mdy, nx, ny, vflat, snap, qd, s2,
+                split):
+    """:func:`transfer_chains` of the straight edges ``p0`` (E, 2) -> ``p0 + d`` of K steps,
+    the map gradient at each step's new position :math:`p_0 + (t/K) d` computed here (the
+    bilinear patch's derivative as :meth:`magnav.maps.grid.GridMap.gradient`, 0 off the
+    map: :func:`magnav.planning.gaussian.map_gradient`)."""
+    e, k = a13.shape
+    gx = np.empty((e, k))
+    gy = np.empty((e, k))
+    for i in range(e):
+        for t in range(k):
+            frac = (t + 1) / k
+            px = p0[i, 0] + frac * d[i, 0]
+            py = p0[i, 1] + frac * d[i, 1]
+            if px >= x0 and px <= x1 and py >= y0 and py <= y1:
+                ci, fx = _cell(px, x0, mdx, nx, snap)
+                cj, fy = _cell(py, y0, mdy, ny, snap)
+                c = cj * nx + ci
+                v00, v10, v01, v11 = vflat[c], vflat[c + 1], vflat[c + nx], vflat[c + nx + 1]
+                gx[i, t] = ((1.0 - fy) * (v10 - v00) + fy * (v11 - v01)) / mdx
+                gy[i, t] = ((1.0 - fx) * (v01 - v00) + fx * (v11 - v10)) / mdy
+            else:
+                gx[i, t] = gy[i, t] = 0.0
+    return transfer_chains(a13, a23, gx, gy, qd, s2, split)
 
 
 @njit(cache=True, error_model="numpy")
@@ -190,12 +228,10 @@ def _apply_batch(psi, half, src_cov, out, idx, bc, inv):
     """``out[c] = apply(psi[idx[c], half], src_cov[c])`` for every c, the uncertain ones
     projected by :func:`fix_pd` in one object-mode call."""
     m = out.shape[0]
-    nbad = 0
     flags = np.zeros(m, dtype=np.bool_)
     for c in range(m):
-        if not _apply(psi[idx[c], half], src_cov[c], out[c], bc, inv):
-            flags[c] = True
-            nbad += 1
+        flags[c] = not _apply(psi[idx[c], half], src_cov[c], out[c], bc, inv)
+    nbad = int(flags.sum())
     if nbad:
         buf = np.empty((nbad, 3, 3))
         j = 0
@@ -226,8 +262,7 @@ def apply_transfers(psi, P):
 
 @njit(cache=True, inline="always", error_model="numpy")
 def _excess(P, floor):
-    """``max(log det P_xy - floor, 0)`` as the reference's ``np.maximum`` (NaN kept; the log
-    of 0 is -inf, so 0)."""
+    """``max(log det P_xy - floor, 0)`` as the reference's ``np.maximum`` (NaN kept)."""
     x = P[0, 0] * P[1, 1] - P[0, 1] * P[1, 0]
     if not x >= 0.0:
         return np.nan

@@ -59,6 +59,7 @@ from magnav.estimation.entropy import (
 from magnav.estimation.estimate import weighted_estimate
 from magnav.estimation.predictive import check_entropy_method
 from magnav.estimation.resampling import effective_sample_size
+from magnav.maps.bilinear import SNAP
 from magnav.params import DENSE_MAX_N
 
 __all__ = ["Backend", "NumpyBackend", "NumbaBackend", "BACKENDS", "get_backend",
@@ -179,6 +180,13 @@ class Backend:
         return transfer.transfer_chains(thetas, grads, v=v, dt=dt, motion_std=motion_std,
                                         sigma=sigma, split=split)
 
+    def edge_transfers(self, field, p0: NDArray, p1: NDArray, *, v: float, dt: float,
+                       motion_std: ArrayLike, sigma: float) -> tuple[NDArray, NDArray, NDArray]:
+        """Half-edge transfers (E, 2, 6, 6), durations [s] and lengths [m] of straight edges
+        ``p0`` -> ``p1`` on ``field`` (:func:`magnav.estimation.transfer.edge_transfers`)."""
+        return transfer.edge_transfers(field, p0, p1, v=v, dt=dt, motion_std=motion_std,
+                                       sigma=sigma)
+
     def apply_transfer(self, psi: NDArray, P: NDArray) -> NDArray:
         """Covariances (..., 3, 3) after transfers ``psi`` (..., 6, 6) from ``P``
         (:func:`magnav.estimation.transfer.apply_transfer`)."""
@@ -268,6 +276,23 @@ class NumbaBackend(Backend):
         return self._k["lattice"].transfer_chains(
             c(a13), c(a23), c(g[..., 0]), c(g[..., 1]),
             np.square(np.asarray(motion_std, dtype=float)), float(sigma) ** 2, int(split))
+
+    def edge_transfers(self, field, p0, p1, *, v, dt, motion_std, sigma):
+        d = p1 - p0  # the reference's groups and headings; each group's points in the kernel
+        length = np.hypot(d[:, 0], d[:, 1])
+        k = np.maximum(2, np.rint(length / (v * dt)).astype(int))
+        heading = np.arctan2(d[:, 1], d[:, 0])
+        psi = np.empty((len(p0), 2, 6, 6))
+        args = (*map_args(field), SNAP, np.square(np.asarray(motion_std, dtype=float)),
+                float(sigma) ** 2)
+        for kk in np.unique(k):
+            sel = np.flatnonzero(k == kk)
+            th = np.broadcast_to(heading[sel, None], (sel.size, kk))
+            a13, a23 = -v * dt * np.sin(th), v * dt * np.cos(th)  # the reference's F entries
+            psi[sel] = self._k["lattice"].edge_chains(
+                np.ascontiguousarray(p0[sel]), np.ascontiguousarray(d[sel]), a13, a23, *args,
+                int(kk // 2))
+        return psi, k * dt, length
 
     def apply_transfer(self, psi, P):
         psi, P = np.asarray(psi, dtype=float), np.asarray(P, dtype=float)

@@ -13,8 +13,8 @@ so that the covariance after a whole edge is one 6 x 6 product, whatever the sta
 
 * :func:`step_transfer`, :func:`chain_transfer`, :func:`apply_transfer`: one step's
   :math:`\Psi_k`, their normalised product, the covariance after a product;
-* :func:`transfer_chains`: the products over the two halves of straight edges (the roadmap's
-  edges, :mod:`magnav.planning.lattice`);
+* :func:`transfer_chains`: the products over the two halves of paths; :func:`edge_transfers`
+  those of straight edges on a map (the roadmap's edges, :mod:`magnav.planning.lattice`);
 * :func:`edge_cost`: the roadmap's edge cost, length plus ``lam`` times the Simpson integral of
   the log det above a floor [m];
 * :func:`label_search`: the label-correcting search (one covariance per node, a band of the
@@ -33,7 +33,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 __all__ = ["step_transfer", "chain_transfer", "apply_transfer", "transfer_chains",
-           "edge_cost", "label_search"]
+           "edge_transfers", "edge_cost", "label_search"]
 
 
 def step_transfer(thetas: ArrayLike, grads: ArrayLike, *, v: float, dt: float,
@@ -111,6 +111,33 @@ def transfer_chains(thetas: ArrayLike, grads: ArrayLike, *, v: float, dt: float,
     products over the steps [0, split) and [split, K) (:func:`chain_transfer`)."""
     st = step_transfer(thetas, grads, v=v, dt=dt, motion_std=motion_std, sigma=sigma)
     return np.stack([chain_transfer(st[:, :split]), chain_transfer(st[:, split:])], axis=1)
+
+
+def edge_transfers(field, p0: NDArray, p1: NDArray, *, v: float, dt: float,
+                   motion_std: ArrayLike, sigma: float) -> tuple[NDArray, NDArray, NDArray]:
+    """Half-edge transfers (E, 2, 6, 6), durations (E,) [s] and lengths (E,) [m] of the
+    straight edges ``p0`` (E, 2) -> ``p1`` [m], each driven at speed ``v`` for
+    :math:`K = \\max(2, \\mathrm{round}(\\ell / (v\\Delta t)))` steps with the map's gradient
+    at every step's new position (0 off the map); grouped by K, each group one
+    :func:`transfer_chains` split at K // 2."""
+    d = p1 - p0
+    length = np.hypot(d[:, 0], d[:, 1])
+    k = np.maximum(2, np.rint(length / (v * dt)).astype(int))
+    heading = np.arctan2(d[:, 1], d[:, 0])
+    psi = np.empty((len(p0), 2, 6, 6))
+    for kk in np.unique(k):
+        sel = np.flatnonzero(k == kk)
+        frac = np.arange(1, kk + 1) / kk
+        px = p0[sel, 0, None] + frac * d[sel, 0, None]
+        py = p0[sel, 1, None] + frac * d[sel, 1, None]
+        inside = field.contains(px, py)
+        gx, gy = np.zeros(px.shape), np.zeros(px.shape)
+        if np.any(inside):  # as magnav.planning.gaussian.map_gradient
+            gx[inside], gy[inside] = field.gradient(px[inside], py[inside])
+        th = np.broadcast_to(heading[sel, None], px.shape)
+        psi[sel] = transfer_chains(th, np.stack([gx, gy], axis=-1), v=v, dt=dt,
+                                   motion_std=motion_std, sigma=sigma, split=int(kk // 2))
+    return psi, k * dt, length
 
 
 def edge_cost(l0: NDArray, lm: NDArray, l1: NDArray, dur: NDArray, length: NDArray, *,

@@ -27,7 +27,7 @@ from numpy.typing import NDArray
 
 from magnav.estimation.backend import get_backend
 from magnav.estimation.transfer import edge_cost
-from magnav.planning.gaussian import map_gradient, pos_logdet
+from magnav.planning.gaussian import pos_logdet
 
 __all__ = ["BeliefLattice", "NEIGHBOURS"]
 
@@ -80,22 +80,8 @@ class BeliefLattice:
     def edge_transfers(self, p0: NDArray, p1: NDArray) -> tuple[NDArray, NDArray, NDArray]:
         """Half-edge transfers (E, 2, 6, 6), durations (E,) [s] and lengths (E,) [m] of the
         straight edges p0 -> p1 (grouped by step count K, each group one batched chain)."""
-        d = p1 - p0
-        length = np.hypot(d[:, 0], d[:, 1])
-        k = np.maximum(2, np.rint(length / (self.v * self.dt)).astype(int))
-        heading = np.arctan2(d[:, 1], d[:, 0])
-        psi = np.empty((len(p0), 2, 6, 6))
-        for kk in np.unique(k):
-            sel = np.flatnonzero(k == kk)
-            frac = np.arange(1, kk + 1) / kk
-            px = p0[sel, 0, None] + frac * d[sel, 0, None]
-            py = p0[sel, 1, None] + frac * d[sel, 1, None]
-            gx, gy = map_gradient(self.field, px, py)
-            th = np.broadcast_to(heading[sel, None], px.shape)
-            psi[sel] = self._be.transfer_chains(th, np.stack([gx, gy], axis=-1), v=self.v,
-                                                dt=self.dt, motion_std=self.motion_std,
-                                                sigma=self.sigma, split=int(kk // 2))
-        return psi, k * self.dt, length
+        return self._be.edge_transfers(self.field, p0, p1, v=self.v, dt=self.dt,
+                                       motion_std=self.motion_std, sigma=self.sigma)
 
     @property
     def edges(self) -> dict:
