@@ -27,7 +27,8 @@ import os
 from pathlib import Path
 
 #: the modules whose numba kernels share inlined helpers: their cache is keyed on all of them
-KERNEL_MODULES = ("base", "predictive", "cells", "slab", "eer", "summary", "covariance", "gauss")
+KERNEL_MODULES = ("base", "predictive", "cells", "slab", "eer", "summary", "covariance", "gauss",
+                  "legs", "lattice")
 
 
 def _base_dir() -> str:

@@ -27,6 +27,7 @@ from numba import njit, objmode, types
 from numba.core.extending import intrinsic
 
 import magnav._numba.base  # noqa: F401  (the JIT cache folder, before the first kernel)
+from magnav._numba.legs import map_gradient
 
 __all__ = ["transfer_chains", "edge_chains", "apply_transfers", "label_search", "fix_pd", "fma"]
 
@@ -134,18 +135,6 @@ def transfer_chains(a13, a23, gx, gy, qd, s2, split):
     return out
 
 
-@njit(cache=True, inline="always", error_model="numpy")
-def _cell(p, p0, d, n, snap):
-    """Cell index and fraction of a grid coordinate (:class:`magnav.maps.grid.GridMap`'s, with
-    its snap onto a node)."""
-    t = (p - p0) / d
-    r = np.rint(t)
-    if abs(t - r) <= snap * max(1.0, abs(t)):
-        t = r
-    i = int(min(max(math.floor(t), 0.0), n - 2.0))
-    return i, t - i
-
-
 @njit(cache=True, error_model="numpy")
 def edge_chains(p0, d, a13, a23, x0, x1, y0, y1, mdx, mdy, nx, ny, vflat, snap, qd, s2,
                 split):
@@ -161,15 +150,8 @@ def edge_chains(p0, d, a13, a23, x0, x1, y0, y1, mdx, mdy, nx, ny, vflat, snap, 
             frac = (t + 1) / k
             px = p0[i, 0] + frac * d[i, 0]
             py = p0[i, 1] + frac * d[i, 1]
-            if px >= x0 and px <= x1 and py >= y0 and py <= y1:
-                ci, fx = _cell(px, x0, mdx, nx, snap)
-                cj, fy = _cell(py, y0, mdy, ny, snap)
-                c = cj * nx + ci
-                v00, v10, v01, v11 = vflat[c], vflat[c + 1], vflat[c + nx], vflat[c + nx + 1]
-                gx[i, t] = ((1.0 - fy) * (v10 - v00) + fy * (v11 - v01)) / mdx
-                gy[i, t] = ((1.0 - fx) * (v01 - v00) + fx * (v11 - v10)) / mdy
-            else:
-                gx[i, t] = gy[i, t] = 0.0
+            gx[i, t], gy[i, t] = map_gradient(px, py, x0, x1, y0, y1, mdx, mdy, nx, ny,
+                                              vflat, snap)
     return transfer_chains(a13, a23, gx, gy, qd, s2, split)
 
 

@@ -187,6 +187,13 @@ class Backend:
         return transfer.edge_transfers(field, p0, p1, v=v, dt=dt, motion_std=motion_std,
                                        sigma=sigma)
 
+    def leg_covariances(self, field, P0: ArrayLike, p0: ArrayLike, p1: ArrayLike, *,
+                        v: float, dt: float, motion_std: ArrayLike, sigma: float) -> NDArray:
+        """Covariances (B, 3, 3) at the ends of straight legs ``p0`` -> ``p1`` on ``field``
+        (:func:`magnav.estimation.transfer.leg_covariances`)."""
+        return transfer.leg_covariances(field, P0, p0, p1, v=v, dt=dt, motion_std=motion_std,
+                                        sigma=sigma)
+
     def apply_transfer(self, psi: NDArray, P: NDArray) -> NDArray:
         """Covariances (..., 3, 3) after transfers ``psi`` (..., 6, 6) from ``P``
         (:func:`magnav.estimation.transfer.apply_transfer`)."""
@@ -211,9 +218,9 @@ class NumbaBackend(Backend):
     name = "numba"
 
     def __init__(self) -> None:
-        from magnav._numba import covariance, eer, lattice, predictive, step, summary
+        from magnav._numba import covariance, eer, lattice, legs, predictive, step, summary
 
-        self._k = {"covariance": covariance, "eer": eer, "lattice": lattice,
+        self._k = {"covariance": covariance, "eer": eer, "lattice": lattice, "legs": legs,
                    "predictive": predictive, "step": step, "summary": summary}
 
     def propagate(self, particles, v, omega, motion, rng):
@@ -293,6 +300,20 @@ class NumbaBackend(Backend):
                 np.ascontiguousarray(p0[sel]), np.ascontiguousarray(d[sel]), a13, a23, *args,
                 int(kk // 2))
         return psi, k * dt, length
+
+    def leg_covariances(self, field, P0, p0, p1, *, v, dt, motion_std, sigma):
+        if not supports_map(field):  # the reference's gradient; its recursion has the same bits
+            return super().leg_covariances(field, P0, p0, p1, v=v, dt=dt,
+                                           motion_std=motion_std, sigma=sigma)
+        a = np.ascontiguousarray(p0, dtype=float)
+        d = np.ascontiguousarray(np.broadcast_to(np.asarray(p1, dtype=float), a.shape) - a)
+        k = np.maximum(1, np.rint(np.hypot(d[:, 0], d[:, 1]) / (v * dt)).astype(int))
+        p6, a13, a23, q, s2 = transfer._recursion_inputs(
+            P0, np.arctan2(d[:, 1], d[:, 0]), int(k.max()), v=v, dt=dt, motion_std=motion_std,
+            sigma=sigma)
+        p = self._k["legs"].leg_steps(np.ascontiguousarray(p6), a13, a23, a, d, k,
+                                      *map_args(field), SNAP, *map(float, q), s2)
+        return transfer._full(p)
 
     def apply_transfer(self, psi, P):
         psi, P = np.asarray(psi, dtype=float), np.asarray(P, dtype=float)

@@ -130,21 +130,11 @@ def straight_legs(field, P0: ArrayLike, p0: ArrayLike, p1: ArrayLike, *, v: floa
     """Covariances (B, 3, 3) at the ends of straight legs ``p0`` (B, 2) -> ``p1`` (B, 2) or
     (2,) [m], each driven at speed ``v`` for round(length / (v dt)) steps (at least 1) from
     ``P0`` (3, 3) or (B, 3, 3): :func:`propagate` with the map's gradient at every step, the
-    legs in one batch (a shorter leg's first steps inactive)."""
-    a = np.asarray(p0, dtype=float)
-    b = np.broadcast_to(np.asarray(p1, dtype=float), a.shape)
-    d = b - a
-    k = np.maximum(1, np.rint(np.hypot(d[:, 0], d[:, 1]) / (v * dt)).astype(int))
-    kmax = int(k.max())
-    t = np.arange(1, kmax + 1)[None, :] - (kmax - k)[:, None]  # a leg's steps end together
-    active = t >= 1
-    frac = np.clip(t, 0, None) / k[:, None]
-    px = a[:, 0, None] + frac * d[:, 0, None]
-    py = a[:, 1, None] + frac * d[:, 1, None]
-    gx, gy = map_gradient(field, px, py)
-    th = np.broadcast_to(np.arctan2(d[:, 1], d[:, 0])[:, None], px.shape)
-    return propagate(P0, th, np.stack([gx, gy], axis=-1), v=v, dt=dt, motion_std=motion_std,
-                     sigma=sigma, backend=backend, active=active)[1]
+    legs in one batch (a shorter leg's first steps inactive;
+    :meth:`magnav.estimation.backend.Backend.leg_covariances`, the same bits on either
+    backend)."""
+    return get_backend(backend).leg_covariances(field, P0, p0, p1, v=v, dt=dt,
+                                                motion_std=motion_std, sigma=sigma)
 
 
 def heading_errors(mean: ArrayLike, omegas: NDArray, dt: float, target: ArrayLike) -> NDArray:

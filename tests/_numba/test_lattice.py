@@ -153,3 +153,18 @@ def test_label_search_flags_a_negative_edge_cost():
                                 np.zeros(n), init[0], init[1], init[2], init[3], -50.0, 0.2,
                                 -60.0, 0.5, -1)
     assert status == 1
+
+
+def test_edge_chains_are_the_reference_edges_bit_for_bit():
+    """The kernel's own points and map gradients (edges leaving the map included)."""
+    from magnav.estimation.backend import get_backend
+
+    field = gaussian_peak_map(resolution=0.1)
+    rng = np.random.default_rng(2)
+    p0 = rng.uniform(-0.2, 6.2, (300, 2))
+    p1 = p0 + rng.normal(0.0, 0.4, (300, 2))
+    kw = {"v": 0.2, "dt": 0.1, "motion_std": STD, "sigma": 150.0}
+    ref = transfer.edge_transfers(field, p0, p1, **kw)
+    got = get_backend("numba").edge_transfers(field, p0, p1, **kw)
+    for r, g in zip(ref, got, strict=True):
+        np.testing.assert_array_equal(g, r)
