@@ -15,7 +15,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from magnav._numba import covariance, eer, predictive, step, summary
+from magnav._numba import covariance, eer, lattice, legs, predictive, step, summary
 from magnav._numba.base import fast_exp
 
 __all__ = ["warmup", "jit_compile_seconds"]
@@ -58,6 +58,14 @@ def _warm_calls() -> None:
     covariance.covariance_steps(p6, *zeros, 1e-4, 1e-4, 1e-4, 150.0 ** 2)
     covariance.covariance_steps_masked(p6, *zeros, 1e-4, 1e-4, 1e-4, 150.0 ** 2,
                                        np.ones((b, k), dtype=np.bool_))
+    # the belief roadmap's lattice and the planners' straight legs (magnav.estimation.transfer)
+    q3, pts = np.array([1e-4, 1e-4, 1e-4]), np.array([[1.0, 1.0], [2.0, 2.0]])
+    psi = lattice.edge_chains(pts, pts, *zeros[:2], *field, 1e-12, q3, 150.0 ** 2, 1)
+    cov = lattice.apply_transfers(np.ascontiguousarray(psi[:, 0]), np.tile(np.eye(3), (2, 1, 1)))
+    ints = np.array([0, 1, 2])
+    lattice.label_search(ints, ints[1:], psi, np.ones(2), np.ones(2), np.zeros(2), ints[:1],
+                         np.zeros(1), cov[:1], np.zeros(1), 0.25, 0.2, -18.0, 0.5, -1)
+    legs.leg_steps(p6, *zeros[:2], pts, pts, ints[1:], *field, 1e-12, 1e-4, 1e-4, 1e-4, 150.0**2)
 
 
 def warmup() -> float:

@@ -318,8 +318,8 @@ class NumbaBackend(Backend):
     def apply_transfer(self, psi, P):
         psi, P = np.asarray(psi, dtype=float), np.asarray(P, dtype=float)
         shape = np.broadcast_shapes(psi.shape[:-2], P.shape[:-2])
-        flat = [np.ascontiguousarray(np.broadcast_to(a, (*shape, *a.shape[-2:]))).reshape(
-            (-1, *a.shape[-2:])) for a in (psi, P)]
+        flat = [np.array(np.broadcast_to(a, (*shape, *a.shape[-2:])), order="C").reshape(
+            (-1, *a.shape[-2:])) for a in (psi, P)]  # a writeable copy: one kernel signature
         return self._k["lattice"].apply_transfers(*flat).reshape((*shape, 3, 3))
 
     def label_search(self, graph, hdist, init, *, lam, v, logdet_floor, band, goal_node=None):
