@@ -9,7 +9,9 @@ Writes ``results/bench/summary.json`` and ``results/figures/bench_scaling.png``;
 Keys: the closed loop's kernels run on the compiled backend (``backend="numba"`` of
 :mod:`magnav.estimation.backend`, :mod:`bench.compiled_bench`): ``cycle_ms`` (N = 250, M = 30),
 ``cycle_ms_n10000`` (N = 10,000, M = 1,000), ``pf_step_us``, ``entropy_ms`` (N = 250 ..
-100,000), ``plan_ms`` (M = 30 .. 3,000), ``episodes_per_s`` (run_sweep on every core),
+100,000), ``plan_ms`` (M = 30 .. 3,000), ``roadmap_plan_ms``, ``roadmap_replan_ms``,
+``receding_plan_ms`` (the belief planners on the paper's map), ``episodes_per_s`` (run_sweep
+on every core),
 ``jit_compile_s``; the numpy reference of the same quantity (``backend="numpy"``) is
 ``<key>_numpy`` (``entropy_detail`` has every numpy entropy route and the kd-tree of
 :mod:`bench.kdtree`). ``plan_ms_reference_plan`` is the reference EER through
@@ -363,6 +365,8 @@ def bench_compiled(quick: bool, skip_jit: bool = False) -> dict:
         ((30, 300), (100, 100), (300, 30), (1000, 7), (3000, 3))
     out["plan_numba"] = cb.bench_plan(field, psizes)
     out["plan_ms"] = {k: v["ms"] for k, v in out["plan_numba"].items()}
+    print("compiled: belief planners (roadmap, receding) ...", flush=True)
+    out.update(cb.bench_belief_planners(reps=3 if quick else 7))
     print("compiled: episodes through run_sweep ...", flush=True)
     out.update(cb.episodes_per_s(field, n_episodes=4 if quick else 16))
     if not skip_jit:
@@ -421,6 +425,9 @@ def check_targets(s: dict) -> dict:
         "naive_cycle_ms": ("numpy cycle >= 20x faster", s["naive_speedup"],
                            s["naive_speedup"] >= 20.0),
         "plan_ms.1000": ("<= 100 ms", s["plan_ms"]["1000"], s["plan_ms"]["1000"] <= 100.0),
+        "roadmap_plan_ms": ("<= 50 ms", s["roadmap_plan_ms"], s["roadmap_plan_ms"] <= 50.0),
+        "roadmap_replan_ms": ("<= 5 ms", s["roadmap_replan_ms"],
+                              s["roadmap_replan_ms"] <= 5.0),
         "jit_compile_s": ("reported", s.get("jit_compile_s"), s.get("jit_compile_s") is not None),
         "figures_s": (f"< {PREVIOUS_FIGURES_S} s (the last round's make figures)",
                       s["figures_s"],
@@ -501,6 +508,8 @@ def print_table(s: dict) -> None:
         rows.append((f"entropy_ms N={k} (numba)", f"{v:.3f}"))
     for k, v in s["plan_ms"].items():
         rows.append((f"plan_ms M={k} (numba)", f"{v:.3f}"))
+    for k in ("roadmap_plan_ms", "roadmap_replan_ms", "receding_plan_ms"):
+        rows.append((f"{k} (numba / numpy)", f"{s[k]:.2f} / {s[k + '_numpy']:.2f}"))
     rows.append(("episodes_per_s", f"{s['episodes_per_s']:.2f}"))
     for k, v in s.get("sweep_episodes_per_s", {}).items():
         rows.append((f"sweep_episodes_per_s ({k})", f"{v:.2f}"))

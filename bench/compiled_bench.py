@@ -13,8 +13,10 @@ sensitive to other load on a shared machine). Reports ``cycle_ms`` (N = 250, M =
 actions, H = 10), ``cycle_ms_n10000`` (N = 10,000, M = 1,000), ``entropy_ms`` at N = 250 ..
 100,000 (cell list, the seam's ``method="truncated"``, with the pairs visited), ``plan_ms`` at
 M = 30 .. 3000, ``pf_step_us`` (predict + update + resample check, no entropy, as
-:func:`bench.bench.bench_pf_step`), ``jit_compile_s`` (every kernel compiled into a fresh
-cache by :func:`magnav.estimation.backend.warmup`, in a subprocess) and ``episodes_per_s``
+:func:`bench.bench.bench_pf_step`), ``roadmap_plan_ms``, ``roadmap_replan_ms`` and
+``receding_plan_ms`` (the belief planners on the paper's map, :func:`bench_belief_planners`),
+``jit_compile_s`` (every kernel compiled into a fresh cache by
+:func:`magnav.estimation.backend.warmup`, in a subprocess) and ``episodes_per_s``
 (paper-size episodes at w_h = 5 through :func:`magnav.sim.sweep.run_sweep` on every core).
 """
 
@@ -45,7 +47,7 @@ from magnav.maps.synthetic import gaussian_peak_map  # noqa: E402
 from magnav.planning.eer import EERPlanner  # noqa: E402
 
 TARGETS = {"cycle_ms": 0.25, "cycle_ms_n10000": 20.0, "entropy_ms.10000": 5.0,
-           "pf_step_us": 72.0}
+           "pf_step_us": 72.0, "roadmap_plan_ms": 50.0, "roadmap_replan_ms": 5.0}
 
 
 def timeit(fn, reps: int, warmup: int = 2, setup=None) -> tuple[float, float]:
@@ -179,6 +181,52 @@ def bench_plan(field, sizes=((30, 300), (100, 100), (300, 30), (1000, 7), (3000,
     return out
 
 
+def bench_belief_planners(reps: int = 7, n_replans: int = 20) -> dict:
+    """``roadmap_plan_ms``: the first plan of a new roadmap planner (its lattice's edge
+    transfers and the search) on the paper's synthetic map from the paper's start belief
+    (``init_std``) to its goal; ``roadmap_replan_ms``: later plans of the same planner from
+    ``n_replans`` beliefs along the start-goal line (growing covariance); ``roadmap_arrival_
+    replan_ms`` the same with ``objective="arrival"`` (``stop_on="confident"``: every node
+    labelled and completed by a straight leg); ``receding_plan_ms``: one receding-horizon
+    plan (216 sequences) from 250 particles of the start belief, ``receding_arrival_plan_ms``
+    with ``objective="arrival"``. Medians, the compiled kernels; ``*_numpy`` the numpy
+    reference (the same plans, bit for bit)."""
+    from magnav.io.datasets import load_field
+    from magnav.params import PAPER_DEFAULTS, PAPER_GOAL, PAPER_START
+    from magnav.planning.receding import RecedingPlanner
+    from magnav.planning.roadmap import RoadmapPlanner
+
+    field = load_field("synthetic")
+    start, goal = np.array(PAPER_START), np.array(PAPER_GOAL)
+    std = np.array(PAPER_DEFAULTS["init_std"], dtype=float)  # [m, m, rad]
+    P0 = np.diag(std**2)
+    along = [(start + (goal - start) * f + (0.0, 0.1 * math.sin(7 * f)), P0 * (1 + f))
+             for f in np.linspace(0.05, 0.9, n_replans)]
+    rng = np.random.default_rng(0)
+    parts = np.array([*start, 0.0]) + rng.standard_normal((250, 3)) * std
+    w = np.full(250, 1 / 250)
+    out: dict = {}
+    for be in ("numba", "numpy"):
+        sfx = "" if be == "numba" else "_numpy"
+        for obj, key in (("integral", "roadmap"), ("arrival", "roadmap_arrival")):
+            first, again = [], []
+            for _ in range(reps + 1):
+                rp = RoadmapPlanner(field, backend=be, objective=obj)
+                rp.make_path(start, P0, goal)
+                for p, P in along:
+                    rp.make_path(p, P, goal)
+                first.append(rp.plan_ms[0])
+                again += rp.plan_ms[1:]
+            if obj == "integral":
+                out[f"roadmap_plan_ms{sfx}"] = float(np.median(first[1:]))
+            out[f"{key}_replan_ms{sfx}"] = float(np.median(again[n_replans:]))
+        for obj, key in (("integral", "receding"), ("arrival", "receding_arrival")):
+            pl = RecedingPlanner(field, backend=be, objective=obj)
+            wall, _ = timeit(lambda pl=pl: (pl.reset(), pl.plan(parts, w, goal)), 5 * reps)
+            out[f"{key}_plan_ms{sfx}"] = wall * 1e3
+    return out
+
+
 def bench_pf_step(field, n: int = 250, steps: int = 60) -> dict:
     motion, sensor = MotionModel(), MeasurementModel()
     rng = np.random.default_rng(0)
@@ -266,18 +314,23 @@ def main() -> int:
     s["plan_ms"] = {k: v["ms"] for k, v in s["plan"].items()}
     print("pf step ...", flush=True)
     s.update(bench_pf_step(field))
+    print("belief planners ...", flush=True)
+    s.update(bench_belief_planners())
     if not args.skip_jit:
         print("jit ...", flush=True)
         s.update(jit_compile_seconds())
     s["loadavg_end"] = os.getloadavg()
     flat = {"cycle_ms": s["cycle_ms"], "cycle_ms_n10000": s["cycle_ms_n10000"],
-            "entropy_ms.10000": s["entropy_ms"]["10000"], "pf_step_us": s["pf_step_us"]}
+            "entropy_ms.10000": s["entropy_ms"]["10000"], "pf_step_us": s["pf_step_us"],
+            "roadmap_plan_ms": s["roadmap_plan_ms"], "roadmap_replan_ms": s["roadmap_replan_ms"]}
     s["targets"] = {k: {"target": f"<= {t}", "value": flat[k], "met": flat[k] <= t}
                     for k, t in TARGETS.items()}
     with open(args.out, "w") as fh:
         json.dump(s, fh, indent=2)
     print(json.dumps({k: s[k] for k in ("cycle_ms", "cycle_ms_n10000", "entropy_ms",
-                                        "plan_ms", "pf_step_us", "pf_step_us_numpy")},
+                                        "plan_ms", "pf_step_us", "pf_step_us_numpy",
+                                        "roadmap_plan_ms", "roadmap_replan_ms",
+                                        "receding_plan_ms")},
                      indent=1))
     print(json.dumps(s["targets"], indent=1))
     return 0

@@ -89,6 +89,16 @@ def table(s: dict) -> str:
          + ("" if plan_np is None else f" (numpy reference EER at M = 1,000: {_f(plan_np, 0)}"
                                        " ms)"),
          "M = 1,000 <= 100 ms", _met(s, "plan_ms.1000")),
+        ("roadmap planner, paper's map: first plan / replan (`roadmap_plan_ms`, "
+         "`roadmap_replan_ms`)",
+         f"{_u(s.get('roadmap_plan_ms'), 1, 'ms')} / {_u(s.get('roadmap_replan_ms'), 2, 'ms')}"
+         f" (numpy reference {_u(s.get('roadmap_plan_ms_numpy'), 0, 'ms')} / "
+         f"{_u(s.get('roadmap_replan_ms_numpy'), 1, 'ms')}; receding plan "
+         f"{_u(s.get('receding_plan_ms'), 2, 'ms')})",
+         "<= 50 ms / <= 5 ms",
+         "n/a" if "roadmap_plan_ms" not in s.get("targets", {}) else
+         ("yes" if s["targets"]["roadmap_plan_ms"]["met"]
+          and s["targets"]["roadmap_replan_ms"]["met"] else "no")),
         ("Boers entropy N = 250 / 1,000 / 100,000 (`entropy_ms`)",
          " / ".join(f"{_f(ent[k], 2)}" for k in ("250", "1000", "100000") if k in ent)
          + f" ms; fitted exponent {_f(s['entropy_fit_exponent']['numba'], 2)}, "
