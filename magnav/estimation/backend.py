@@ -173,13 +173,6 @@ class Backend:
         steps with ``active`` False skipped)."""
         return ekf.covariance_steps(p6, a13, a23, gx, gy, *q, s2, active)
 
-    def transfer_chains(self, thetas: NDArray, grads: NDArray, *, v: float, dt: float,
-                        motion_std: ArrayLike, sigma: float, split: int) -> NDArray:
-        """Half-path covariance transfers (E, 2, 6, 6) of E paths of K steps
-        (:func:`magnav.estimation.transfer.transfer_chains`)."""
-        return transfer.transfer_chains(thetas, grads, v=v, dt=dt, motion_std=motion_std,
-                                        sigma=sigma, split=split)
-
     def edge_transfers(self, field, p0: NDArray, p1: NDArray, *, v: float, dt: float,
                        motion_std: ArrayLike, sigma: float) -> tuple[NDArray, NDArray, NDArray]:
         """Half-edge transfers (E, 2, 6, 6), durations [s] and lengths [m] of straight edges
@@ -276,20 +269,9 @@ class NumbaBackend(Backend):
             return k.covariance_steps(*args)
         return k.covariance_steps_masked(*args, np.ascontiguousarray(active, dtype=np.bool_))
 
-    def transfer_chains(self, thetas, grads, *, v, dt, motion_std, sigma, split):
-        th, g = np.asarray(thetas, dtype=float), np.asarray(grads, dtype=float)
-        a13, a23 = -v * dt * np.sin(th), v * dt * np.cos(th)  # the reference's F entries
-        c = np.ascontiguousarray
-        return self._k["lattice"].transfer_chains(
-            c(a13), c(a23), c(g[..., 0]), c(g[..., 1]),
-            np.square(np.asarray(motion_std, dtype=float)), float(sigma) ** 2, int(split))
-
     def edge_transfers(self, field, p0, p1, *, v, dt, motion_std, sigma):
-        d = p1 - p0  # the reference's groups and headings; each group's points in the kernel
-        length = np.hypot(d[:, 0], d[:, 1])
-        k = np.maximum(2, np.rint(length / (v * dt)).astype(int))
-        heading = np.arctan2(d[:, 1], d[:, 0])
-        psi = np.empty((len(p0), 2, 6, 6))
+        d, length, k, heading = transfer.edge_steps(p0, p1, v=v, dt=dt)
+        psi = np.empty((len(p0), 2, 6, 6))  # the reference's groups; their points in the kernel
         args = (*map_args(field), SNAP, np.square(np.asarray(motion_std, dtype=float)),
                 float(sigma) ** 2)
         for kk in np.unique(k):

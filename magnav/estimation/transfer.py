@@ -22,9 +22,9 @@ so that the covariance after a whole edge is one 6 x 6 product, whatever the sta
 * :func:`label_search`: the label-correcting search (one covariance per node, a band of the
   best labels expanded at once) over a graph of transfers.
 
-The compiled twins (``magnav._numba.lattice``) give the same bits (tested); reached through
-:meth:`magnav.estimation.backend.Backend.transfer_chains`, ``apply_transfer`` and
-``label_search``.
+The compiled twins (``magnav._numba.lattice``, ``magnav._numba.legs``) give the same bits
+(tested); reached through :meth:`magnav.estimation.backend.Backend.edge_transfers`,
+``leg_covariances``, ``apply_transfer`` and ``label_search``.
 """
 
 from __future__ import annotations
@@ -37,7 +37,7 @@ from numpy.typing import ArrayLike, NDArray
 from magnav.estimation import ekf
 
 __all__ = ["step_transfer", "chain_transfer", "apply_transfer", "transfer_chains",
-           "edge_transfers", "leg_covariances", "edge_cost", "label_search"]
+           "edge_steps", "edge_transfers", "leg_covariances", "edge_cost", "label_search"]
 
 
 def step_transfer(thetas: ArrayLike, grads: ArrayLike, *, v: float, dt: float,
@@ -117,6 +117,17 @@ def transfer_chains(thetas: ArrayLike, grads: ArrayLike, *, v: float, dt: float,
     return np.stack([chain_transfer(st[:, :split]), chain_transfer(st[:, split:])], axis=1)
 
 
+def edge_steps(p0: NDArray, p1: NDArray, *, v: float, dt: float
+               ) -> tuple[NDArray, NDArray, NDArray, NDArray]:
+    """``(d, length, k, heading)`` of straight edges ``p0`` (E, 2) -> ``p1`` [m]: the
+    displacement, its length [m], the step count max(2, round(length / (v dt))) and the
+    heading [rad]."""
+    d = p1 - p0
+    length = np.hypot(d[:, 0], d[:, 1])
+    k = np.maximum(2, np.rint(length / (v * dt)).astype(int))
+    return d, length, k, np.arctan2(d[:, 1], d[:, 0])
+
+
 def edge_transfers(field, p0: NDArray, p1: NDArray, *, v: float, dt: float,
                    motion_std: ArrayLike, sigma: float) -> tuple[NDArray, NDArray, NDArray]:
     """Half-edge transfers (E, 2, 6, 6), durations (E,) [s] and lengths (E,) [m] of the
@@ -124,10 +135,7 @@ def edge_transfers(field, p0: NDArray, p1: NDArray, *, v: float, dt: float,
     :math:`K = \\max(2, \\mathrm{round}(\\ell / (v\\Delta t)))` steps with the map's gradient
     at every step's new position (0 off the map); grouped by K, each group one
     :func:`transfer_chains` split at K // 2."""
-    d = p1 - p0
-    length = np.hypot(d[:, 0], d[:, 1])
-    k = np.maximum(2, np.rint(length / (v * dt)).astype(int))
-    heading = np.arctan2(d[:, 1], d[:, 0])
+    d, length, k, heading = edge_steps(p0, p1, v=v, dt=dt)
     psi = np.empty((len(p0), 2, 6, 6))
     for kk in np.unique(k):
         sel = np.flatnonzero(k == kk)

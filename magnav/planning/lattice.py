@@ -59,7 +59,7 @@ class BeliefLattice:
         Labels within ``band`` x ``spacing`` of the best are expanded together.
     backend : {"numpy", "numba", "auto"}
         Who computes the edge transfers and runs the search
-        (:meth:`magnav.estimation.backend.Backend.transfer_chains`, ``apply_transfer``,
+        (:meth:`magnav.estimation.backend.Backend.edge_transfers`, ``apply_transfer``,
         ``label_search``: the same operations, the same bits).
     """
 
