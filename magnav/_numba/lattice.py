@@ -3,19 +3,23 @@ r"""Compiled (numba) covariance transfers and belief search of the roadmap plann
 Twins of the numpy reference :mod:`magnav.estimation.transfer` (both reached through
 :mod:`magnav.estimation.backend`):
 
-* :func:`transfer_chains`: the step transfers :math:`\Psi_k` of straight edges and their
-  normalised products over each edge's two halves;
+* :func:`transfer_chains`: the step transfers :math:`\Psi_k` of paths and their normalised
+  products over each path's two halves; :func:`edge_chains` the same for straight edges, each
+  step's point and map gradient computed in the loop (:func:`magnav._numba.legs.map_gradient`);
 * :func:`apply_transfers`: covariances :math:`P = B C^{-1}` after transfers;
 * :func:`label_search`: the label-correcting search over a graph of transfers.
 
 Same bits as the reference. numpy's 3 x 3 and 6 x 6 products are OpenBLAS calls, which sum
 :math:`\sum_l a_{il} b_{lj}` as one chain of fused multiply-adds from 0 in the order of l
-(tested): :func:`_mm` does exactly that with LLVM's ``fma`` intrinsic; every elementwise
-operation is written in the reference's order, without fast-math. The reference's projection
-of a covariance that lost positive definiteness (``np.linalg.det`` and ``eigh``, LAPACK) is
-not re-implemented: a matrix that is not certainly positive definite (its 3 x 3 determinant
-within 1e-9 of the LU rounding bound of zero) is handed to :func:`fix_pd`, the reference's
-numpy code, in object mode (rare: about 2 % of the lab map's edges, none elsewhere).
+(``tests/_numba/test_lattice.py`` checks it, so a BLAS that sums otherwise fails there):
+:func:`_mm` does exactly that with LLVM's ``fma`` intrinsic; the step transfer and its product
+skip the chain terms whose factor is a structural 0 (adding :math:`\pm 0` changes no value;
+at most the sign of a zero); every elementwise operation is written in the reference's order,
+without fast-math. The reference's projection of a covariance that lost positive definiteness
+(``np.linalg.det`` and ``eigh``, LAPACK) is not re-implemented: a matrix that is not certainly
+positive definite (its 3 x 3 determinant within 1e-9 of the LU rounding bound of zero) goes to
+:func:`fix_pd`, the reference's numpy code, in object mode (rare: about 2 % of the lab map's
+edges, none elsewhere).
 """
 
 from __future__ import annotations
