@@ -61,10 +61,11 @@ def _warm_calls() -> None:
     # the belief roadmap's lattice and the planners' straight legs (magnav.estimation.transfer)
     q3, pts = np.array([1e-4, 1e-4, 1e-4]), np.array([[1.0, 1.0], [2.0, 2.0]])
     psi = lattice.edge_chains(pts, pts, *zeros[:2], *field, 1e-12, q3, 150.0 ** 2, 1)
-    cov = lattice.apply_transfers(np.ascontiguousarray(psi[:, 0]), np.tile(np.eye(3), (2, 1, 1)))
-    ints = np.array([0, 1, 2])
-    lattice.label_search(ints, ints[1:], psi, np.ones(2), np.ones(2), np.zeros(2), ints[:1],
-                         np.zeros(1), cov[:1], np.zeros(1), 0.25, 0.2, -18.0, 0.5, -1)
+    cov = lattice.apply_transfers(np.ascontiguousarray(psi[:, 0]),
+                                  np.tile(1e-2 * np.eye(3), (2, 1, 1)))
+    ints = np.array([0, 1, 2])  # two nodes, an edge each way
+    lattice.label_search(ints, np.array([1, 0]), psi, np.ones(2), np.ones(2), np.zeros(2),
+                         ints[:1], np.zeros(1), cov[:1], np.zeros(1), 0.25, 0.2, -18.0, 0.5, -1)
     legs.leg_steps(p6, *zeros[:2], pts, pts, ints[1:], *field, 1e-12, 1e-4, 1e-4, 1e-4, 150.0**2)
 
 
