@@ -42,7 +42,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from magnav.estimation import ekf, predictive
+from magnav.estimation import ekf, predictive, transfer
 from magnav.estimation.eer import (
     EERSpec,
     checked_belief,
@@ -59,6 +59,7 @@ from magnav.estimation.entropy import (
 from magnav.estimation.estimate import weighted_estimate
 from magnav.estimation.predictive import check_entropy_method
 from magnav.estimation.resampling import effective_sample_size
+from magnav.maps.bilinear import SNAP
 from magnav.params import DENSE_MAX_N
 
 __all__ = ["Backend", "NumpyBackend", "NumbaBackend", "BACKENDS", "get_backend",
@@ -176,6 +177,33 @@ class Backend:
         steps with ``active`` False skipped)."""
         return ekf.covariance_steps(p6, a13, a23, gx, gy, *q, s2, active)
 
+    def edge_transfers(self, field, p0: NDArray, p1: NDArray, *, v: float, dt: float,
+                       motion_std: ArrayLike, sigma: float) -> tuple[NDArray, NDArray, NDArray]:
+        """Half-edge transfers (E, 2, 6, 6), durations [s] and lengths [m] of straight edges
+        ``p0`` -> ``p1`` on ``field`` (:func:`magnav.estimation.transfer.edge_transfers`)."""
+        return transfer.edge_transfers(field, p0, p1, v=v, dt=dt, motion_std=motion_std,
+                                       sigma=sigma)
+
+    def leg_covariances(self, field, P0: ArrayLike, p0: ArrayLike, p1: ArrayLike, *,
+                        v: float, dt: float, motion_std: ArrayLike, sigma: float) -> NDArray:
+        """Covariances (B, 3, 3) at the ends of straight legs ``p0`` -> ``p1`` on ``field``
+        (:func:`magnav.estimation.transfer.leg_covariances`)."""
+        return transfer.leg_covariances(field, P0, p0, p1, v=v, dt=dt, motion_std=motion_std,
+                                        sigma=sigma)
+
+    def apply_transfer(self, psi: NDArray, P: NDArray) -> NDArray:
+        """Covariances (..., 3, 3) after transfers ``psi`` (..., 6, 6) from ``P``
+        (:func:`magnav.estimation.transfer.apply_transfer`)."""
+        return transfer.apply_transfer(psi, P)
+
+    def label_search(self, graph: dict, hdist: NDArray, init: tuple, *, lam: float, v: float,
+                     logdet_floor: float, band: float, goal_node: int | None = None
+                     ) -> tuple[NDArray, NDArray, NDArray, NDArray]:
+        """``(cost, cov, parent, length)`` of the belief roadmap's label-correcting search
+        (:func:`magnav.estimation.transfer.label_search`)."""
+        return transfer.label_search(graph, hdist, init, lam=lam, v=v,
+                                     logdet_floor=logdet_floor, band=band, goal_node=goal_node)
+
 
 NumpyBackend = Backend
 
@@ -187,10 +215,10 @@ class NumbaBackend(Backend):
     name = "numba"
 
     def __init__(self) -> None:
-        from magnav._numba import covariance, eer, predictive, step, summary
+        from magnav._numba import covariance, eer, lattice, legs, predictive, step, summary
 
-        self._k = {"covariance": covariance, "eer": eer, "predictive": predictive,
-                   "step": step, "summary": summary}
+        self._k = {"covariance": covariance, "eer": eer, "lattice": lattice, "legs": legs,
+                   "predictive": predictive, "step": step, "summary": summary}
 
     def propagate(self, particles, v, omega, motion, rng):
         noise = rng.standard_normal(particles.shape)
@@ -244,6 +272,55 @@ class NumbaBackend(Backend):
         if active is None:
             return k.covariance_steps(*args)
         return k.covariance_steps_masked(*args, np.ascontiguousarray(active, dtype=np.bool_))
+
+    def edge_transfers(self, field, p0, p1, *, v, dt, motion_std, sigma):
+        d, length, k, heading = transfer.edge_steps(p0, p1, v=v, dt=dt)
+        psi = np.empty((len(p0), 2, 6, 6))  # the reference's groups; their points in the kernel
+        args = (*map_args(field), SNAP, np.square(np.asarray(motion_std, dtype=float)),
+                float(sigma) ** 2)
+        for kk in np.unique(k):
+            sel = np.flatnonzero(k == kk)
+            th = np.broadcast_to(heading[sel, None], (sel.size, kk))
+            a13, a23 = -v * dt * np.sin(th), v * dt * np.cos(th)  # the reference's F entries
+            psi[sel] = self._k["lattice"].edge_chains(
+                np.ascontiguousarray(p0[sel]), np.ascontiguousarray(d[sel]), a13, a23, *args,
+                int(kk // 2))
+        return psi, k * dt, length
+
+    def leg_covariances(self, field, P0, p0, p1, *, v, dt, motion_std, sigma):
+        if not supports_map(field):  # the reference's gradient; its recursion has the same bits
+            return super().leg_covariances(field, P0, p0, p1, v=v, dt=dt,
+                                           motion_std=motion_std, sigma=sigma)
+        a = np.ascontiguousarray(p0, dtype=float)
+        d = np.ascontiguousarray(np.broadcast_to(np.asarray(p1, dtype=float), a.shape) - a)
+        k = np.maximum(1, np.rint(np.hypot(d[:, 0], d[:, 1]) / (v * dt)).astype(int))
+        p6, a13, a23, q, s2 = transfer._recursion_inputs(
+            P0, np.arctan2(d[:, 1], d[:, 0]), int(k.max()), v=v, dt=dt, motion_std=motion_std,
+            sigma=sigma)
+        p = self._k["legs"].leg_steps(np.ascontiguousarray(p6), a13, a23, a, d, k,
+                                      *map_args(field), SNAP, *map(float, q), s2)
+        return transfer._full(p)
+
+    def apply_transfer(self, psi, P):
+        psi, P = np.asarray(psi, dtype=float), np.asarray(P, dtype=float)
+        shape = np.broadcast_shapes(psi.shape[:-2], P.shape[:-2])
+        flat = [np.array(np.broadcast_to(a, (*shape, *a.shape[-2:])), order="C").reshape(
+            (-1, *a.shape[-2:])) for a in (psi, P)]  # a writeable copy: one kernel signature
+        return self._k["lattice"].apply_transfers(*flat).reshape((*shape, 3, 3))
+
+    def label_search(self, graph, hdist, init, *, lam, v, logdet_floor, band, goal_node=None):
+        nodes, c0, p0, d0 = init
+        c = np.ascontiguousarray
+        *out, status = self._k["lattice"].label_search(
+            graph["starts"], graph["dst"], c(graph["psi"]), graph["dur"], graph["len"],
+            c(hdist, dtype=float), c(nodes, dtype=np.int64), c(c0, dtype=float),
+            c(p0, dtype=float), c(d0, dtype=float), float(lam), float(v),
+            float(logdet_floor), float(band), -1 if goal_node is None else int(goal_node))
+        if status:  # an edge cost negative or not finite: the reference raises its error
+            return super().label_search(graph, hdist, init, lam=lam, v=v,
+                                        logdet_floor=logdet_floor, band=band,
+                                        goal_node=goal_node)
+        return tuple(out)
 
     @staticmethod
     def _eer_supported(spec: EERSpec) -> bool:
