@@ -7,6 +7,7 @@ from functools import cache
 import nbformat
 import numpy as np
 import pandas as pd
+import pytest
 import scipy.io
 
 from magnav.estimation.models import MeasurementModel, MotionModel
@@ -147,3 +148,43 @@ def default_cap_goal(within: bool, seed: int = 0, n_particles: int = 60) -> floa
             return float(d)
     raise AssertionError(f"no goal distance ends {'within' if within else 'outside'} the "
                          "tolerance at the default cap")
+
+
+@cache
+def blas_is_fma_chain() -> bool:
+    """Whether numpy's small matrix products (its BLAS, on this CPU) sum each entry as one
+    chain of fused multiply-adds from 0 over the inner index, the order of the numba lattice
+    kernels (:func:`magnav._numba.lattice._mm`; OpenBLAS's Haswell kernels do). Where they
+    do, the belief planners' two backends give the same bits; elsewhere they agree to rounding
+    (another BLAS kernel sums in another order)."""
+    from magnav._numba import lattice
+
+    rng = np.random.default_rng(0)
+    for n, m, p in ((6, 6, 6), (3, 3, 3), (6, 3, 3), (3, 3, 6), (3, 6, 6)):
+        a, b = rng.standard_normal((40, n, m)), rng.standard_normal((40, m, p))
+        ref = a @ b
+        for i in range(40):
+            out = np.empty((n, p))
+            lattice._mm(a[i], b[i], out)
+            if not np.array_equal(out, ref[i]):
+                return False
+    return True
+
+
+def assert_bits_or_rounding(got, ref, rtol: float = 1e-11) -> None:
+    """``got == ref`` to the bit where numpy's BLAS sums as the kernels do
+    (:func:`blas_is_fma_chain`), else within ``rtol`` of the largest entry."""
+    got, ref = np.asarray(got), np.asarray(ref)
+    if blas_is_fma_chain():
+        np.testing.assert_array_equal(got, ref)
+    else:
+        scale = float(np.max(np.abs(ref[np.isfinite(ref)]), initial=0.0))
+        np.testing.assert_allclose(got, ref, rtol=rtol, atol=rtol * scale)
+
+
+#: Skips a test that compares the belief planners' backends to the bit where numpy's BLAS
+#: sums small products in another order than the kernels (:func:`blas_is_fma_chain`).
+SAME_BITS = pytest.mark.skipif(
+    not blas_is_fma_chain(), reason="numpy's BLAS on this CPU does not sum small products as "
+    "one fma chain (the kernels' order): the backends agree to rounding, not to the bit, and a "
+    "tie in the search may then break the other way")

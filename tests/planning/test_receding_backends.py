@@ -10,10 +10,12 @@ import pytest
 from magnav.analysis.benchmark import scenario
 from magnav.planning.receding import RecedingPlanner
 from magnav.sim.episode import run_episode
+from tests.helpers import SAME_BITS
 
 MAPS = ("synthetic", "lab", "detour:0")
 
 
+@SAME_BITS
 @pytest.mark.parametrize("name", MAPS)
 @pytest.mark.parametrize("objective", ["integral", "arrival"])
 def test_sequence_terms_are_the_same_on_both_backends(name, objective):
@@ -38,6 +40,7 @@ def test_sequence_terms_are_the_same_on_both_backends(name, objective):
             np.testing.assert_array_equal(a, b)
 
 
+@SAME_BITS
 @pytest.mark.parametrize("name", ["lab", "detour:0"])
 def test_confident_episodes_are_the_same_with_the_planner_on_either_backend(name):
     sc = scenario(name)

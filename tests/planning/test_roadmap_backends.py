@@ -14,6 +14,7 @@ from magnav.analysis.benchmark import scenario
 from magnav.estimation.backend import get_backend
 from magnav.planning.roadmap import RoadmapPlanner
 from magnav.sim.episode import run_episode
+from tests.helpers import SAME_BITS
 
 MAPS = ("synthetic", "lab", "detour:0")
 P0 = np.diag([0.01, 0.01, math.radians(5.0) ** 2])
@@ -26,6 +27,7 @@ def _numpy_lattice(monkeypatch):
     monkeypatch.setattr(lattice_mod, "get_backend", lambda name, field=None: real("numpy"))
 
 
+@SAME_BITS
 @pytest.mark.parametrize("name", MAPS)
 @pytest.mark.parametrize("objective", ["integral", "goal", "arrival"])
 def test_plans_are_the_same_on_both_backends(name, objective):
@@ -60,6 +62,7 @@ def _episode(name, stop_on, max_steps):
                            backend="numba", **kw)
 
 
+@SAME_BITS
 @pytest.mark.parametrize(("name", "stop_on", "max_steps"),
                          [("synthetic", "estimate", 300), ("lab", "confident", 300),
                           ("detour:0", "confident", 160)])
