@@ -313,7 +313,7 @@ def step_ms_run_episode(field, n_episodes: int = 12) -> dict:
 #: The fixed subset of the planner benchmark that ``benchmark_episodes_per_s`` runs: these
 #: maps, seeds 0 .. BENCH_SEEDS - 1, both stopping rules, the full run's parameters.
 BENCH_MAPS = ("synthetic", "lab", "random:0", "detour:0")
-BENCH_SEEDS = 3
+BENCH_SEEDS = 2
 
 
 def benchmark_episodes_per_s(config: Path = ROOT / "data" / "sweeps" / "planner_benchmark.toml",

@@ -196,7 +196,7 @@ SCHEMA: dict[str, Callable[[str, Any], Any]] = {
     "baseline_maps": text_list(), "nav_maps": text_list(), "nav_grid": numbers_list(2, low=2),
     "n_seeds": integer(1), "pareto_seeds": integer(1), "trace_seed": integer(0),
     "pareto_weights": weights_by_planner(), "roughening": real(0.0), "bias_seeds": integer(1),
-    "kld_n_min": integer(2), "kld_n_max": integer(2),
+    "kld_n_min": integer(2), "kld_n_max": integer(2), "dz": real(0.0),
 }
 
 

@@ -162,3 +162,17 @@ def test_a_dropout_without_on_missing_fails_loudly_in_both_loops():
     for loop in ("compiled", "python"):
         with pytest.raises(ValueError, match="finite number of nT"):
             run_episode(SYNTH, w_h=5.0, seed=0, faults=[Dropout(3, 2)], loop=loop)
+
+
+@pytest.mark.parametrize("seed", [0, 5])
+def test_the_compiled_loop_is_the_numpy_reference_to_rounding(seed):
+    """Against the readable reference (the Python loop on the numpy backend): the same
+    actions, resampling steps and statuses; the numbers to the digits the backends share."""
+    a = run_episode(SYNTH, w_h=5.0, seed=seed, loop="compiled")
+    b = run_episode(SYNTH, w_h=5.0, seed=seed, loop="python", backend="numpy")
+    assert len(a) == len(b) and a.attrs["termination"] == b.attrs["termination"]
+    for c in a.columns:
+        if c in EXACT or a[c].dtype.kind not in "f":
+            assert a[c].tolist() == b[c].tolist(), c
+        else:
+            np.testing.assert_allclose(a[c], b[c], rtol=1e-8, atol=1e-9, err_msg=c)
