@@ -51,8 +51,9 @@ test: lint check-notebooks jit wheel-check ## ruff, notebook check, the wheel in
 
 # the package as a user installs it: build the wheel, install it into an empty virtual environment
 # (its dependencies from pyproject.toml, at the versions of environment.txt) and run an episode
-# outside the source tree, so that only the installed files are imported (the Python loop: the
-# compiled one, tested by pytest, would add its JIT compile into the wheel venv's fresh cache)
+# outside the source tree, so that only the installed files are imported (on the numpy backend,
+# with every kernel module imported but not compiled: the kernels, tested by pytest, would add
+# their JIT compile into the wheel venv's fresh cache)
 WHEEL_VENV := .venv-wheel
 wheel-check: $(STAMP) ## build the wheel, pip install it into an empty venv, run an episode there
 	rm -rf build dist $(WHEEL_VENV)
@@ -61,8 +62,8 @@ wheel-check: $(STAMP) ## build the wheel, pip install it into an empty venv, run
 	$(WHEEL_VENV)/bin/pip install --quiet --disable-pip-version-check -c environment.txt dist/*.whl
 	cd $(WHEEL_VENV) && NUMBA_CACHE_DIR=$(CURDIR)/$(WHEEL_VENV)/numba-cache bin/python -c "import magnav, magnav.io.datasets as d; \
 		assert d.registry(), 'registry.txt is missing from the wheel'; \
-		import magnav._numba.loop; \
-		df = magnav.run_episode(magnav.load_field('synthetic'), w_h=5.0, seed=0, loop='python'); \
+		import magnav._numba.jit; \
+		df = magnav.run_episode(magnav.load_field('synthetic'), w_h=5.0, seed=0, backend='numpy'); \
 		print(f'wheel {magnav.__version__}: an episode of {len(df)} steps, {df.attrs[\"termination\"]}')"
 
 figures: jit ## run every notebook with the paper's parameters into results/
