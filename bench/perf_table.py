@@ -298,8 +298,32 @@ x 1 M transition pairs through the cell list, plus the Gauss transform.
 this run the {s['episodes_n_jobs']} cores delivered {_f(s.get('parallel_speedup'), 2)}x one
 core (`parallel_speedup`, measured in the same run; one core:
 {_f(s.get('episodes_per_s_1job'), 2)} /s, {_f(s.get('episode_ms_per_step_1job'), 3)} ms per
-closed-loop step). Earlier runs on this VM saw 1.2-1.8x, so 6.3-12.2 /s on two cores.
+closed-loop step). Earlier runs on this VM saw 1.2-1.8x, so 6.3-12.2 /s on two cores. An
+episode is about 250 steps: at {_f(s.get('step_ms_run_episode'), 3)} ms a step through
+`run_episode` one core runs at most {_f(_per_core(s), 1)} episodes/s, so 40 /s on two cores
+needs a step of about 0.1 ms, below the cycle's kernels alone.
+
+*step_ms_run_episode* ({_f(s.get('step_ms_run_episode'), 3)} ms; the Python loop
+{_f(s.get('step_ms_run_episode_python'), 3)} ms): the loop is one compiled call, and one cycle
+inside it takes {_f(s.get('cycle_ms_compiled_loop'), 3)} ms (`cycle_ms_compiled_loop`), which
+is the kernels of the cycle above (the EER's {_f(parts.get('plan'), 0)} us and the update's
+{_f(parts.get('update'), 0)} us) with no Python between them; the rest of a step is the
+episode's set-up, its frame and the PCRB along the path, paid once per episode.
+
+*benchmark_full_s* ({_u(s.get('benchmark_full_s'), 0, 's')} estimated for
+{s.get('benchmark_full_runs', 'n/a')} runs): the planner benchmark runs N = 500 particles, and
+half of its runs use the confident stop with roughening and the terminal approach, which run in
+the Python loop, as do every run of the straight, roadmap and receding planners (their plans
+are compiled kernels, the loop around them is not); only the EER runs with the paper's rule
+are one compiled call.
 """
+
+
+def _per_core(s: dict) -> float | None:
+    """Episodes per second one core can run at ``step_ms_run_episode`` (250-step episodes)."""
+    step = s.get("step_ms_run_episode")
+    steps = s.get("episode_steps_mean") or 250.0
+    return None if not step else 1e3 / (step * steps)
 
 
 def _span(d: dict) -> str:
