@@ -46,7 +46,10 @@ check-notebooks: $(STAMP) ## fail if a notebook is committed with outputs or a n
 jit: $(STAMP) ## compile (or load) the numba kernels into .venv/numba-cache
 	$(PY) -c "from magnav.estimation.backend import warmup; print(f'numba kernels ready in {warmup():.1f} s')"
 
-test: lint check-notebooks jit wheel-check ## ruff, notebook check, the wheel in an empty venv, then pytest (unit tests + every notebook with small parameters)
+# the JIT compile (one core) and the wheel check (pip and an episode on the numpy backend) side by
+# side on two cores, then pytest
+test: lint check-notebooks ## ruff, notebook check, the kernels' JIT and the wheel in an empty venv (side by side), then pytest (unit tests + every notebook with small parameters)
+	$(MAKE) --no-print-directory -j2 jit wheel-check
 	$(BIN)/pytest -q
 
 # the package as a user installs it: build the wheel, install it into an empty virtual environment
