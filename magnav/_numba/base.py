@@ -104,7 +104,12 @@ def _f64_from_bits(typingctx, x):
 def _exp(x):
     """exp(x) for x in [-700, 0] (see the module docstring); vectorisable."""
     n = int(x * -_LOG2E + 0.5)
-    r = x + n * _LN2_HI + n * _LN2_LO
+    return _exp_poly(x + n * _LN2_HI + n * _LN2_LO) * _f64_from_bits((1023 - n) << 52)  # 2^-n
+
+
+@njit(cache=True, inline="always")
+def _exp_poly(r):
+    """The degree-10 polynomial of :func:`_exp` at the reduced argument r (Horner)."""
     p = _C[10]
     p = p * r + _C[9]
     p = p * r + _C[8]
@@ -115,8 +120,7 @@ def _exp(x):
     p = p * r + _C[3]
     p = p * r + _C[2]
     p = p * r + _C[1]
-    p = p * r + _C[0]
-    return p * _f64_from_bits((1023 - n) << 52)  # 2^-n, exact
+    return p * r + _C[0]
 
 
 @njit(cache=True)

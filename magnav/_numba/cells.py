@@ -50,7 +50,7 @@ import numpy as np
 from numba import njit, types
 from numba.extending import intrinsic
 
-from magnav._numba.base import _C, _LN2_HI, _LN2_LO, _LOG2E, FASTMATH, _f64_from_bits
+from magnav._numba.base import _LN2_HI, _LN2_LO, _LOG2E, FASTMATH, _exp_poly, _f64_from_bits
 
 __all__ = ["column_sums", "cell_sums", "auto_side", "DEFAULT_SIDE", "DEFAULT_BIN", "GROUP",
            "vexp"]
@@ -87,19 +87,8 @@ def _vexp(x):
     as a float and turned into 2^-n through the bits of n + 2^52: the same numbers, without
     the float-to-int64 conversion that AVX2 cannot vectorise."""
     nf = np.floor(x * -_LOG2E + 0.5)
-    r = x + nf * _LN2_HI + nf * _LN2_LO
-    p = _C[10]
-    p = p * r + _C[9]
-    p = p * r + _C[8]
-    p = p * r + _C[7]
-    p = p * r + _C[6]
-    p = p * r + _C[5]
-    p = p * r + _C[4]
-    p = p * r + _C[3]
-    p = p * r + _C[2]
-    p = p * r + _C[1]
-    p = p * r + _C[0]
-    return p * _f64_from_bits(_ONE_BITS - (_bits_of(nf + _TWO52) << 52))  # 2^-n, exact
+    two_n = _f64_from_bits(_ONE_BITS - (_bits_of(nf + _TWO52) << 52))  # 2^-n, exact
+    return _exp_poly(x + nf * _LN2_HI + nf * _LN2_LO) * two_n
 
 
 @njit(cache=True, fastmath=FASTMATH)
