@@ -28,7 +28,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from magnav.estimation.models import MotionModel
 
-__all__ = ["logsumexp", "boers_entropy", "boers_entropy_log", "gaussian_entropy", "nats_to_bits",
+__all__ = ["logsumexp", "boers_entropy", "boers_entropy_log", "gaussian_entropy",
+           "gaussian_entropies", "nats_to_bits",
            "bits_to_nats", "unicycle_log_transition", "printed_entropy_from_log_pred",
            "boers_from_log_predictive"]
 
@@ -75,8 +76,22 @@ def gaussian_entropy(cov: ArrayLike) -> float:
     sign, logdet = np.linalg.slogdet(c)
     if sign <= 0:
         raise ValueError("cov is not positive definite")
-    n = c.shape[0]
-    return float(0.5 * (n * np.log(2.0 * np.pi * np.e) + logdet))
+    return float(_gaussian_entropy_of(c.shape[0], logdet))
+
+
+def gaussian_entropies(covs: ArrayLike) -> NDArray:
+    """:func:`gaussian_entropy` [nats] of a stack of covariances (..., n, n); ``-inf`` for a
+    matrix that is not positive definite (a collapsed cloud) instead of an error."""
+    c = np.asarray(covs, dtype=float)
+    if c.ndim < 2 or c.shape[-1] != c.shape[-2]:
+        raise ValueError(f"covs must be square matrices (..., n, n); got shape {c.shape}")
+    sign, logdet = np.linalg.slogdet(c)
+    return np.where(sign > 0, _gaussian_entropy_of(c.shape[-1], logdet), -np.inf)
+
+
+def _gaussian_entropy_of(n: int, logdet):
+    """:math:`\tfrac12 (n \\log(2\\pi e) + \\log\\det\\Sigma)` [nats]."""
+    return 0.5 * (n * np.log(2.0 * np.pi * np.e) + logdet)
 
 
 def _xlogy_sum(w: NDArray, term: NDArray) -> NDArray | float:

@@ -28,11 +28,18 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
-from magnav.estimation.backend import compiled_episode, entropy_kernel_args, map_args
-from magnav.estimation.entropy import LN2
+from magnav.estimation.backend import (
+    LOOP_FLOATS,
+    LOOP_INTS,
+    compiled_episode,
+    entropy_kernel_args,
+    map_args,
+)
+from magnav.estimation.entropy import LN2, gaussian_entropies
 from magnav.estimation.robust import gate_threshold
 from magnav.planning.eer import DISTANCE_UNITS, EERPlanner
-from magnav.sim.faults import Bias, Dropout, Kidnap, Outlier, kidnap_offset, reading_fault
+from magnav.sim.faults import Dropout, Kidnap, kidnap_offset, reading_fault
+from magnav.sim.loop import LoopResult, initial_filter_entropy, stop_rule
 
 __all__ = ["compiled_unsupported", "compiled_loop", "ColumnRecords", "LOOPS", "fault_arrays",
            "robust_args"]
@@ -44,9 +51,10 @@ LOOPS = ("auto", "python", "compiled")
 _STATUS = np.array(["ok", "degenerate", "gated", "no_reading", "recovering"], dtype=object)
 
 
-def compiled_unsupported(field, pf, planner, cfg: Mapping, faults: Sequence) -> str | None:
-    """Why the episode cannot run compiled (a sentence), or None when it can (module
-    docstring)."""
+def compiled_unsupported(field, pf, planner, cfg: Mapping, faults: Sequence,
+                         max_steps: int) -> str | None:
+    """Why the episode of ``max_steps`` steps cannot run compiled (a sentence), or None when it
+    can (module docstring)."""
     checks = (
         (pf.backend == "numba", f"backend={pf.backend!r} (the kernel is numba's)"),
         (type(planner) is EERPlanner, f"planner {getattr(planner, 'name', planner)!r} "
@@ -62,7 +70,8 @@ def compiled_unsupported(field, pf, planner, cfg: Mapping, faults: Sequence) -> 
         (pf.compute_entropy and pf.on_degenerate == "skip", "the filter's entropy/degeneracy "
                                                              "options"),
         (cfg["stop_on"] in ("estimate", "truth"), f"stop_on={cfg['stop_on']!r}"),
-        (_one_reading_fault_per_step(faults), "two reading faults at one step"),
+        (not faults or not _reading_offsets(faults, max_steps)[1],
+         "two reading faults at one step"),
     )
     for ok, why in checks:
         if not ok:
@@ -70,38 +79,34 @@ def compiled_unsupported(field, pf, planner, cfg: Mapping, faults: Sequence) -> 
     return None
 
 
-def _one_reading_fault_per_step(faults: Sequence) -> bool:
-    """Whether no two reading offsets (outlier, bias, drift) act at one step (the kernel adds
-    one offset per step; two would be added in another order than the Python loop's)."""
+def _reading_offsets(faults: Sequence, max_steps: int) -> tuple[np.ndarray, bool]:
+    """The reading's offset per step k (row k - 1) [nT], each fault's own
+    :func:`magnav.sim.faults.reading_fault` of a zero reading (the same arithmetic), and
+    whether two offsets act at one step (the kernel adds one offset per step; two would be
+    added in another order than the Python loop's)."""
+    off = np.zeros(max_steps)
+    clash = False
     offsets = [f for f in faults if not isinstance(f, (Kidnap, Dropout))]
-    if len(offsets) < 2:
-        return True
-    steps = [set(range(f.step, f.step + 1)) if isinstance(f, Outlier) else
-             set(range(f.start, f.start + f.steps)) if isinstance(f, Bias) else None
-             for f in offsets]
-    if any(s is None for s in steps):  # a drift acts on every later step
-        return False
-    return all(not (a & b) for i, a in enumerate(steps) for b in steps[i + 1:])
+    for k in range(1, max_steps + 1):
+        for f in offsets:
+            o = reading_fault([f], k, 0.0)
+            if o != 0.0:
+                clash = clash or off[k - 1] != 0.0
+                off[k - 1] = o
+    return off, clash
 
 
 def fault_arrays(faults: Sequence, max_steps: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The faults per step k (row k - 1): the kidnap jump (max_steps, 2) [m]
-    (:func:`magnav.sim.faults.kidnap_offset`), the reading's offset (max_steps,) [nT] and
-    whether it drops out (:func:`magnav.sim.faults.reading_fault`, of which each offset is the
-    same arithmetic)."""
+    (:func:`magnav.sim.faults.kidnap_offset`), the reading's offset (max_steps,) [nT]
+    (:func:`_reading_offsets`) and whether it drops out
+    (:func:`magnav.sim.faults.reading_fault`)."""
     kid = np.zeros((max_steps, 2))
-    off = np.zeros(max_steps)
     drop = np.zeros(max_steps, dtype=np.bool_)
     for k in range(1, max_steps + 1):
         kid[k - 1] = kidnap_offset(faults, k)
         drop[k - 1] = np.isnan(reading_fault(faults, k, 0.0))
-        for f in faults:  # the one offset of this step (compiled_unsupported checked it)
-            if isinstance(f, (Kidnap, Dropout)):
-                continue
-            o = reading_fault([f], k, 0.0)
-            if o != 0.0:
-                off[k - 1] = o
-    return kid, off, drop
+    return kid, _reading_offsets(faults, max_steps)[0], drop
 
 
 def robust_args(pf) -> tuple[tuple, np.ndarray]:
@@ -146,15 +151,10 @@ def compiled_loop(field, pf, planner: EERPlanner, *, start, goal, w_h: float, ma
     docstring); the same :class:`magnav.sim.loop.LoopResult`, its records a
     :class:`ColumnRecords`. The filter ``pf`` is not advanced (its particles stay those of
     the start)."""
-    from magnav.sim.loop import LoopResult, stop_rule
-
     rule = stop_rule(cfg)
     spec, motion = planner.spec, pf.motion
-    h_initial, use_ref = 0.0, planner.reference == "filter"
-    if use_ref:
-        from magnav.estimation.entropy import gaussian_entropy
-        h_initial = gaussian_entropy(np.diag(np.square(np.asarray(cfg["init_std"],
-                                                                  dtype=float))))
+    h_initial = initial_filter_entropy(cfg, planner)
+    use_ref = h_initial is not None
     g = np.asarray(goal, dtype=float)
     t_start = time.perf_counter()
     steps, code, out_f, out_i = compiled_episode(
@@ -165,7 +165,7 @@ def compiled_loop(field, pf, planner: EERPlanner, *, start, goal, w_h: float, ma
         entropy_kernel_args(pf.n, motion, pf.entropy_method, pf.entropy_cutoff),
         np.asarray(planner.omegas, dtype=float), int(planner.m), int(planner.horizon),
         float(planner.alpha), float(planner.w_d), DISTANCE_UNITS[planner.distance_unit],
-        float(w_h), use_ref, float(h_initial), spec.weighting == "paper",
+        float(w_h), use_ref, h_initial if use_ref else 0.0, spec.weighting == "paper",
         0 if rule.stop_on == "estimate" else 1, float(rule.goal_tolerance),
         *robust_args(pf), *fault_arrays(faults, int(max_steps)),
         rng_truth, rng_sensor, pf.rng, rng_plan)
@@ -178,19 +178,9 @@ def compiled_loop(field, pf, planner: EERPlanner, *, start, goal, w_h: float, ma
                       cycle_s=out_f[:steps, -1].tolist(), wall_s=wall)
 
 
-def _gauss_bits(cov: np.ndarray) -> np.ndarray:
-    """:func:`magnav.sim.loop._gauss_bits` of a stack of covariances (the same values: the
-    stacked determinants are LAPACK's per matrix; -inf for a collapsed cloud)."""
-    sign, logdet = np.linalg.slogdet(cov)
-    h = 0.5 * (cov.shape[-1] * np.log(2.0 * np.pi * np.e) + logdet)
-    return np.where(sign > 0, h / LN2, -np.inf)
-
-
 def _columns(steps: int, out_f: np.ndarray, out_i: np.ndarray, dt: float, n: int) -> dict:
     """The frame's columns (:data:`magnav.sim.loop.COLUMNS`) from the kernel's arrays; the
     derived ones computed as :func:`magnav.sim.loop._record` does, one step at a time."""
-    from magnav.estimation.backend import LOOP_FLOATS, LOOP_INTS
-
     f = {name: out_f[:steps, i].copy() for i, name in enumerate(LOOP_FLOATS)}
     i_ = {name: out_i[:steps, i] for i, name in enumerate(LOOP_INTS)}
     cov = np.empty((steps, 3, 3))
@@ -206,7 +196,7 @@ def _columns(steps: int, out_f: np.ndarray, out_i: np.ndarray, dt: float, n: int
         "cov_tt": f["cov_tt"],
         "det_cov": np.linalg.det(cov[:, :2, :2]), "det_cov_full": np.linalg.det(cov),
         "entropy": f["entropy"] / LN2, "entropy_printed": f["entropy_printed"] / LN2,
-        "entropy_gauss": _gauss_bits(cov),
+        "entropy_gauss": gaussian_entropies(cov) / LN2,
         "omega": f["omega"], "v": f["v"], "z": f["z"], "eer": f["eer"], "ess": f["ess"],
         "resampled": i_["resampled"].astype(bool),
         "update_skipped": i_["update_skipped"].astype(bool),

@@ -185,7 +185,7 @@ def run_episode(field, *, start=(*PAPER_START, 0.0), goal=PAPER_GOAL, w_h: float
         return float(sensor.sample(field, truth[0], truth[1], rng)), {}
 
     faults = check_faults(() if faults is None else faults)
-    which = _which_loop(loop, field, pf, planner, cfg, faults)
+    which = _which_loop(loop, field, pf, planner, cfg, faults, max_steps)
     if which == "compiled":
         result = compiled_loop(field, pf, planner, start=start, goal=goal, w_h=w_h,
                                max_steps=max_steps, cfg=cfg, rng_truth=rng_truth,
@@ -214,13 +214,13 @@ def run_episode(field, *, start=(*PAPER_START, 0.0), goal=PAPER_GOAL, w_h: float
     return df
 
 
-def _which_loop(loop: str, field, pf, planner, cfg, faults) -> str:
+def _which_loop(loop: str, field, pf, planner, cfg, faults, max_steps: int) -> str:
     """"compiled" or "python": the loop ``loop`` asks for (:data:`magnav.sim.compiled.LOOPS`)."""
     if loop not in LOOPS:
         raise ValueError(f"loop must be one of {LOOPS}; got {loop!r}")
     if loop == "python":
         return "python"
-    why = compiled_unsupported(field, pf, planner, cfg, faults)
+    why = compiled_unsupported(field, pf, planner, cfg, faults, max_steps)
     if why is None:
         return "compiled"
     if loop == "compiled":

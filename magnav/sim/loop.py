@@ -246,8 +246,7 @@ def closed_loop(field, pf: ParticleFilter, planner: EERPlanner, *, start, goal, 
     t_start = time.perf_counter()
     # the belief at k = 0 is the Gaussian N(start, diag(init_std^2)): its exact entropy stands in
     # for the filter's (undefined before the first propagation) when reference="filter"
-    h_initial = (gaussian_entropy(np.diag(np.square(np.asarray(cfg["init_std"], dtype=float))))
-                 if getattr(planner, "reference", None) == "filter" else None)
+    h_initial = initial_filter_entropy(cfg, planner)
     est = pf.estimate() if terminal is not None else None
     ready_every = max(1, round(READY_EVERY_S / dt))
     asked, answer = None, True  # the step at which ``ready`` was last asked, and its answer
@@ -378,6 +377,15 @@ def build_filter_and_planner(field, cfg: Mapping, rng_filter: np.random.Generato
                                        cfg["dt"]), kld=kld)
     planner = make_planner(cfg.get("planner", "eer"), field, cfg)
     return pf, planner
+
+
+def initial_filter_entropy(cfg: Mapping, planner) -> float | None:
+    """The entropy [nats] that stands in for the filter's at step 1 for a planner with
+    ``reference="filter"`` (the prior N(start, diag(init_std^2)); the filter's is undefined
+    before the first propagation); None for other planners."""
+    if getattr(planner, "reference", None) != "filter":
+        return None
+    return gaussian_entropy(np.diag(np.square(np.asarray(cfg["init_std"], dtype=float))))
 
 
 def _gauss_bits(cov: np.ndarray) -> float:
