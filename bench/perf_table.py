@@ -397,18 +397,23 @@ def readme_table(s: dict) -> str:
     """The README's short performance table (what a user's sweep pays) of summary ``s``."""
     rate = s.get("benchmark_episodes_per_s", {})
     ent = s["entropy_ms"]
+
+    def target(*keys: str) -> str:  # the targets check_targets recorded in the summary
+        return " / ".join(s.get("targets", {}).get(k, {}).get("target", "n/a") for k in keys)
+
     rows = [
         ("one closed-loop step through `run_episode` (`step_ms_run_episode`)",
          f"{_f(s.get('step_ms_run_episode'), 3)} ms (Python loop "
-         f"{_f(s.get('step_ms_run_episode_python'), 3)} ms)", "<= 0.25 ms"),
+         f"{_f(s.get('step_ms_run_episode_python'), 3)} ms)", target("step_ms_run_episode")),
         ("paper-size episodes on two cores (`episodes_per_s`)",
-         f"{_f(s['episodes_per_s'], 1)} /s", ">= 40 /s"),
+         f"{_f(s['episodes_per_s'], 1)} /s", target("episodes_per_s")),
         ("planner benchmark episodes per second, two cores (`benchmark_episodes_per_s`)",
          ", ".join(f"{k} {_f(v, 1)}" for k, v in rate.items()) or "n/a", "reported"),
         ("the full 50-seed planner benchmark, estimated (`benchmark_full_s`)",
-         _u(s.get("benchmark_full_s"), 0, "s"), "<= 600 s"),
+         _u(s.get("benchmark_full_s"), 0, "s"), target("benchmark_full_s")),
         ("Boers entropy N = 10,000 / 100,000 (`entropy_ms`)",
-         f"{_f(ent.get('10000'), 1)} / {_f(ent.get('100000'), 0)} ms", "<= 5 / 200 ms"),
+         f"{_f(ent.get('10000'), 1)} / {_f(ent.get('100000'), 0)} ms",
+         target("entropy_ms.10000", "entropy_ms.100000")),
     ]
     out = [README_MARKS[0], "| quantity (`make bench` key) | this machine | target |",
            "|---|---|---|"]
